@@ -1,0 +1,1 @@
+"""krpm_ros: the optimal resolved rate law (weighted pseudo-inverse) for redundant arms."""

@@ -1,0 +1,111 @@
+"""The arm model: a serial chain of revolute joints, planar (task X, Z, P) or spatial (6-D).
+
+Every arm is stored the same way, as URDF describes a chain: each joint has a
+fixed origin transform from the previous joint frame (or the base) and a unit
+axis in its own frame; a fixed tip transform places the hand after the last
+joint.  A planar KRPM arm is the special case of pitch joints (axis +Y) spaced
+along the link's x-axis, so the same kinematics serves both kinds; the kind
+only selects which rows of the 6-D Jacobian form the task space.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+PLANAR = 'planar'
+SPATIAL = 'spatial'
+
+# Rows of the 6-D twist [vx, vy, vz, wx, wy, wz] that form each task space.
+TASK_ROWS = {PLANAR: (0, 2, 4), SPATIAL: (0, 1, 2, 3, 4, 5)}
+TASK_LABELS = {PLANAR: ('X', 'Z', 'P'), SPATIAL: ('x', 'y', 'z', 'rx', 'ry', 'rz')}
+
+PLANAR_JOINTS = range(3, 11)  # the paper's KRPM has 3 to 10 pitch joints
+
+
+def transform(rotation=None, translation=None):
+    """A 4x4 homogeneous transform."""
+    T = np.eye(4)
+    if rotation is not None:
+        T[:3, :3] = rotation
+    if translation is not None:
+        T[:3, 3] = translation
+    return T
+
+
+@dataclass(frozen=True, eq=False)
+class Arm:
+    """A serial arm of n revolute joints.
+
+    Attributes:
+        name: label of the arm.
+        kind: PLANAR (task X, Z, P; m = 3) or SPATIAL (position + orientation; m = 6).
+        joint_names: n names, the order of every joint array in krpm_ros.
+        origins: (n, 4, 4) fixed transform from the previous joint frame to each joint.
+        axes: (n, 3) unit rotation axis of each joint, in its own frame.
+        tip: (4, 4) fixed transform from the last joint frame to the hand.
+        lower, upper: (n,) joint reach limits, rad (may be -inf / inf for continuous joints).
+        velocity_limits: (n,) largest joint rates, rad/s (inf = none).
+        default_positions: (n,) a start configuration, rad.
+        base_frame, tip_frame: frame names of the base and the hand.
+    """
+
+    name: str
+    kind: str
+    joint_names: tuple
+    origins: np.ndarray
+    axes: np.ndarray
+    tip: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    velocity_limits: np.ndarray
+    default_positions: np.ndarray
+    base_frame: str = 'base_link'
+    tip_frame: str = 'hand'
+
+    @property
+    def n(self):
+        """Number of joints."""
+        return len(self.joint_names)
+
+    @property
+    def m(self):
+        """Dimension of the task space."""
+        return len(TASK_ROWS[self.kind])
+
+    @property
+    def task_rows(self):
+        """Rows of the 6-D Jacobian that make the task Jacobian."""
+        return TASK_ROWS[self.kind]
+
+    def reach(self):
+        """An upper bound of the distance from the first joint to the hand: the sum of the link offsets."""
+        offsets = [np.linalg.norm(T[:3, 3]) for T in self.origins[1:]]
+        return float(sum(offsets) + np.linalg.norm(self.tip[:3, 3]))
+
+    def with_limits(self, lower=None, upper=None):
+        """A copy of this arm with other reach limits (e.g. the paper's -100 deg limit of Figure 4)."""
+        return Arm(**{**self.__dict__,
+                      'lower': self.lower if lower is None else np.asarray(lower, dtype=float),
+                      'upper': self.upper if upper is None else np.asarray(upper, dtype=float)})
+
+
+def planar_arm(link_lengths, lower, upper, velocity_limits, default_positions,
+               joint_names=None, name='krpm', base_frame='base_link', tip_frame='hand'):
+    """A planar KRPM arm: pitch joints about +Y, link k of length l_k along its x-axis.
+
+    With phi_k = q_1 + ... + q_k the hand is at X = sum l_k cos phi_k,
+    Z = -sum l_k sin phi_k, with pitch P = phi_n (DESIGN.md conventions).
+    """
+    lengths = np.asarray(link_lengths, dtype=float)
+    n = len(lengths)
+    offsets = np.concatenate([[0.0], lengths[:-1]])
+    origins = np.array([transform(translation=(d, 0.0, 0.0)) for d in offsets])
+    return Arm(
+        name=name, kind=PLANAR,
+        joint_names=tuple(joint_names or (f'joint{i + 1}' for i in range(n))),
+        origins=origins, axes=np.tile([0.0, 1.0, 0.0], (n, 1)),
+        tip=transform(translation=(lengths[-1], 0.0, 0.0)),
+        lower=np.asarray(lower, dtype=float), upper=np.asarray(upper, dtype=float),
+        velocity_limits=np.asarray(velocity_limits, dtype=float),
+        default_positions=np.asarray(default_positions, dtype=float),
+        base_frame=base_frame, tip_frame=tip_frame)

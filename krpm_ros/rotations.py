@@ -1,0 +1,65 @@
+"""Rotation helpers (numpy only): URDF rpy, axis-angle, rotation vectors, quaternions.
+
+Quaternions are (x, y, z, w), the order of geometry_msgs/Quaternion.
+"""
+
+import numpy as np
+
+
+def rpy_matrix(rpy):
+    """Rotation of a URDF origin: fixed-axis roll, pitch, yaw, R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    r, p, y = rpy
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    return np.array([
+        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+        [-sp, cp * sr, cp * cr],
+    ])
+
+
+def axis_angle_matrix(axis, angle):
+    """Rotation by `angle` about the unit vector `axis` (Rodrigues)."""
+    x, y, z = axis
+    c, s = np.cos(angle), np.sin(angle)
+    t = 1.0 - c
+    return np.array([
+        [c + x * x * t, x * y * t - z * s, x * z * t + y * s],
+        [y * x * t + z * s, c + y * y * t, y * z * t - x * s],
+        [z * x * t - y * s, z * y * t + x * s, c + z * z * t],
+    ])
+
+
+def rotation_vector(R):
+    """The rotation vector (axis * angle, angle in [0, pi]) of the rotation matrix R."""
+    cos_angle = np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)
+    angle = np.arccos(cos_angle)
+    skew = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    if angle < 1e-6:
+        return 0.5 * skew  # sin(angle) ~ angle: the first-order log map
+    if np.pi - angle > 1e-6:
+        return angle / (2.0 * np.sin(angle)) * skew
+    # Near pi the skew part vanishes: R ~ 2 a a^T - I gives the axis, the skew part its sign.
+    B = (R + np.eye(3)) / 2.0
+    k = int(np.argmax(np.diag(B)))
+    axis = B[:, k] / np.sqrt(B[k, k])
+    return angle * (axis if axis @ skew >= 0 else -axis)
+
+
+def quaternion_matrix(q):
+    """Rotation matrix of the quaternion (x, y, z, w); it need not be unit length."""
+    x, y, z, w = np.asarray(q, dtype=float) / np.linalg.norm(q)
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+def matrix_quaternion(R):
+    """Unit quaternion (x, y, z, w), w >= 0, of the rotation matrix R."""
+    rv = rotation_vector(R)
+    angle = np.linalg.norm(rv)
+    if angle < 1e-12:
+        return np.array([0.0, 0.0, 0.0, 1.0])
+    xyz = np.sin(angle / 2.0) * rv / angle
+    return np.array([xyz[0], xyz[1], xyz[2], np.cos(angle / 2.0)])
