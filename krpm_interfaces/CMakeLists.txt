@@ -12,6 +12,7 @@ find_package(trajectory_msgs REQUIRED)
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Status.msg"
   "srv/MoveTo.srv"
+  "srv/ResetJoints.srv"
   DEPENDENCIES std_msgs geometry_msgs trajectory_msgs
 )
 
