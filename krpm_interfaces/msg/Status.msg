@@ -1,0 +1,38 @@
+# What rrl_node is doing, published on ~/status once per status period.
+# Arrays are in the order of joint_names (the arm file's order).
+
+# Status and result codes, shared by this message and MoveTo.srv.
+uint8 OK = 0                 # all well / target reached
+uint8 NOT_CONVERGED = 1      # Newton-Raphson trim did not reach the tolerance within its iteration cap
+uint8 OUT_OF_REACH = 2       # the target hand state is outside the arm's workspace
+uint8 SINGULAR = 3           # J A^-1 J^T is ill-conditioned beyond singularity_threshold
+uint8 LIMIT_VIOLATED = 4     # a joint would pass a reach limit that was required to hold
+uint8 BUSY = 5               # a move_to is already executing
+uint8 INVALID_REQUEST = 6    # a request or command field is malformed (see message)
+uint8 NO_JOINT_STATE = 7     # no usable joint_states received yet
+uint8 STALE_JOINT_STATE = 8  # the last joint state is older than joint_state_timeout: zero velocity sent
+uint8 STALE_COMMAND = 9      # the last twist/pose command is older than command_timeout: zero velocity sent
+uint8 ABORTED = 10           # an executing move was stopped (~/stop, arm lost, new command)
+uint8 EXECUTION_FAILED = 11  # execution ended without the hand at the target within tolerance
+uint8 VELOCITY_LIMITED = 12  # rates were scaled down uniformly to the joint velocity limits
+uint8 BAD_INPUT = 13         # an incoming message was rejected (counted in bad_messages)
+
+# Modes.
+uint8 MODE_IDLE = 0          # no command: zero velocity
+uint8 MODE_TWIST = 1         # servoing a hand velocity from ~/twist_cmd
+uint8 MODE_POSE = 2          # servoing toward a hand target from ~/pose_cmd
+uint8 MODE_TRAJECTORY = 3    # executing a move_to trajectory
+
+std_msgs/Header header       # stamp of this status, frame_id = the arm's base frame
+uint8 mode                   # one of MODE_*
+uint8 code                   # one of the codes above; OK when nothing is wrong
+string message               # human-readable explanation of code
+string algorithm             # weighting algorithm in use: none | tolerance | tolerance_release | graded
+string[] joint_names         # joints, in command order
+float64[] weights            # diagonal of the weighting matrix A (>= 1 for the avoidance algorithms)
+float64[] limit_margins      # rad, distance of each joint to its nearer reach limit (negative: past it)
+float64[] velocities         # rad/s, the joint rates last commanded
+float64 condition            # condition number of J A^-1 J^T at the last step (inf when singular)
+float64 scale                # uniform factor applied to keep within velocity limits (1 = none)
+float64 loop_rate            # Hz, achieved control loop rate
+uint64 bad_messages          # incoming messages rejected since start (bad joint states, twists, poses)
