@@ -18,6 +18,9 @@
   <depend>trajectory_msgs</depend>
   <depend>std_srvs</depend>
   <depend>krpm_interfaces</depend>
+  <!-- imported directly by the nodes (parameter descriptors, stamps) -->
+  <depend>rcl_interfaces</depend>
+  <depend>builtin_interfaces</depend>
 
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
