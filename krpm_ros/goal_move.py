@@ -22,6 +22,7 @@ class GoalMoveResult:
     positions: (k, n) joint angles, the start then one row per step and per NR iteration.
     weights: (k - 1, n) the diagonal of A used for each row after the first.
     hand_path: (k, 3) hand positions of each row.
+    hand_rotations: (k, 3, 3) hand rotations of each row.
     steps: the s straight-line steps taken.
     nr_iterations: Newton-Raphson iterations of the trim.
     position_error, orientation_error: final distance (m) and rotation angle (rad) to the target.
@@ -34,6 +35,7 @@ class GoalMoveResult:
     positions: np.ndarray
     weights: np.ndarray
     hand_path: np.ndarray
+    hand_rotations: np.ndarray
     steps: int = 0
     nr_iterations: int = 0
     position_error: float = np.inf
@@ -135,14 +137,15 @@ def goal_move(arm, q_start, target, steps=80, weighting=FixedWeights(), toleranc
     target = Pose(np.asarray(target[0], dtype=float), np.asarray(target[1], dtype=float))
 
     start_pose = forward_kinematics(arm, q)
-    positions, weights, path = [q.copy()], [], [start_pose.position]
+    positions, weights, path = [q.copy()], [], [start_pose]
 
     def result(code, message, nr_iterations=0, errors=(np.inf, np.inf)):
         rows = np.array(positions)
-        hand = np.array(path)
+        hand = np.array([p.position for p in path])
         return GoalMoveResult(
             code=code, message=message, positions=rows, weights=np.array(weights).reshape(-1, arm.n),
-            hand_path=hand, steps=min(len(rows) - 1, steps), nr_iterations=nr_iterations,
+            hand_path=hand, hand_rotations=np.array([p.rotation for p in path]),
+            steps=min(len(rows) - 1 - nr_iterations, steps), nr_iterations=nr_iterations,
             position_error=errors[0], orientation_error=errors[1],
             max_path_deviation=path_deviation(hand, start_pose.position, target.position),
             limit_margins=limit_margins(arm, rows))
@@ -172,7 +175,7 @@ def goal_move(arm, q_start, target, steps=80, weighting=FixedWeights(), toleranc
             return result(Code.SINGULAR, f'singular at step {k + 1} of {steps}: condition of J A^-1 J^T '
                                          f'{solution.condition:.3g} > {singular_condition:.3g}')
         pose, J = pose_and_jacobian(arm, q)
-        path.append(pose.position)
+        path.append(pose)
 
     iteration = 0
     while True:
@@ -186,7 +189,7 @@ def goal_move(arm, q_start, target, steps=80, weighting=FixedWeights(), toleranc
                           iteration, errors)
         iteration += 1
         pose, J = pose_and_jacobian(arm, q)
-        path.append(pose.position)
+        path.append(pose)
 
     if max(errors) > tolerance:
         return result(Code.NOT_CONVERGED,

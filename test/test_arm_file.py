@@ -18,7 +18,10 @@ def planar_file(n, **overrides):
     return data
 
 
-@pytest.mark.parametrize('name', sorted(p.name for p in CONFIG.glob('*.yaml') if 'ros__parameters' not in p.read_text()))
+ARM_FILES = sorted(p.name for p in CONFIG.glob('*.yaml') if 'ros__parameters' not in p.read_text())
+
+
+@pytest.mark.parametrize('name', ARM_FILES)
 def test_every_shipped_arm_file_loads(name):
     arm = load_arm(CONFIG / name)
     assert arm.n == len(arm.joint_names) >= 3

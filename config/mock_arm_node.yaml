@@ -1,0 +1,7 @@
+# mock_arm_node parameters: ros2 run krpm_ros mock_arm_node --ros-args --params-file config/mock_arm_node.yaml
+mock_arm_node:
+  ros__parameters:
+    arm_file: krpm4.yaml          # the same arm as rrl_node (limits act as hard stops)
+    rate: 500.0                   # integration and joint_states rate, Hz (read only)
+    command_timeout: 0.1          # commands older than this are dropped: the arm holds still, s
+    # initial_positions: [1.5707963267948966, 0.0, -1.5707963267948966, 0.0]  # rad; default from the arm file

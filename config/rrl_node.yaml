@@ -1,0 +1,32 @@
+# rrl_node parameters: ros2 run krpm_ros rrl_node --ros-args --params-file config/rrl_node.yaml
+# Units: rad, m, s (REP 103). Every parameter can be changed at run time
+# (ros2 param set /rrl_node NAME VALUE) except arm_file, robot_description,
+# base_link and tip_link; a bad value is refused with the reason.
+rrl_node:
+  ros__parameters:
+    arm_file: krpm4.yaml          # arm data file; a bare name is looked up in share/krpm_ros/config
+    robot_description: ""         # URDF string: when set, used instead of arm_file...
+    base_link: base_link          # ...with the chain from base_link...
+    tip_link: tool0               # ...to tip_link
+    rate: 100.0                   # control loop, Hz (1..2000)
+    status_rate: 10.0             # ~/status, Hz
+    algorithm: graded             # none | tolerance | tolerance_release | graded (the paper's 0..3)
+    abig: 100.0                   # ABIG, the weight at a reach limit (>= 1)
+    tolerance: 0.17453292519943295  # zone near a limit for tolerance / tolerance_release, rad (10 deg)
+    # fixed_weights: [1.0, 2.0, 1.0, 1.0]   # A for algorithm none (Figure 3); default all 1
+    # velocity_limits: [1.57, 1.57, 1.57, 1.57]  # rad/s; default from the arm file
+    max_linear_speed: 0.5         # hand, m/s
+    max_angular_speed: 1.0        # hand, rad/s
+    pose_gain: 2.0                # pose servoing, 1/s
+    command_timeout: 0.25         # twist / pose commands older than this stop the arm, s
+    joint_state_timeout: 0.2      # joint_states older than this stop the arm, s
+    nr_tolerance: 1.0e-9          # Newton-Raphson trim tolerance, m and rad
+    nr_max_iterations: 50
+    damping: 0.0                  # damped least squares lambda; 0 = the paper's RRL
+    singular_condition: 1.0e8     # cond(J A^-1 J^T) above which a step is singular
+    hard_limits: true             # refuse to execute plans that pass a reach limit
+    goal_position_tolerance: 1.0e-6     # execution done when the hand is this close, m
+    goal_orientation_tolerance: 1.0e-6  # ... and this close in rotation, rad
+    trajectory_speed_scale: 0.5   # share of the velocity limits a plan is timed at
+    tracking_gain: 10.0           # joint feedback while executing, 1/s
+    execution_timeout: 5.0        # time to settle after the plan's duration, s

@@ -1,0 +1,111 @@
+"""mock_arm_node: a simulated arm that integrates joint velocity commands.
+
+Subscribes  velocity_controller/commands (std_msgs/Float64MultiArray, one rate per joint)
+Publishes   joint_states (sensor_msgs/JointState: position and velocity)
+Services    ~/reset (krpm_interfaces/ResetJoints)
+It clamps at the reach limits like hard stops and holds still when the
+commands stop coming (command_timeout), as a ros2_control velocity
+interface with a watchdog would.
+"""
+
+import sys
+
+import numpy as np
+from krpm_interfaces.srv import ResetJoints
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from krpm_ros.node_support import declare, declare_arm, spin
+
+
+class MockArmNode(Node):
+    """Integrates velocity commands into joint_states at a fixed rate."""
+
+    def __init__(self):
+        super().__init__('mock_arm_node')
+        self.arm = declare_arm(self)
+        rate = declare(self, 'rate', 500.0, 'Integration and joint_states rate, Hz.', 1.0, 5000.0, read_only=True)
+        self.timeout = declare(self, 'command_timeout', 0.1,
+                               'Commands older than this, s, are dropped and the arm holds still.', 0.001, 60.0)
+        initial = declare(self, 'initial_positions', self.arm.default_positions.tolist(),
+                          'Start joint angles, rad, one per joint; default from the arm file.')
+        self.initial = self._checked(initial)
+        self.q = self.initial.copy()
+        self.w = np.zeros(self.arm.n)
+        self.w_stamp = -np.inf
+        self.dt = 1.0 / rate
+        self.step_stamp = None
+        self.create_subscription(Float64MultiArray, 'velocity_controller/commands', self._on_command, 10)
+        self.pub = self.create_publisher(JointState, 'joint_states', qos_profile_sensor_data)
+        self.create_service(ResetJoints, '~/reset', self._on_reset)
+        self.create_timer(self.dt, self._step)
+        self.add_on_set_parameters_callback(self._on_parameters)
+        self.get_logger().info(f'{self.arm.name}: {self.arm.n} joints at {rate:g} Hz from '
+                               f'{np.degrees(self.q).round(3).tolist()} deg')
+
+    def _checked(self, positions):
+        q = np.asarray(positions, dtype=float)
+        if q.shape != (self.arm.n,) or not np.all(np.isfinite(q)):
+            raise ValueError(f'initial_positions must be {self.arm.n} finite angles (got {list(positions)})')
+        if np.any(q < self.arm.lower) or np.any(q > self.arm.upper):
+            raise ValueError(f'positions {list(positions)} are outside the joint limits')
+        return q
+
+    def _on_parameters(self, changes):
+        for change in changes:
+            try:
+                if change.name == 'initial_positions':
+                    self._checked(change.value)
+            except ValueError as e:
+                return SetParametersResult(successful=False, reason=str(e))
+            if change.name == 'command_timeout':
+                self.timeout = change.value
+        return SetParametersResult(successful=True)
+
+    def _now(self):
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_command(self, msg):
+        w = np.asarray(msg.data, dtype=float)
+        if w.shape != (self.arm.n,) or not np.all(np.isfinite(w)):
+            self.get_logger().warning(f'command ignored: need {self.arm.n} finite rates, got {list(msg.data)}',
+                                      throttle_duration_sec=2.0)
+            return
+        self.w, self.w_stamp = w, self._now()
+
+    def _step(self):
+        now = self._now()
+        # Integrate over the time that really passed: a late timer must not slow the arm down;
+        # after a stall (a paused process) take at most a few periods, not a leap.
+        dt = self.dt if self.step_stamp is None else min(now - self.step_stamp, 5 * self.dt)
+        self.step_stamp = now
+        w = self.w if now - self.w_stamp <= self.timeout else np.zeros(self.arm.n)
+        q = np.clip(self.q + w * dt, self.arm.lower, self.arm.upper)  # hard stops
+        velocity = (q - self.q) / dt if dt > 0 else np.zeros(self.arm.n)
+        self.q = q
+        msg = JointState(name=list(self.arm.joint_names), position=q.tolist(), velocity=velocity.tolist())
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.pub.publish(msg)
+
+    def _on_reset(self, request, response):
+        try:
+            q = self._checked(request.positions) if len(request.positions) else self._checked(
+                self.get_parameter('initial_positions').value)
+        except ValueError as e:
+            response.success, response.message = False, str(e)
+            return response
+        self.q, self.w, self.w_stamp = q, np.zeros(self.arm.n), -np.inf
+        response.success = True
+        response.message = f'joints set to {np.degrees(q).round(6).tolist()} deg'
+        return response
+
+    def halt(self):
+        """Nothing to do: a mock arm stops with its node."""
+
+
+def main(args=None):
+    """Entry point of `ros2 run krpm_ros mock_arm_node`."""
+    sys.exit(spin(MockArmNode, args=args))

@@ -1,0 +1,92 @@
+"""What the nodes share: parameter declaration, the arm from parameters, a clean spin."""
+
+import signal
+import sys
+from pathlib import Path
+
+import rclpy
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+
+from krpm_ros.arm_file import arm_from_urdf, load_arm
+
+DEFAULT_ARM = 'krpm4.yaml'
+
+
+def declare(node, name, default, description, low=None, high=None, read_only=False):
+    """Declare a parameter with its description and, for numbers, its range; return its value."""
+    descriptor = ParameterDescriptor(description=description, read_only=read_only)
+    if low is not None:
+        if isinstance(default, int) and not isinstance(default, bool):
+            descriptor.integer_range = [IntegerRange(from_value=low, to_value=high, step=1)]
+        else:
+            descriptor.floating_point_range = [FloatingPointRange(from_value=float(low), to_value=float(high))]
+    return node.declare_parameter(name, default, descriptor).value
+
+
+def package_config(name):
+    """A file of the installed share/krpm_ros/config, or of the source tree when not installed."""
+    try:
+        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+        try:
+            return Path(get_package_share_directory('krpm_ros')) / 'config' / name
+        except PackageNotFoundError:
+            pass
+    except ImportError:
+        pass
+    return Path(__file__).resolve().parents[1] / 'config' / name
+
+
+def declare_arm(node):
+    """Declare the arm parameters of a node and load the arm they name.
+
+    robot_description (a URDF string) wins over arm_file when set.  Raises
+    ArmFileError (a ValueError) with the file, field and problem.
+    """
+    arm_file = declare(node, 'arm_file', '',
+                       'Arm data file (YAML, see config/README.md); empty: the paper\'s 4-joint arm, '
+                       f'share/krpm_ros/config/{DEFAULT_ARM}. A bare file name is looked up in that folder.',
+                       read_only=True)
+    urdf = declare(node, 'robot_description', '',
+                   'URDF of the robot (as robot_state_publisher takes it); when set it is used instead of '
+                   'arm_file, with the chain from base_link to tip_link.', read_only=True)
+    base = declare(node, 'base_link', 'base_link', 'URDF link the chain starts at (robot_description only).',
+                   read_only=True)
+    tip = declare(node, 'tip_link', 'tool0', 'URDF link of the hand (robot_description only).', read_only=True)
+    if urdf:
+        return arm_from_urdf(urdf, base, tip)
+    path = Path(arm_file or DEFAULT_ARM)
+    if not path.is_absolute() and not path.exists():
+        path = package_config(str(path))
+    return load_arm(path)
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt  # SIGTERM (ros2 launch, kill) stops a node like Ctrl-C
+
+
+def spin(node_class, executor_class=SingleThreadedExecutor, args=None):
+    """Run a node until Ctrl-C or SIGTERM, then stop it cleanly; returns the exit code."""
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGTERM, _interrupt)
+    try:
+        node = node_class()
+    except (ValueError, ParameterException) as e:  # a bad arm file or parameter: say which, no traceback
+        print(f'{node_class.__name__}: {e}', file=sys.stderr)
+        rclpy.try_shutdown()
+        return 1
+    executor = executor_class()
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.halt()
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

@@ -1,0 +1,131 @@
+"""One control period of the servo: hand command in, safe joint rates out.
+
+The calculation behind rrl_node, with no ROS in it (as MoveIt Servo splits
+its servo calculation from its node): weights of the selected algorithm for
+the latest joint angles, the RRL (eq. 8) for a hand velocity, for the error
+to a hand target, or joint-space tracking of a planned trajectory, then one
+uniform scale (direction kept) that brings every rate within its limit.
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from krpm_ros.goal_move import limit_margins
+from krpm_ros.kinematics import pose_and_jacobian, split_task, task_error
+from krpm_ros.rrl import SINGULAR_CONDITION, optimal_rrl
+from krpm_ros.status import Code
+from krpm_ros.weighting import FixedWeights
+
+
+@dataclass(frozen=True)
+class ServoSettings:
+    """The tuning of a servo; rrl_node builds one from its parameters.
+
+    weighting: the reach-avoidance algorithm (krpm_ros.weighting).
+    velocity_limits: (n,) largest joint rates, rad/s.
+    max_linear_speed, max_angular_speed: largest hand speeds, m/s and rad/s.
+    pose_gain: 1/s, hand velocity per unit of error when servoing to a pose.
+    damping, singular_condition: passed to the RRL (krpm_ros.rrl.optimal_rrl).
+    tracking_gain: 1/s, joint-space feedback when following a trajectory.
+    """
+
+    velocity_limits: np.ndarray
+    weighting: object = field(default_factory=FixedWeights)
+    max_linear_speed: float = 0.5
+    max_angular_speed: float = 1.0
+    pose_gain: float = 2.0
+    damping: float = 0.0
+    singular_condition: float = SINGULAR_CONDITION
+    tracking_gain: float = 10.0
+
+
+@dataclass
+class ServoOutput:
+    """Joint rates to command and what the servo knows about them."""
+
+    rates: np.ndarray
+    weights: np.ndarray
+    limit_margins: np.ndarray
+    condition: float = 1.0
+    scale: float = 1.0
+    code: Code = Code.OK
+    message: str = ''
+
+
+def clamp_parts(arm, v, max_linear, max_angular):
+    """The task velocity v with its translational and rotational parts each cut to a largest norm."""
+    parts = []
+    for part, limit in zip(split_task(arm, v), (max_linear, max_angular)):
+        norm = np.linalg.norm(part)
+        parts.append(part * (limit / norm) if norm > limit else part)
+    return np.concatenate(parts)
+
+
+def scale_to_limits(rates, limits):
+    """Rates scaled by one factor (direction kept) so that |w_i| <= limit_i; returns (rates, factor)."""
+    ratio = np.max(np.abs(rates) / limits)
+    if ratio <= 1.0:
+        return rates, 1.0
+    return rates / ratio, 1.0 / ratio
+
+
+class Servo:
+    """Joint rates for one control period, remembering the direction each joint last moved."""
+
+    def __init__(self, arm, settings):
+        self.arm = arm
+        self.settings = settings
+        self.direction = np.zeros(arm.n)
+
+    def stop(self, q, code, message):
+        """Zero rates (e.g. stale input), reported with a code."""
+        self.direction[:] = 0.0
+        return ServoOutput(np.zeros(self.arm.n), np.ones(self.arm.n), limit_margins(self.arm, q),
+                           code=code, message=message)
+
+    def twist(self, q, v):
+        """Rates for the task velocity v (m/s, rad/s; planar: dX, dZ, dP): eq. 8 with the current weights."""
+        s = self.settings
+        pose, J = pose_and_jacobian(self.arm, q)
+        return self._resolve(q, J, clamp_parts(self.arm, np.asarray(v, dtype=float),
+                                               s.max_linear_speed, s.max_angular_speed))
+
+    def pose(self, q, target, position_tolerance=1e-6, orientation_tolerance=1e-6):
+        """Rates that servo the hand toward the pose `target`: v = gain * error, limited by the hand speeds."""
+        s = self.settings
+        pose, J = pose_and_jacobian(self.arm, q)
+        error = task_error(self.arm, pose, target)
+        linear, angular = (np.linalg.norm(p) for p in split_task(self.arm, error))
+        if linear <= position_tolerance and angular <= orientation_tolerance:
+            return self.stop(q, Code.OK, 'at the pose target')
+        v = clamp_parts(self.arm, s.pose_gain * error, s.max_linear_speed, s.max_angular_speed)
+        return self._resolve(q, J, v)
+
+    def track(self, q, q_ref, w_ref):
+        """Rates that follow a joint trajectory: w = w_ref + gain (q_ref - q), within the limits."""
+        rates = np.asarray(w_ref, dtype=float) + self.settings.tracking_gain * (np.asarray(q_ref) - q)
+        return self._limited(q, rates, np.ones(self.arm.n), 1.0)
+
+    def _resolve(self, q, J, v):
+        s = self.settings
+        weights = s.weighting.weights(q, self.direction, self.arm.lower, self.arm.upper)
+        solution = optimal_rrl(J, v, weights, s.damping, s.singular_condition)
+        if solution.singular and s.damping == 0.0:
+            out = self.stop(q, Code.SINGULAR, f'singular: condition of J A^-1 J^T {solution.condition:.3g} '
+                                              f'> {s.singular_condition:.3g}; stopped')
+            out.weights, out.condition = weights, solution.condition
+            return out
+        out = self._limited(q, solution.rates, weights, solution.condition)
+        if solution.singular:
+            out.code, out.message = Code.SINGULAR, 'singular: damped least squares in use'
+        return out
+
+    def _limited(self, q, rates, weights, condition):
+        rates, scale = scale_to_limits(rates, self.settings.velocity_limits)
+        if not np.all(np.isfinite(rates)):  # cannot happen with finite inputs; never command it
+            return self.stop(q, Code.INVALID_REQUEST, 'non-finite rates computed; stopped')
+        self.direction = np.sign(rates)
+        code, message = (Code.OK, '') if scale == 1.0 else (
+            Code.VELOCITY_LIMITED, f'rates scaled by {scale:.3g} to the joint velocity limits')
+        return ServoOutput(rates, weights, limit_margins(self.arm, q), condition, scale, code, message)

@@ -1,0 +1,28 @@
+"""Start the mock arm and rrl_node with the parameters of config/ (ros2 launch krpm_ros krpm.launch.py).
+
+Arguments: arm_file (default krpm4.yaml), use_mock (default true; false to drive a real
+arm whose ros2_control JointGroupVelocityController is named velocity_controller).
+"""
+
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument
+from launch.conditions import IfCondition
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+
+def generate_launch_description():
+    config = os.path.join(get_package_share_directory('krpm_ros'), 'config')
+    arm_file = LaunchConfiguration('arm_file')
+    return LaunchDescription([
+        DeclareLaunchArgument('arm_file', default_value='krpm4.yaml', description='arm data file'),
+        DeclareLaunchArgument('use_mock', default_value='true', description='start mock_arm_node'),
+        Node(package='krpm_ros', executable='mock_arm_node', name='mock_arm_node',
+             parameters=[os.path.join(config, 'mock_arm_node.yaml'), {'arm_file': arm_file}],
+             condition=IfCondition(LaunchConfiguration('use_mock'))),
+        Node(package='krpm_ros', executable='rrl_node', name='rrl_node',
+             parameters=[os.path.join(config, 'rrl_node.yaml'), {'arm_file': arm_file}]),
+    ])
