@@ -64,14 +64,17 @@ def declare_arm(node):
     return load_arm(path)
 
 
-def _interrupt(signum, frame):
-    raise KeyboardInterrupt  # SIGTERM (ros2 launch, kill) stops a node like Ctrl-C
-
-
 def spin(node_class, executor_class=SingleThreadedExecutor, args=None):
-    """Run a node until Ctrl-C or SIGTERM, then stop it cleanly; returns the exit code."""
+    """Run a node until Ctrl-C or SIGTERM, then stop it cleanly; returns the exit code.
+
+    The signal handlers only take note: raised inside a callback, a KeyboardInterrupt would
+    leave that entity in use and destroy_node would spin forever; the loop checks the note
+    every 0.1 s, then the node commands zero velocity before it goes.
+    """
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGTERM, _interrupt)
+    stop = []
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda signum, frame: stop.append(signum))
     try:
         node = node_class()
     except (ValueError, ParameterException) as e:  # a bad arm file or parameter: say which, no traceback
@@ -81,8 +84,9 @@ def spin(node_class, executor_class=SingleThreadedExecutor, args=None):
     executor = executor_class()
     executor.add_node(node)
     try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
+        while not stop and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except ExternalShutdownException:
         pass
     finally:
         node.halt()
