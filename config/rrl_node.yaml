@@ -30,3 +30,4 @@ rrl_node:
     trajectory_speed_scale: 0.5   # share of the velocity limits a plan is timed at
     tracking_gain: 10.0           # joint feedback while executing, 1/s
     execution_timeout: 5.0        # time to settle after the plan's duration, s
+    service_introspection: contents  # move_to events on ~/move_to/_service_event (for bags): off, metadata, contents

@@ -21,7 +21,8 @@ from krpm_interfaces.srv import MoveTo
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
-from rclpy.qos import qos_profile_sensor_data
+from rclpy.qos import qos_profile_sensor_data, qos_profile_services_default
+from rclpy.service_introspection import ServiceIntrospectionState
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -36,6 +37,10 @@ from krpm_ros.servo import Servo, ServoSettings
 from krpm_ros.status import Code
 from krpm_ros.trajectory import time_waypoints
 from krpm_ros.weighting import ALGORITHMS, make_weighting
+
+
+INTROSPECTION = {'off': ServiceIntrospectionState.OFF, 'metadata': ServiceIntrospectionState.METADATA,
+                 'contents': ServiceIntrospectionState.CONTENTS}
 
 
 @dataclass
@@ -91,7 +96,8 @@ class RRLNode(Node):
         self.command_pub = self.create_publisher(Float64MultiArray, 'velocity_controller/commands', 10)
         self.velocity_pub = self.create_publisher(JointState, '~/joint_command', 10)
         self.status_pub = self.create_publisher(Status, '~/status', 10)
-        self.create_service(MoveTo, '~/move_to', self._on_move_to, callback_group=group)
+        self.move_to_service = self.create_service(MoveTo, '~/move_to', self._on_move_to, callback_group=group)
+        self._introspect(self.p['service_introspection'])
         self.create_service(Trigger, '~/stop', self._on_stop, callback_group=group)
         self.timer = self.create_timer(1.0 / self.p['rate'], self._tick, callback_group=group)
         self.status_timer = self.create_timer(1.0 / self.p['status_rate'], self._publish_status,
@@ -132,6 +138,8 @@ class RRLNode(Node):
         d('goal_orientation_tolerance', 1e-6, '... and its rotation this close, rad.', 1e-12, 1.0)
         d('trajectory_speed_scale', 0.5, 'Share of the velocity limits a move_to plan is timed at.', 0.01, 1.0)
         d('tracking_gain', 10.0, 'Joint feedback gain while executing a plan, 1/s.', 0.0, 1000.0)
+        d('service_introspection', 'contents', 'move_to service events on ~/move_to/_service_event '
+          '(for bags): off, metadata or contents.')
         d('execution_timeout', 5.0, 'Time allowed after the plan\'s duration to settle at the target, s.',
           0.0, 600.0)
 
@@ -146,6 +154,9 @@ class RRLNode(Node):
         for name in ('fixed_weights', 'velocity_limits'):
             if len(p[name]) != n or not all(np.isfinite(v) and v > 0 for v in p[name]):
                 raise ValueError(f'{name} must be {n} finite numbers > 0 (got {list(p[name])})')
+        if p['service_introspection'] not in INTROSPECTION:
+            raise ValueError(f"service_introspection must be one of {', '.join(INTROSPECTION)} "
+                             f"(got {p['service_introspection']!r})")
         weighting = make_weighting(p['algorithm'], p['abig'], p['tolerance'], p['fixed_weights'])
         return ServoSettings(
             velocity_limits=np.array(p['velocity_limits'], dtype=float), weighting=weighting,
@@ -160,6 +171,8 @@ class RRLNode(Node):
         except (ValueError, TypeError) as e:
             return SetParametersResult(successful=False, reason=str(e))
         self.servo.settings, self.p = settings, values
+        if any(c.name == 'service_introspection' for c in changes):
+            self._introspect(self.p['service_introspection'])
         if any(c.name == 'rate' for c in changes):
             self.timer.timer_period_ns = int(1e9 / self.p['rate'])
             self.timer.reset()
@@ -167,6 +180,10 @@ class RRLNode(Node):
             self.status_timer.timer_period_ns = int(1e9 / self.p['status_rate'])
             self.status_timer.reset()
         return SetParametersResult(successful=True)
+
+    def _introspect(self, state):
+        self.move_to_service.configure_introspection(self.get_clock(), qos_profile_services_default,
+                                                     INTROSPECTION[state])
 
     # --- inputs ---------------------------------------------------------------------------------
     def _now(self):
