@@ -44,6 +44,12 @@ def _joint_frames(arm, q):
     return rotations, points
 
 
+def joint_positions(arm, q):
+    """The points (n + 1, 3) of the chain: each joint axis point, then the hand (for drawing the arm)."""
+    rotations, points = _joint_frames(arm, np.asarray(q, dtype=float))
+    return np.vstack([points, points[-1] + rotations[-1] @ arm.tip[:3, 3]])
+
+
 def forward_kinematics(arm, q):
     """The hand pose for joint angles q (eq. 1, x = f(theta))."""
     return pose_and_jacobian(arm, q)[0]

@@ -78,9 +78,9 @@ class MockArmNode(Node):
 
     def _step(self):
         now = self._now()
-        # Integrate over the time that really passed: a late timer must not slow the arm down;
-        # after a stall (a paused process) take at most a few periods, not a leap.
-        dt = self.dt if self.step_stamp is None else min(now - self.step_stamp, 5 * self.dt)
+        # Integrate over the time that really passed: a late timer must not slow the arm down
+        # (a real arm keeps moving); no longer than a command stays fresh, so a stall is no leap.
+        dt = self.dt if self.step_stamp is None else min(now - self.step_stamp, self.timeout)
         self.step_stamp = now
         w = self.w if now - self.w_stamp <= self.timeout else np.zeros(self.arm.n)
         q = np.clip(self.q + w * dt, self.arm.lower, self.arm.upper)  # hard stops

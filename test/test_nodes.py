@@ -31,8 +31,10 @@ START = deg(90, 0, -90, 0)
 @pytest.fixture(scope='module')
 def nodes(tmp_path_factory):
     logs = tmp_path_factory.mktemp('node_logs')
-    mock = NodeProcess('mock_arm_node', logs, arm_file=ARM_FILE)
-    rrl = NodeProcess('rrl_node', logs, arm_file=ARM_FILE, rate=100.0, algorithm='graded', pose_gain=5.0)
+    # Timeouts wider than the defaults: a loaded 2-core CI machine can pause a process 0.2 s.
+    mock = NodeProcess('mock_arm_node', logs, arm_file=ARM_FILE, command_timeout=0.3)
+    rrl = NodeProcess('rrl_node', logs, arm_file=ARM_FILE, rate=100.0, algorithm='graded', pose_gain=5.0,
+                      joint_state_timeout=0.5)
     yield {'mock': mock, 'rrl': rrl, 'logs': logs}
     codes = rrl.stop(), mock.stop()
     assert codes == (0, 0), (rrl.output(), mock.output())  # both stop cleanly on SIGTERM
