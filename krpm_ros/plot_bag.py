@@ -59,7 +59,7 @@ def load_run(path):
             run.times.append(t)
             run.joint_names = tuple(msg.name)
             run.positions.append(np.asarray(msg.position, dtype=float))
-            if segment is not None:
+            if segment is not None and segment.response is None:  # from the label to the answer
                 segment.joints.append((tuple(msg.name), np.asarray(msg.position, dtype=float)))
         elif msgtype == 'krpm_interfaces/msg/Status':
             run.status_times.append(t)
