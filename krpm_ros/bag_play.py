@@ -106,8 +106,8 @@ class Player:
 def parse_args(argv):
     parser = argparse.ArgumentParser(
         prog='bag_play',
-        description='Republish the messages of a rosbag2 bag (mcap storage) with their recorded timing and QoS. '
-                    'Stop with Ctrl-C.',
+        description='Republish the messages of a rosbag2 bag (mcap storage) with their recorded timing\n'
+                    'and QoS. Stop with Ctrl-C.',
         epilog='examples:\n  bag_play my_run\n  bag_play fig5 --rate 2 --topics /joint_states\n'
                '  bag_play fig5 --clock 100 --loop\n'
                'ROS arguments go after --ros-args (e.g. --ros-args -r /joint_states:=/replayed_joint_states).',
@@ -162,7 +162,11 @@ def main(argv=None):
         return 1
     for problem in bag.info.problems:
         say(f'warning: {problem}')
-    rclpy.init(args=['bag_play'] + ros_args, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=['bag_play'] + ros_args, signal_handler_options=SignalHandlerOptions.NO)
+    except Exception as e:  # noqa: BLE001 (rclpy's errors for bad --ros-args have no common base class)
+        print(f'bag_play: cannot start ROS: {e}', file=sys.stderr)
+        return 1
     with StopSignal() as stop:
         node = Node('bag_play', enable_rosout=False, start_parameter_services=False)
         player = Player(node, bag, args.topics, args.rate, args.start_offset, args.clock)

@@ -190,8 +190,8 @@ def _never_called(msg):
 def parse_args(argv):
     parser = argparse.ArgumentParser(
         prog='bag_record',
-        description='Record ROS 2 topics into a rosbag2 bag (mcap storage) that ros2 bag, Foxglove and the '
-                    'mcap CLI read. Stop with Ctrl-C (SIGINT) or SIGTERM: the bag is then complete.',
+        description='Record ROS 2 topics into a rosbag2 bag (mcap storage) that ros2 bag, Foxglove and\n'
+                    'the mcap CLI read. Stop with Ctrl-C (SIGINT) or SIGTERM: the bag is then complete.',
         epilog='examples:\n  bag_record -a -o my_run\n  bag_record /joint_states /rrl_node/status -o fig5\n'
                '  bag_record -e "^/rrl_node/" -x status --overwrite -o tuning\n'
                'ROS arguments go after --ros-args (e.g. --ros-args -r __node:=recorder).',
@@ -239,15 +239,24 @@ def main(argv=None):
     selection = TopicSelection(args.topics, args.all, args.regex, args.exclude_regex, args.include_hidden_topics)
     try:
         prepare_output(output, args.overwrite)
-        writer = BagWriter(output, args.compression, args.chunk_size)
-    except (OutputError, OSError) as e:
+        rclpy.init(args=['bag_record'] + ros_args, signal_handler_options=SignalHandlerOptions.NO)
+    except OutputError as e:
         print(f'bag_record: {e}', file=sys.stderr)
         return 1
-    rclpy.init(args=['bag_record'] + ros_args, signal_handler_options=SignalHandlerOptions.NO)
-    failure = None
+    except Exception as e:  # noqa: BLE001 (rclpy's errors for bad --ros-args have no common base class)
+        print(f'bag_record: cannot start ROS: {e}', file=sys.stderr)
+        return 1
+    # No rosout or parameter services: the recorder adds no topics of its own to the graph it records.
+    node = Node('bag_record', enable_rosout=False, start_parameter_services=False)
+    try:
+        writer = BagWriter(output, args.compression, args.chunk_size)
+    except OSError as e:
+        print(f'bag_record: cannot create {output}: {e}', file=sys.stderr)
+        node.destroy_node()
+        rclpy.try_shutdown()
+        return 1
+    failure = ''
     with StopSignal() as stop:
-        # No rosout or parameter services: the recorder adds no topics of its own to the graph it records.
-        node = Node('bag_record', enable_rosout=False, start_parameter_services=False)
         recorder = Recorder(node, writer, selection, args.polling_interval / 1000, args.flush_interval,
                             args.progress_interval)
         say(f'recording into {output} (stop with Ctrl-C)')
@@ -257,13 +266,19 @@ def main(argv=None):
             failure = f'{e.__class__.__name__}: {e}'
             say(f'error while recording: {failure}; closing the bag')
         finally:
-            information = writer.close()
+            try:
+                information = writer.close()
+            except OSError as e:
+                failure = f'cannot finish the bag: {e} (bag_info reads what was flushed)'
+                information = None
     node.destroy_node()
     rclpy.try_shutdown()
+    if information is None:
+        print(f'bag_record: {failure}', file=sys.stderr)
+        return 1
     say(f'stopped ({stop.signal_name or "error"}): {information["message_count"]} messages in '
         f'{len(information["topics_with_message_count"])} topics, {output}')
     return 1 if failure else 0
-
 
 if __name__ == '__main__':
     sys.exit(main())
