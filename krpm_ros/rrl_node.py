@@ -13,6 +13,7 @@ import sys
 import time
 from collections import deque
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped, TwistStamped
@@ -110,7 +111,7 @@ class RRLNode(Node):
     # --- parameters -----------------------------------------------------------------------------
     def _declare_parameters(self):
         n = self.arm.n
-        d = lambda *args, **kw: declare(self, *args, **kw)  # noqa: E731
+        d = partial(declare, self)
         d('rate', 100.0, 'Control loop rate, Hz.', 1.0, 2000.0)
         d('status_rate', 10.0, 'Rate of ~/status, Hz.', 0.1, 100.0)
         d('algorithm', 'graded', f"Reach-avoidance weighting: {', '.join(ALGORITHMS)}.")
@@ -132,7 +133,7 @@ class RRLNode(Node):
         d('damping', 0.0, 'Damped least squares lambda (0: the paper\'s undamped RRL).', 0.0, 10.0)
         d('singular_condition', 1e8, 'Condition number of J A^-1 J^T above which a step is singular.',
           10.0, 1e16)
-        d('hard_limits', True, 'Refuse to execute a move_to plan that passes a reach limit.')
+        d('hard_limits', True, 'A move_to plan that passes a reach limit fails (LIMIT_VIOLATED) and is not executed.')
         d('goal_position_tolerance', 1e-6, 'Execution ends when the hand is this close to the target, m.',
           1e-12, 1.0)
         d('goal_orientation_tolerance', 1e-6, '... and its rotation this close, rad.', 1e-12, 1.0)
