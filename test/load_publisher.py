@@ -20,7 +20,8 @@ os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 
 import rclpy  # noqa: E402  (after the environment is set)
 from rclpy.node import Node  # noqa: E402
-from rclpy.qos import qos_profile_sensor_data  # noqa: E402
+from rclpy.duration import Duration  # noqa: E402
+from rclpy.qos import QoSReliabilityPolicy, qos_profile_sensor_data  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
 
@@ -93,6 +94,12 @@ def main(argv=None):
                 publishers[topic].publish(build[topic](counts[topic]))
                 counts[topic] += 1
                 next_time[topic] = start + counts[topic] / rates[topic]  # absolute: no drift
+    # Destroyed at once, a publisher may take its last samples with it (seen: the last best-effort
+    # joint state, now and then): wait for the reliable ones to be acknowledged, give the others time.
+    for publisher in publishers.values():
+        if publisher.qos_profile.reliability == QoSReliabilityPolicy.RELIABLE:
+            publisher.wait_for_all_acked(Duration(seconds=2))
+    time.sleep(0.5)
     print(json.dumps({args.prefix + t: n for t, n in counts.items()}), flush=True)
     node.destroy_node()
     rclpy.try_shutdown()
