@@ -184,7 +184,8 @@ def parse_schema(msgtype, encoding, text):
         return parse_definition(msgtype, text)
     if encoding == 'ros2idl':
         # rosbag2's ros2idl: IDL texts, each after a line of 80 '=' and a line 'IDL: pkg/msg/Name'.
-        sections = [s.split('\n', 1)[1] if s.startswith('IDL: ') else s
+        # Each dependency has its section, so the #include lines (which rosbags' IDL parser rejects) go.
+        sections = [re.sub(r'^#include.*$', '', s.split('\n', 1)[1] if s.startswith('IDL: ') else s, flags=re.M)
                     for s in text.split(SEPARATOR + '\n') if s.strip()]
         try:
             typs = {}

@@ -304,3 +304,16 @@ def test_service_types_and_status_decode_from_installed_definitions(tmp_path):
     assert msgtype == 'krpm_interfaces/srv/MoveTo_Event' and msg.info.sequence_number == 7
     assert (msg.request[0].steps, msg.request[0].algorithm, msg.request[0].target.position.z) == (80, 'graded', -2.0)
     assert len(msg.response) == 0
+
+
+def test_ros2idl_schemas_are_understood():
+    """rosbag2 stores a type with no .msg file as ros2idl: IDL sections (with #include lines) per type."""
+    from ament_index_python.packages import get_package_share_directory
+    sections = []
+    for name in ('builtin_interfaces/msg/Time', 'std_msgs/msg/Header', 'krpm_interfaces/msg/Status'):
+        package, _, _ = name.split('/')
+        idl = (Path(get_package_share_directory(package)) / name.split('/', 1)[1]).with_suffix('.idl').read_text()
+        sections.append(f'{"=" * 80}\nIDL: {name}\n{idl}')
+    store = make_typestore({'krpm_interfaces/msg/Status': ('ros2idl', '\n'.join(sections))})
+    assert store.hash_rihs01('krpm_interfaces/msg/Status') == make_typestore(
+        extra_types=['krpm_interfaces/msg/Status']).hash_rihs01('krpm_interfaces/msg/Status')
