@@ -314,6 +314,7 @@ class Bag:
         self._contents = [_open_file(f) for f in files]
         _merge(self.info, self._contents, metadata)
         self._typestore = None
+        self._unresolved = {}  # type -> why it cannot be decoded (neither in the bag nor installed)
 
     def raw_messages(self, topics=None, start_ns=None):
         """(topic, msgtype, log_time_ns, serialized bytes) in log-time order (file by file).
@@ -357,16 +358,22 @@ class Bag:
                        for t in self.info.topics.values() if t.definition}
             missing = {t.msgtype for t in self.info.topics.values() if not t.definition and t.msgtype}
             try:
-                self._typestore = make_typestore(schemas, missing)
+                self._typestore = make_typestore(schemas, missing, self._unresolved)
             except TypeNotFoundError as e:
                 raise BagError(f'{self.path}: cannot decode its messages: {e}') from None
         return self._typestore
 
     def deserialize(self, data, msgtype):
         """A message object of `msgtype` from its CDR bytes (BagError when they do not decode)."""
+        store = self.typestore
+        if msgtype in self._unresolved:
+            raise BagError(f'cannot decode {msgtype} messages of {self.path}: {self._unresolved[msgtype]}')
         try:
-            return self.typestore.deserialize_cdr(data, msgtype)
-        except (SerdeError, KeyError, ValueError, IndexError, struct.error) as e:
+            return store.deserialize_cdr(data, msgtype)
+        except KeyError as e:
+            raise BagError(f'cannot decode {msgtype} messages of {self.path}: it uses {e}, whose definition is '
+                           'neither in the bag nor installed') from None
+        except (SerdeError, ValueError, IndexError, struct.error) as e:
             raise BagError(f'cannot decode a {msgtype} message of {self.path}: {e}') from None
 
     def verify(self):

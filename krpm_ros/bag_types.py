@@ -197,26 +197,39 @@ def parse_schema(msgtype, encoding, text):
     raise TypeNotFoundError(f'{msgtype}: schema encoding {encoding!r} is not ros2msg or ros2idl')
 
 
-def make_typestore(schemas=(), extra_types=()):
+def make_typestore(schemas=(), extra_types=(), unresolved=None):
     """A rosbags typestore for deserializing.
 
     `schemas`: {msgtype: (encoding, text)}, e.g. a bag's schemas; they win
     over installed files, since they describe what was recorded.
     `extra_types`: types without a schema there (a bag without definitions),
     and any type the schemas refer to but leave out, are taken from the
-    installed files.  Raises TypeNotFoundError when a type stays unknown.
+    installed files.  A type that stays unknown raises TypeNotFoundError;
+    unless `unresolved` (a dict) is given: then it is left out and
+    unresolved[type] says why (only types that need it fail to deserialize).
     """
+    problems = {} if unresolved is None else unresolved
     typs = {}
     for msgtype, (encoding, text) in dict(schemas).items():
-        typs.update(parse_schema(msgtype, encoding, text))
+        try:
+            typs.update(parse_schema(msgtype, encoding, text))
+        except TypeNotFoundError as e:
+            if unresolved is None:
+                raise
+            problems[msgtype] = str(e)
     wanted = [canonical_name(t) for t in extra_types]
     while True:
         missing = [t for t in wanted + [r for _, fields in typs.values() for r in _referenced(fields)]
-                   if t not in typs]
+                   if t not in typs and t not in problems]
         if not missing:
             break
         name = missing[0]
-        typs.update(parse_definition(name, message_definition(name)))
+        try:
+            typs.update(parse_definition(name, message_definition(name)))
+        except TypeNotFoundError as e:
+            if unresolved is None:
+                raise
+            problems[name] = str(e)
     store = get_typestore(Stores.EMPTY)
     try:
         store.register(typs)

@@ -317,3 +317,18 @@ def test_ros2idl_schemas_are_understood():
     store = make_typestore({'krpm_interfaces/msg/Status': ('ros2idl', '\n'.join(sections))})
     assert store.hash_rihs01('krpm_interfaces/msg/Status') == make_typestore(
         extra_types=['krpm_interfaces/msg/Status']).hash_rihs01('krpm_interfaces/msg/Status')
+
+
+def test_a_type_nobody_defines_fails_alone(tmp_path):
+    """A topic recorded without definition, of a type not installed: the other topics still decode."""
+    store = make_typestore(extra_types=['std_msgs/msg/String'])
+    writer = BagWriter(tmp_path / 'mixed')
+    known = writer.add_topic('/known', 'std_msgs/msg/String', message_definition('std_msgs/msg/String'))
+    unknown = writer.add_topic('/unknown', 'nobody_msgs/msg/Secret', '')
+    data = bytes(store.serialize_cdr(store.types['std_msgs/msg/String']('hello'), 'std_msgs/msg/String'))
+    writer.write(known, 1, data)
+    writer.write(unknown, 2, data)
+    writer.close()
+    assert [m.data for _, _, _, m in read_bag(tmp_path / 'mixed', ['/known'])] == ['hello']
+    with pytest.raises(BagError, match='nobody_msgs/msg/Secret'):
+        list(read_bag(tmp_path / 'mixed', ['/unknown']))
