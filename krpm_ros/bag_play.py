@@ -69,6 +69,8 @@ class Player:
             say(f'{missing} is not in the bag')
         for name in sorted(selected & set(bag.info.topics)):
             topic = bag.info.topics[name]
+            if not topic.count:
+                continue  # nothing to publish: no publisher on the graph either
             try:
                 msg_class = message_class(topic.msgtype)
             except ImportError as e:
@@ -140,9 +142,10 @@ def _play(player, stop, loop, delay):
             return
         passes, total = 0, 0
         while True:
-            total += player.play_once(stop)
+            published = player.play_once(stop)
+            total += published
             passes += 1
-            if not loop or stop.wait(0):
+            if not loop or not published or stop.wait(0):  # (a pass with nothing in it: do not spin)
                 break
         say(f'published {total} messages ({passes} pass{"es" if passes > 1 else ""})')
     except BagError as e:

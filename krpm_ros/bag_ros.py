@@ -18,9 +18,9 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 
 from krpm_ros.bag_types import split_type
 
-# Subscription queue of the recorder: deep, so a pause of the (Python) executor
-# (a chunk being compressed and written, a garbage collection) does not drop
-# samples; 1000 is one second of a 1 kHz topic.
+# Subscription queue of the recorder: deep, so a pause of its take loop (a
+# chunk being compressed and written, a garbage collection, a busy CPU) does
+# not drop samples; 1000 is one second of a 1 kHz topic.
 RECORD_DEPTH = 1000
 PLAY_DEPTH = 10  # when the bag does not tell a depth (DDS discovery does not report it)
 
