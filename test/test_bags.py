@@ -9,6 +9,7 @@ with mcap-ros2-support's decoder, which share no code with it.
 
 import json
 import shutil
+from contextlib import contextmanager
 import signal
 import subprocess
 import sys
@@ -61,6 +62,17 @@ def interrupt(node_process, sig=signal.SIGINT, timeout=20):
     return code
 
 
+@contextmanager
+def cleaned_up(*node_processes):
+    """Whatever happens in the block, no process is left running after it."""
+    try:
+        yield
+    finally:
+        for node_process in node_processes:
+            if node_process.process.poll() is None:
+                node_process.stop()
+
+
 def run_tool(name, *args, timeout=30):
     return subprocess.run([str(executable(name)), *map(str, args)], capture_output=True, text=True, timeout=timeout)
 
@@ -71,10 +83,10 @@ def recorded(tmp_path_factory):
     tmp = tmp_path_factory.mktemp('recorded')
     bag = tmp / 'load_bag'
     recorder = NodeProcess('bag_record', tmp, cli=['-o', bag, '--progress-interval', '1', *TOPICS])
-    publisher = publish_load()
-    counts = published_counts(publisher)
-    time.sleep(0.5)  # the recorder takes what is still queued every 5 ms
-    code = interrupt(recorder)
+    with cleaned_up(recorder):
+        counts = published_counts(publish_load())
+        time.sleep(0.5)  # the recorder takes what is still queued every 5 ms
+        code = interrupt(recorder)
     assert code == 0, recorder.output()
     return {'bag': bag, 'published': counts, 'output': recorder.output(), 'tmp': tmp}
 
@@ -175,12 +187,13 @@ def test_refuses_to_overwrite(recorded, tmp_path):
 def test_sigkill_leaves_a_bag_readable_to_its_last_chunk(tmp_path):
     bag = tmp_path / 'killed'
     recorder = NodeProcess('bag_record', tmp_path, cli=['-o', bag, '--flush-interval', '0.2', JS])
-    publisher = publish_load(duration=3.0, command_rate=0, status_rate=0)
-    mcap_file = bag / 'killed_0.mcap'
-    wait_for(lambda: mcap_file.exists() and mcap_file.stat().st_size > 20_000, 30, 'no chunk flushed')
-    time.sleep(0.3)
-    assert interrupt(recorder, signal.SIGKILL) == -signal.SIGKILL
-    published = published_counts(publisher)[JS]
+    with cleaned_up(recorder):
+        publisher = publish_load(duration=3.0, command_rate=0, status_rate=0)
+        mcap_file = bag / 'killed_0.mcap'
+        wait_for(lambda: mcap_file.exists() and mcap_file.stat().st_size > 20_000, 30, 'no chunk flushed')
+        time.sleep(0.3)
+        assert interrupt(recorder, signal.SIGKILL) == -signal.SIGKILL
+        published = published_counts(publisher)[JS]
 
     assert not (bag / 'metadata.yaml').exists()
     info = bag_info(bag)
@@ -240,9 +253,10 @@ def test_play_keeps_timing_rate_topic_filter_and_clock(recorded):
     recorder = NodeProcess('bag_record', tmp, cli=['-o', replayed, *TOPICS, '/clock'])
     player = NodeProcess('bag_play', tmp, cli=[recorded['bag'], '--rate', '2', '--topics', JS, STATUS,
                                                '--clock', '50', '--delay', '1.5'])
-    assert player.process.wait(30) == 0, player.output()
-    time.sleep(0.5)
-    assert interrupt(recorder) == 0, recorder.output()
+    with cleaned_up(recorder, player):
+        assert player.process.wait(30) == 0, player.output()
+        time.sleep(0.5)
+        assert interrupt(recorder) == 0, recorder.output()
 
     original = bag_info(recorded['bag'])
     by_topic = messages_by_topic(replayed)
@@ -266,8 +280,9 @@ def test_play_start_offset_and_loop_until_sigint(recorded):
         status = client.record(Status, STATUS)
         player = NodeProcess('bag_play', recorded['tmp'], cli=[
             recorded['bag'], '--topics', STATUS, '--start-offset', '1.0', '--rate', '4', '--loop', '--delay', '1'])
-        wait_for(lambda: len(status.snapshot()) > 25, 20, 'bag_play did not loop')
-        assert interrupt(player) == 0
+        with cleaned_up(player):
+            wait_for(lambda: len(status.snapshot()) > 25, 20, 'bag_play did not loop')
+            assert interrupt(player) == 0
     finally:
         client.close()
     values = [m.bad_messages for m in status.snapshot()]
