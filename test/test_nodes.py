@@ -201,12 +201,18 @@ def test_nan_pose_in_move_to(fresh):
     assert not response.success and response.code == Code.INVALID_REQUEST and 'NaN' in response.message
 
 
+def start_figure4_move(ros):
+    """Call move_to (Figure 4, executed) without waiting; returns the client and the future once it runs."""
+    client = ros.node.create_client(MoveTo, '/rrl_node/move_to')
+    client.wait_for_service(5)
+    future = client.call_async(MoveTo.Request(target=pose_to_msg(*planar_pose(3, 0, 0)), steps=80,
+                                              algorithm='graded', execute=True))
+    wait_for(lambda: ros.status.last().mode == Status.MODE_TRAJECTORY, 5, 'the move did not start')
+    return client, future
+
+
 def test_second_move_to_while_executing_is_busy(fresh):
-    first = fresh.node.create_client(MoveTo, '/rrl_node/move_to')
-    first.wait_for_service(5)
-    future = first.call_async(MoveTo.Request(target=pose_to_msg(*planar_pose(3, 0, 0)), steps=80,
-                                             algorithm='graded', execute=True))
-    wait_for(lambda: fresh.status.last().mode == Status.MODE_TRAJECTORY, 5, 'first move did not start')
+    first, future = start_figure4_move(fresh)
     second = move_to(fresh, planar_pose(2.5, -1, 0))
     assert not second.success and second.code == Code.BUSY and 'busy' in second.message
     wait_for(future.done, 30, 'first move did not finish')
@@ -215,11 +221,7 @@ def test_second_move_to_while_executing_is_busy(fresh):
 
 
 def test_stop_aborts_an_executing_move(fresh):
-    client = fresh.node.create_client(MoveTo, '/rrl_node/move_to')
-    client.wait_for_service(5)
-    future = client.call_async(MoveTo.Request(target=pose_to_msg(*planar_pose(3, 0, 0)), steps=80,
-                                              algorithm='graded', execute=True))
-    wait_for(lambda: fresh.status.last().mode == Status.MODE_TRAJECTORY, 5, 'move did not start')
+    client, future = start_figure4_move(fresh)
     assert fresh.call(Trigger, '/rrl_node/stop', Trigger.Request()).success
     wait_for(future.done, 5, 'aborted move did not answer')
     assert not future.result().success and future.result().code == Code.ABORTED
