@@ -78,7 +78,7 @@ def spin(node_class, executor_class=SingleThreadedExecutor, args=None):
     try:
         node = node_class()
     except (ValueError, ParameterException) as e:  # a bad arm file or parameter: say which, no traceback
-        print(f'{node_class.__name__}: {e}', file=sys.stderr)
+        print(f'{Path(sys.argv[0]).name}: {e}', file=sys.stderr)
         rclpy.try_shutdown()
         return 1
     executor = executor_class()

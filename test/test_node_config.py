@@ -1,0 +1,75 @@
+"""rrl_node configured as users configure it: a params file, a robot_description, a bad arm file."""
+
+import subprocess
+
+import pytest
+import yaml
+
+from conftest import CONFIG
+from ros_support import NodeProcess, RosClient, executable, wait_for
+
+from geometry_msgs.msg import PoseStamped  # noqa: E402 (ros_support sets the environment)
+from krpm_interfaces.msg import Status
+from rcl_interfaces.srv import GetParameters
+
+
+@pytest.fixture
+def client():
+    ros = RosClient('krpm_config_test')
+    ros.status = ros.record(Status, '/rrl_node/status')
+    yield ros
+    ros.close()
+
+
+def test_params_file_is_loaded(client, tmp_path):
+    params = yaml.safe_load((CONFIG / 'rrl_node.yaml').read_text())
+    params['rrl_node']['ros__parameters'].update(algorithm='tolerance_release', abig=50.0)
+    path = tmp_path / 'rrl_node.yaml'
+    path.write_text(yaml.safe_dump(params))
+    node = NodeProcess('rrl_node', tmp_path, cli=['--ros-args', '--params-file', str(path)])
+    try:
+        wait_for(lambda: client.status.last() is not None, 30, 'rrl_node did not start')
+        assert client.status.last().algorithm == 'tolerance_release'
+        got = client.call(GetParameters, '/rrl_node/get_parameters',
+                          GetParameters.Request(names=['abig', 'rate', 'arm_file'])).values
+        assert (got[0].double_value, got[1].double_value, got[2].string_value) == (50.0, 100.0, 'krpm4.yaml')
+    finally:
+        assert node.stop() == 0
+
+
+def test_arm_from_robot_description(client, tmp_path):
+    params = {'rrl_node': {'ros__parameters': {
+        'robot_description': (CONFIG / 'panda.urdf').read_text(), 'base_link': 'panda_link0',
+        'tip_link': 'panda_link8'}}}
+    path = tmp_path / 'panda.yaml'
+    path.write_text(yaml.safe_dump(params))
+    node = NodeProcess('rrl_node', tmp_path, cli=['--ros-args', '--params-file', str(path)])
+    try:
+        wait_for(lambda: client.status.last() is not None, 30, 'rrl_node did not start')
+        assert client.status.last().joint_names == [f'panda_joint{i}' for i in range(1, 8)]
+        pub = client.node.create_publisher(PoseStamped, '/rrl_node/pose_cmd', 10)
+        wait_for(lambda: pub.get_subscription_count() > 0, 10, 'pose_cmd not subscribed')
+        before = client.status.last().bad_messages
+        bad = PoseStamped()
+        bad.header.frame_id = 'world'  # not the base frame panda_link0
+        bad.pose.orientation.w = 1.0
+        pub.publish(bad)
+        nan = PoseStamped()
+        nan.header.frame_id = 'panda_link0'
+        nan.pose.position.x = float('nan')
+        pub.publish(nan)
+        wait_for(lambda: client.status.last().bad_messages >= before + 2, 5, 'bad poses not refused')
+    finally:
+        assert node.stop() == 0
+
+
+@pytest.mark.parametrize('args, message', [
+    (['-p', 'arm_file:=/nonexistent/arm.yaml'], 'cannot read the arm file'),
+    (['-p', 'algorithm:=fastest'], "unknown weighting algorithm 'fastest'"),
+    (['-p', 'rate:=100000.0'], 'rate'),
+])
+def test_bad_configuration_stops_the_node_with_a_reason(args, message):
+    run = subprocess.run([str(executable('rrl_node')), '--ros-args', *args], capture_output=True, text=True,
+                         timeout=60)
+    assert run.returncode == 1
+    assert message in run.stderr and 'Traceback' not in run.stderr, run.stderr
