@@ -21,6 +21,7 @@ from krpm_interfaces.msg import Status
 from krpm_interfaces.srv import MoveTo
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data, qos_profile_services_default
 from rclpy.service_introspection import ServiceIntrospectionState
@@ -90,12 +91,18 @@ class RRLNode(Node):
         # and an executing move_to waits as a coroutine, not a blocked thread.  The group must be
         # reentrant, or that waiting coroutine would hold back the loop that ends it.
         group = ReentrantCallbackGroup()
+        # Each QoS-event handler is one more entity in every wait-set rebuild, the executor's main cost
+        # at 500 Hz. The hot entities go without: a best-effort subscription and volatile reliable
+        # publishers are compatible with any peer, so their incompatible-QoS warnings cannot fire.
+        quiet_sub = SubscriptionEventCallbacks(use_default_callbacks=False)
+        quiet_pub = PublisherEventCallbacks(use_default_callbacks=False)
         self.create_subscription(JointState, 'joint_states', self._on_joint_state, qos_profile_sensor_data,
-                                 callback_group=group)
+                                 callback_group=group, event_callbacks=quiet_sub)
         self.create_subscription(TwistStamped, '~/twist_cmd', self._on_twist, 10, callback_group=group)
         self.create_subscription(PoseStamped, '~/pose_cmd', self._on_pose, 10, callback_group=group)
-        self.command_pub = self.create_publisher(Float64MultiArray, 'velocity_controller/commands', 10)
-        self.velocity_pub = self.create_publisher(JointState, '~/joint_command', 10)
+        self.command_pub = self.create_publisher(Float64MultiArray, 'velocity_controller/commands', 10,
+                                                 event_callbacks=quiet_pub)
+        self.velocity_pub = self.create_publisher(JointState, '~/joint_command', 10, event_callbacks=quiet_pub)
         self.status_pub = self.create_publisher(Status, '~/status', 10)
         self.move_to_service = self.create_service(MoveTo, '~/move_to', self._on_move_to, callback_group=group)
         self._introspect(self.p['service_introspection'])
