@@ -5,7 +5,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from krpm_ros.arm import PLANAR
-from krpm_ros.kinematics import Pose, forward_kinematics, pose_and_jacobian, split_task, task_error
+from krpm_ros.kinematics import Pose, clamp_parts, forward_kinematics, pose_and_jacobian, split_task, task_error
 from krpm_ros.rrl import SINGULAR_CONDITION, optimal_rrl
 from krpm_ros.status import Code
 from krpm_ros.weighting import FixedWeights
@@ -97,15 +97,6 @@ def reach_problem(arm, target):
     return None
 
 
-def _aimed_step(arm, remaining, step_lengths):
-    """The remaining displacement, each part (translation, rotation) cut to its step length."""
-    parts = []
-    for part, length in zip(split_task(arm, remaining), step_lengths):
-        norm = np.linalg.norm(part)
-        parts.append(part if norm <= length else part * (length / norm))
-    return np.concatenate(parts)
-
-
 def _errors(arm, dx):
     return tuple(float(np.linalg.norm(part)) for part in split_task(arm, dx))
 
@@ -170,7 +161,7 @@ def goal_move(arm, q_start, target, steps=80, weighting=FixedWeights(), toleranc
 
     pose, J = pose_and_jacobian(arm, q)
     for k in range(steps):
-        solution = advance(J, _aimed_step(arm, task_error(arm, pose, target), step_lengths))
+        solution = advance(J, clamp_parts(arm, task_error(arm, pose, target), *step_lengths))
         if solution.singular and damping == 0.0:
             return result(Code.SINGULAR, f'singular at step {k + 1} of {steps}: condition of J A^-1 J^T '
                                          f'{solution.condition:.3g} > {singular_condition:.3g}')

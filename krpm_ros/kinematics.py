@@ -103,6 +103,16 @@ def split_task(arm, dx):
     return dx[:k], dx[k:]
 
 
+def clamp_parts(arm, dx, linear, angular):
+    """The task vector dx with its translational part cut to norm `linear` and its rotational
+    part to norm `angular`, each keeping its direction (step lengths, hand speed limits)."""
+    parts = []
+    for part, limit in zip(split_task(arm, dx), (linear, angular)):
+        norm = np.linalg.norm(part)
+        parts.append(part * (limit / norm) if norm > limit else part)
+    return np.concatenate(parts)
+
+
 def planar_pose(X, Z, P):
     """The pose of a planar hand state (X, Z, P): position (X, 0, Z), rotation P about +Y."""
     c, s = np.cos(P), np.sin(P)

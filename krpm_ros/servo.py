@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from krpm_ros.goal_move import limit_margins
-from krpm_ros.kinematics import pose_and_jacobian, split_task, task_error
+from krpm_ros.kinematics import clamp_parts, pose_and_jacobian, split_task, task_error
 from krpm_ros.rrl import SINGULAR_CONDITION, optimal_rrl
 from krpm_ros.status import Code
 from krpm_ros.weighting import FixedWeights
@@ -51,15 +51,6 @@ class ServoOutput:
     scale: float = 1.0
     code: Code = Code.OK
     message: str = ''
-
-
-def clamp_parts(arm, v, max_linear, max_angular):
-    """The task velocity v with its translational and rotational parts each cut to a largest norm."""
-    parts = []
-    for part, limit in zip(split_task(arm, v), (max_linear, max_angular)):
-        norm = np.linalg.norm(part)
-        parts.append(part * (limit / norm) if norm > limit else part)
-    return np.concatenate(parts)
 
 
 def scale_to_limits(rates, limits):
