@@ -5,7 +5,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from krpm_ros.arm import PLANAR
-from krpm_ros.kinematics import Pose, clamp_parts, forward_kinematics, pose_and_jacobian, split_task, task_error
+from krpm_ros.kinematics import Pose, clamp_parts, forward_kinematics, part_norms, pose_and_jacobian, task_error
 from krpm_ros.rrl import SINGULAR_CONDITION, optimal_rrl
 from krpm_ros.status import Code
 from krpm_ros.weighting import FixedWeights
@@ -97,10 +97,6 @@ def reach_problem(arm, target):
     return None
 
 
-def _errors(arm, dx):
-    return tuple(float(np.linalg.norm(part)) for part in split_task(arm, dx))
-
-
 def goal_move(arm, q_start, target, steps=80, weighting=FixedWeights(), tolerance=1e-9,
               max_nr_iterations=50, hard_limits=False, damping=0.0,
               singular_condition=SINGULAR_CONDITION):
@@ -145,7 +141,7 @@ def goal_move(arm, q_start, target, steps=80, weighting=FixedWeights(), toleranc
     if problem:
         return result(Code.OUT_OF_REACH, f'target out of reach: {problem}')
 
-    step_lengths = [np.linalg.norm(part) / steps for part in split_task(arm, task_error(arm, start_pose, target))]
+    step_lengths = [length / steps for length in part_norms(arm, task_error(arm, start_pose, target))]
     direction = np.zeros(arm.n)
 
     def advance(J, dx):
@@ -171,7 +167,7 @@ def goal_move(arm, q_start, target, steps=80, weighting=FixedWeights(), toleranc
     iteration = 0
     while True:
         dx = task_error(arm, pose, target)
-        errors = _errors(arm, dx)
+        errors = part_norms(arm, dx)
         if max(errors) <= tolerance or iteration == max_nr_iterations:
             break
         solution = advance(J, dx)

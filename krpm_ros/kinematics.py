@@ -103,6 +103,11 @@ def split_task(arm, dx):
     return dx[:k], dx[k:]
 
 
+def part_norms(arm, dx):
+    """The lengths (m, rad) of the translational and rotational parts of a task vector."""
+    return tuple(float(np.linalg.norm(part)) for part in split_task(arm, dx))
+
+
 def clamp_parts(arm, dx, linear, angular):
     """The task vector dx with its translational part cut to norm `linear` and its rotational
     part to norm `angular`, each keeping its direction (step lengths, hand speed limits)."""

@@ -33,7 +33,7 @@ from std_srvs.srv import Trigger
 from krpm_ros.conversions import (JointStateReader, check_frame, pose_from_msg, pose_to_msg, trajectory_msg,
                                   twist_to_task)
 from krpm_ros.goal_move import MAX_STEPS, goal_move, reach_problem
-from krpm_ros.kinematics import forward_kinematics, split_task, task_error
+from krpm_ros.kinematics import forward_kinematics, part_norms, task_error
 from krpm_ros.node_support import declare, declare_arm, spin
 from krpm_ros.servo import Servo, ServoSettings
 from krpm_ros.status import Code
@@ -288,7 +288,7 @@ class RRLNode(Node):
 
     def _hand_errors(self, q, target):
         error = task_error(self.arm, forward_kinematics(self.arm, q), target)
-        return tuple(float(np.linalg.norm(part)) for part in split_task(self.arm, error))
+        return part_norms(self.arm, error)
 
     def _finish_execution(self, code, message):
         ex = self.execution

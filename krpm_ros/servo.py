@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from krpm_ros.goal_move import limit_margins
-from krpm_ros.kinematics import clamp_parts, pose_and_jacobian, split_task, task_error
+from krpm_ros.kinematics import clamp_parts, part_norms, pose_and_jacobian, task_error
 from krpm_ros.rrl import SINGULAR_CONDITION, optimal_rrl
 from krpm_ros.status import Code
 from krpm_ros.weighting import FixedWeights
@@ -78,7 +78,7 @@ class Servo:
     def twist(self, q, v):
         """Rates for the task velocity v (m/s, rad/s; planar: dX, dZ, dP): eq. 8 with the current weights."""
         s = self.settings
-        pose, J = pose_and_jacobian(self.arm, q)
+        _, J = pose_and_jacobian(self.arm, q)
         return self._resolve(q, J, clamp_parts(self.arm, np.asarray(v, dtype=float),
                                                s.max_linear_speed, s.max_angular_speed))
 
@@ -87,7 +87,7 @@ class Servo:
         s = self.settings
         pose, J = pose_and_jacobian(self.arm, q)
         error = task_error(self.arm, pose, target)
-        linear, angular = (np.linalg.norm(p) for p in split_task(self.arm, error))
+        linear, angular = part_norms(self.arm, error)
         if linear <= position_tolerance and angular <= orientation_tolerance:
             return self.stop(q, Code.OK, 'at the pose target')
         v = clamp_parts(self.arm, s.pose_gain * error, s.max_linear_speed, s.max_angular_speed)
