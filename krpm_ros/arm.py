@@ -17,7 +17,6 @@ SPATIAL = 'spatial'
 
 # Rows of the 6-D twist [vx, vy, vz, wx, wy, wz] that form each task space.
 TASK_ROWS = {PLANAR: (0, 2, 4), SPATIAL: (0, 1, 2, 3, 4, 5)}
-TASK_LABELS = {PLANAR: ('X', 'Z', 'P'), SPATIAL: ('x', 'y', 'z', 'rx', 'ry', 'rz')}
 
 PLANAR_JOINTS = range(3, 11)  # the paper's KRPM has 3 to 10 pitch joints
 
@@ -81,12 +80,6 @@ class Arm:
         """An upper bound of the distance from the first joint to the hand: the sum of the link offsets."""
         offsets = [np.linalg.norm(T[:3, 3]) for T in self.origins[1:]]
         return float(sum(offsets) + np.linalg.norm(self.tip[:3, 3]))
-
-    def with_limits(self, lower=None, upper=None):
-        """A copy of this arm with other reach limits (e.g. the paper's -100 deg limit of Figure 4)."""
-        return Arm(**{**self.__dict__,
-                      'lower': self.lower if lower is None else np.asarray(lower, dtype=float),
-                      'upper': self.upper if upper is None else np.asarray(upper, dtype=float)})
 
 
 def planar_arm(link_lengths, lower, upper, velocity_limits, default_positions,

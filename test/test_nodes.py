@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from conftest import CONFIG, deg
-from ros_support import NodeProcess, RosClient, positions, wait_for
+from ros_support import NodeProcess, RosClient, positions, stamps, wait_for
 
 from geometry_msgs.msg import PoseStamped, TwistStamped  # noqa: E402 (ros_support sets the environment)
 from krpm_interfaces.msg import Status
@@ -112,7 +112,7 @@ def test_constant_twist_moves_the_hand_at_that_speed(fresh):
         fresh.twist_pub.publish(twist(x=0.1))
         time.sleep(0.02)
     msgs = fresh.joint_states.snapshot()
-    t = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in msgs])
+    t = stamps(msgs)
     x = np.array([hand(m) for m in msgs])
     steady = t > t[0] + 0.5
     vx, vz, vp = (np.polyfit(t[steady], x[steady, i], 1)[0] for i in range(3))
