@@ -72,9 +72,20 @@ class Arm:
         return len(TASK_ROWS[self.kind])
 
     @property
-    def task_rows(self):
-        """Rows of the 6-D Jacobian that make the task Jacobian."""
-        return TASK_ROWS[self.kind]
+    def rows(self):
+        """Rows (int array) of the 6-D Jacobian and twist that make the task space."""
+        return self._rows
+
+    @property
+    def translation_dim(self):
+        """Components of a task vector that are translation (m); the rest are rotation (rad)."""
+        return 2 if self.kind == PLANAR else 3
+
+    def __post_init__(self):
+        # The compiled kinematics take contiguous float arrays; fix the layout once here.
+        for name in ('origins', 'axes', 'tip', 'lower', 'upper', 'velocity_limits', 'default_positions'):
+            object.__setattr__(self, name, np.ascontiguousarray(getattr(self, name), dtype=float))
+        object.__setattr__(self, '_rows', np.array(TASK_ROWS[self.kind]))
 
     def reach(self):
         """An upper bound of the distance from the first joint to the hand: the sum of the link offsets."""

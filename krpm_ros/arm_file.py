@@ -13,6 +13,7 @@ Joints carry `lower`, `upper` (reach limits), `velocity` (rate limit) and
 Every problem raises ArmFileError naming the file, the field and what is wrong.
 """
 
+import dataclasses
 import math
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -120,7 +121,7 @@ def arm_from_dict(data, source='<arm data>'):
             q = fields.vector(defaults, 'default', arm.n) * unit
             if np.any(q < arm.lower) or np.any(q > arm.upper):
                 fields.fail('default', 'outside the joint limits of the URDF')
-            arm = Arm(**{**arm.__dict__, 'default_positions': q})
+            arm = dataclasses.replace(arm, default_positions=q)
         return arm
     if kind not in (PLANAR, SPATIAL):
         fields.fail('kind', f"must be 'planar', 'spatial' or 'urdf' (got {kind!r})")

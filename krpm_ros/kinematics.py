@@ -11,7 +11,8 @@ from typing import NamedTuple
 import numpy as np
 
 from krpm_ros.arm import PLANAR
-from krpm_ros.rotations import rotation_vector
+from krpm_ros.compiled import as_floats, compiled
+from krpm_ros.rotations import axis_angle_matrix, rotation_vector
 
 
 class Pose(NamedTuple):
@@ -21,32 +22,54 @@ class Pose(NamedTuple):
     rotation: np.ndarray
 
 
-def _skew_powers(axes):
-    K = np.zeros((len(axes), 3, 3))
-    K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -axes[:, 2], axes[:, 1], -axes[:, 0]
-    K -= K.transpose(0, 2, 1)
-    return K, K @ K
+@compiled
+def _mul3(A, B, out):
+    """out = A @ B for 3x3 blocks, as loops: numba's @ goes through BLAS, slow at this size."""
+    for r in range(3):
+        for c in range(3):
+            out[r, c] = A[r, 0] * B[0, c] + A[r, 1] * B[1, c] + A[r, 2] * B[2, c]
 
 
-def _joint_frames(arm, q):
+@compiled
+def _joint_frames(origins, axes, q):
     """World rotation of each joint after its motion, and the point on each axis."""
-    K, K2 = _skew_powers(arm.axes)  # small; cached per arm would save ~1 us
-    s, c = np.sin(q), np.cos(q)
-    motion = np.eye(3) + s[:, None, None] * K + (1.0 - c)[:, None, None] * K2  # Rodrigues
-    local = arm.origins[:, :3, :3] @ motion
-    rotations = np.empty((arm.n, 3, 3))
-    points = np.empty((arm.n, 3))
-    R, p = np.eye(3), np.zeros(3)
-    for i in range(arm.n):
-        p = p + R @ arm.origins[i, :3, 3]
-        R = R @ local[i]
+    n = len(q)
+    rotations = np.empty((n, 3, 3))
+    points = np.empty((n, 3))
+    R, p, fixed = np.eye(3), np.zeros(3), np.empty((3, 3))
+    for i in range(n):
+        T = origins[i]
+        for r in range(3):
+            p[r] += R[r, 0] * T[0, 3] + R[r, 1] * T[1, 3] + R[r, 2] * T[2, 3]
+        _mul3(R, T, fixed)
+        _mul3(fixed, axis_angle_matrix(axes[i], q[i]), R)
         rotations[i], points[i] = R, p
     return rotations, points
 
 
+@compiled
+def _pose_and_jacobian(origins, axes, tip, rows, q):
+    """Hand position, rotation and the task rows of [z_i x (p_hand - p_i); z_i] (eqs. 1-2)."""
+    rotations, points = _joint_frames(origins, axes, q)
+    R = rotations[-1]
+    position = points[-1] + R[:, 0] * tip[0, 3] + R[:, 1] * tip[1, 3] + R[:, 2] * tip[2, 3]
+    rotation = np.empty((3, 3))
+    _mul3(R, tip, rotation)
+    J = np.empty((len(rows), len(q)))
+    for i in range(len(q)):
+        a, R, p = axes[i], rotations[i], points[i]
+        z0, z1, z2 = (R[0, 0] * a[0] + R[0, 1] * a[1] + R[0, 2] * a[2], R[1, 0] * a[0] + R[1, 1] * a[1] + R[1, 2] * a[2],
+                      R[2, 0] * a[0] + R[2, 1] * a[1] + R[2, 2] * a[2])
+        d0, d1, d2 = position[0] - p[0], position[1] - p[1], position[2] - p[2]
+        column = (z1 * d2 - z2 * d1, z2 * d0 - z0 * d2, z0 * d1 - z1 * d0, z0, z1, z2)
+        for r in range(len(rows)):
+            J[r, i] = column[rows[r]]
+    return position, rotation, J
+
+
 def joint_positions(arm, q):
     """The points (n + 1, 3) of the chain: each joint axis point, then the hand (for drawing the arm)."""
-    rotations, points = _joint_frames(arm, np.asarray(q, dtype=float))
+    rotations, points = _joint_frames(arm.origins, arm.axes, *as_floats(q))
     return np.vstack([points, points[-1] + rotations[-1] @ arm.tip[:3, 3]])
 
 
@@ -67,13 +90,8 @@ def jacobian(arm, q):
 
 def pose_and_jacobian(arm, q):
     """Hand pose and task Jacobian at q, from one pass down the chain (eqs. 1-2)."""
-    q = np.asarray(q, dtype=float)
-    rotations, points = _joint_frames(arm, q)
-    R_last = rotations[-1]
-    hand = Pose(points[-1] + R_last @ arm.tip[:3, 3], R_last @ arm.tip[:3, :3])
-    z = np.einsum('nij,nj->ni', rotations, arm.axes)
-    J6 = np.concatenate([np.cross(z, hand.position - points), z], axis=1).T
-    return hand, J6[list(arm.task_rows)]
+    position, rotation, J = _pose_and_jacobian(arm.origins, arm.axes, arm.tip, arm.rows, *as_floats(q))
+    return Pose(position, rotation), J
 
 
 def task_vector(arm, pose):
@@ -84,6 +102,16 @@ def task_vector(arm, pose):
     return np.concatenate([pose.position, rotation_vector(pose.rotation)])
 
 
+@compiled
+def _task_error(position, rotation, target_position, target_rotation, rows):
+    dx = np.empty(6)
+    dx[:3] = target_position - position
+    difference = np.empty((3, 3))
+    _mul3(target_rotation, rotation.T, difference)
+    dx[3:] = rotation_vector(difference)
+    return dx[rows]
+
+
 def task_error(arm, current, target):
     """The task displacement from pose `current` to pose `target` (Delta x of eq. 12).
 
@@ -92,30 +120,39 @@ def task_error(arm, current, target):
     angular rows), which for a planar arm is the pitch difference wrapped to
     (-pi, pi].
     """
-    dp = target.position - current.position
-    dr = rotation_vector(target.rotation @ current.rotation.T)
-    return np.concatenate([dp, dr])[list(arm.task_rows)]
+    return _task_error(*as_floats(*current, *target), arm.rows)
 
 
-def split_task(arm, dx):
-    """The translational and rotational parts of a task vector."""
-    k = 2 if arm.kind == PLANAR else 3
-    return dx[:k], dx[k:]
+@compiled
+def _norm(x):
+    return np.sqrt((x * x).sum())  # np.linalg.norm needs SciPy's BLAS under numba
+
+
+@compiled
+def _part_norms(dx, k):
+    return _norm(dx[:k]), _norm(dx[k:])
+
+
+@compiled
+def _clamp_parts(dx, k, linear, angular):
+    out = dx.copy()
+    for part, limit in ((out[:k], linear), (out[k:], angular)):
+        norm = _norm(part)
+        if norm > limit:
+            part *= limit / norm
+    return out
 
 
 def part_norms(arm, dx):
-    """The lengths (m, rad) of the translational and rotational parts of a task vector."""
-    return tuple(float(np.linalg.norm(part)) for part in split_task(arm, dx))
+    """The lengths (m, rad) of the translational and rotational parts of a task vector
+    (the first 2 planar / 3 spatial components, then the rest)."""
+    return _part_norms(*as_floats(dx), arm.translation_dim)
 
 
 def clamp_parts(arm, dx, linear, angular):
     """The task vector dx with its translational part cut to norm `linear` and its rotational
     part to norm `angular`, each keeping its direction (step lengths, hand speed limits)."""
-    parts = []
-    for part, limit in zip(split_task(arm, dx), (linear, angular)):
-        norm = np.linalg.norm(part)
-        parts.append(part * (limit / norm) if norm > limit else part)
-    return np.concatenate(parts)
+    return _clamp_parts(*as_floats(dx), arm.translation_dim, float(linear), float(angular))
 
 
 def planar_pose(X, Z, P):

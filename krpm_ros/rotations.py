@@ -1,9 +1,13 @@
-"""Rotation helpers (numpy only): URDF rpy, axis-angle, rotation vectors, quaternions.
+"""Rotation helpers: URDF rpy, axis-angle, rotation vectors, quaternions.
 
-Quaternions are (x, y, z, w), the order of geometry_msgs/Quaternion.
+Quaternions are (x, y, z, w), the order of geometry_msgs/Quaternion.  The two
+used on every RRL step (axis-angle, rotation vector) are compiled with numba;
+they take and return float arrays.
 """
 
 import numpy as np
+
+from krpm_ros.compiled import as_floats, compiled
 
 
 def rpy_matrix(rpy):
@@ -17,21 +21,23 @@ def rpy_matrix(rpy):
     ])
 
 
+@compiled
 def axis_angle_matrix(axis, angle):
-    """Rotation by `angle` about the unit vector `axis` (Rodrigues)."""
-    x, y, z = axis
+    """Rotation by `angle` about the unit vector `axis` (3,) (Rodrigues)."""
+    x, y, z = axis[0], axis[1], axis[2]
     c, s = np.cos(angle), np.sin(angle)
     t = 1.0 - c
-    return np.array([
-        [c + x * x * t, x * y * t - z * s, x * z * t + y * s],
-        [y * x * t + z * s, c + y * y * t, y * z * t - x * s],
-        [z * x * t - y * s, z * y * t + x * s, c + z * z * t],
-    ])
+    R = np.empty((3, 3))
+    R[0, 0], R[0, 1], R[0, 2] = c + x * x * t, x * y * t - z * s, x * z * t + y * s
+    R[1, 0], R[1, 1], R[1, 2] = y * x * t + z * s, c + y * y * t, y * z * t - x * s
+    R[2, 0], R[2, 1], R[2, 2] = z * x * t - y * s, z * y * t + x * s, c + z * z * t
+    return R
 
 
+@compiled
 def rotation_vector(R):
-    """The rotation vector (axis * angle, angle in [0, pi]) of the rotation matrix R."""
-    cos_angle = np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)
+    """The rotation vector (axis * angle, angle in [0, pi]) of the rotation matrix R (3, 3)."""
+    cos_angle = min(max((R[0, 0] + R[1, 1] + R[2, 2] - 1.0) / 2.0, -1.0), 1.0)
     angle = np.arccos(cos_angle)
     skew = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
     if angle < 1e-6:
@@ -40,9 +46,10 @@ def rotation_vector(R):
         return angle / (2.0 * np.sin(angle)) * skew
     # Near pi the skew part vanishes: R ~ 2 a a^T - I gives the axis, the skew part its sign.
     B = (R + np.eye(3)) / 2.0
-    k = int(np.argmax(np.diag(B)))
+    k = np.argmax(np.diag(B))
     axis = B[:, k] / np.sqrt(B[k, k])
-    return angle * (axis if axis @ skew >= 0 else -axis)
+    sign = 1.0 if axis[0] * skew[0] + axis[1] * skew[1] + axis[2] * skew[2] >= 0 else -1.0
+    return angle * sign * axis
 
 
 def quaternion_matrix(q):
@@ -57,7 +64,7 @@ def quaternion_matrix(q):
 
 def matrix_quaternion(R):
     """Unit quaternion (x, y, z, w), w >= 0, of the rotation matrix R."""
-    rv = rotation_vector(R)
+    rv = rotation_vector(*as_floats(R))
     angle = np.linalg.norm(rv)
     if angle < 1e-12:
         return np.array([0.0, 0.0, 0.0, 1.0])

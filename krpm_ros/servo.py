@@ -12,8 +12,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from krpm_ros.goal_move import limit_margins
-from krpm_ros.kinematics import clamp_parts, part_norms, pose_and_jacobian, task_error
-from krpm_ros.rrl import SINGULAR_CONDITION, optimal_rrl
+from krpm_ros.kinematics import clamp_parts, forward_kinematics, part_norms, task_error
+from krpm_ros.rrl import SINGULAR_CONDITION, rrl_step
 from krpm_ros.status import Code
 from krpm_ros.weighting import FixedWeights
 
@@ -78,30 +78,26 @@ class Servo:
     def twist(self, q, v):
         """Rates for the task velocity v (m/s, rad/s; planar: dX, dZ, dP): eq. 8 with the current weights."""
         s = self.settings
-        _, J = pose_and_jacobian(self.arm, q)
-        return self._resolve(q, J, clamp_parts(self.arm, np.asarray(v, dtype=float),
-                                               s.max_linear_speed, s.max_angular_speed))
+        return self._resolve(q, clamp_parts(self.arm, v, s.max_linear_speed, s.max_angular_speed))
 
     def pose(self, q, target, position_tolerance=1e-6, orientation_tolerance=1e-6):
         """Rates that servo the hand toward the pose `target`: v = gain * error, limited by the hand speeds."""
         s = self.settings
-        pose, J = pose_and_jacobian(self.arm, q)
-        error = task_error(self.arm, pose, target)
+        error = task_error(self.arm, forward_kinematics(self.arm, q), target)
         linear, angular = part_norms(self.arm, error)
         if linear <= position_tolerance and angular <= orientation_tolerance:
             return self.stop(q, Code.OK, 'at the pose target')
         v = clamp_parts(self.arm, s.pose_gain * error, s.max_linear_speed, s.max_angular_speed)
-        return self._resolve(q, J, v)
+        return self._resolve(q, v)
 
     def track(self, q, q_ref, w_ref):
         """Rates that follow a joint trajectory: w = w_ref + gain (q_ref - q), within the limits."""
         rates = np.asarray(w_ref, dtype=float) + self.settings.tracking_gain * (np.asarray(q_ref) - q)
         return self._limited(q, rates, np.ones(self.arm.n), 1.0)
 
-    def _resolve(self, q, J, v):
+    def _resolve(self, q, v):
         s = self.settings
-        weights = s.weighting.weights(q, self.direction, self.arm.lower, self.arm.upper)
-        solution = optimal_rrl(J, v, weights, s.damping, s.singular_condition)
+        solution, weights = rrl_step(self.arm, s.weighting, q, self.direction, v, s.damping, s.singular_condition)
         if solution.singular and s.damping == 0.0:
             out = self.stop(q, Code.SINGULAR, f'singular: condition of J A^-1 J^T {solution.condition:.3g} '
                                               f'> {s.singular_condition:.3g}; stopped')

@@ -5,6 +5,7 @@
 #      pinned Python packages of requirements/*.txt,
 #   3. point the wheels' CMake exports at this machine (scripts/fix_wheel_paths.py),
 #   4. colcon-build krpm_interfaces and krpm_ros into build/, install/, log/,
+#      and compile the core's numba kernels (cached),
 #   5. write env.sh (generated, gitignored): `source env.sh` gives the venv,
 #      AMENT_PREFIX_PATH and install/setup.bash.
 # Idempotent: pip runs only when requirements/*.txt (or the interpreter) changed,
@@ -123,6 +124,10 @@ if ((FORCE)) || [[ "$(cat install/.krpm-build 2>/dev/null)" != "$build_stamp" ]]
 else
   say "build up to date (sources unchanged)"
 fi
+
+# The core's numba kernels compile once (~10 s) into krpm_ros/__pycache__; after
+# that this only loads them (~1 s), and nodes start without compiling.
+"$VENV/bin/python" -m krpm_ros.compiled | sed 's/^\[krpm_ros\]/[setup]/'
 
 # --- 4. env.sh --------------------------------------------------------------
 # Generated (absolute paths of this checkout), so it is gitignored.

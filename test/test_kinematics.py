@@ -58,7 +58,7 @@ def test_planar_formula_on_uneven_links():
 
 def test_planar_pose_is_rotation_about_plus_y():
     pose = planar_pose(1.0, -2.0, np.pi / 2)
-    np.testing.assert_allclose(pose.rotation, axis_angle_matrix([0, 1, 0], np.pi / 2), atol=1e-15)
+    np.testing.assert_allclose(pose.rotation, axis_angle_matrix(np.array([0.0, 1.0, 0.0]), np.pi / 2), atol=1e-15)
     np.testing.assert_allclose(pose.position, [1, 0, -2])
 
 

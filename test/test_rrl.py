@@ -5,7 +5,7 @@ import pytest
 
 from conftest import deg
 from krpm_ros.kinematics import jacobian
-from krpm_ros.rrl import SINGULAR_CONDITION, optimal_rrl
+from krpm_ros.rrl import SINGULAR_CONDITION, extreme_eigenvalues, optimal_rrl
 
 
 def null_space(J):
@@ -91,3 +91,24 @@ def test_damping_bounds_the_rates_through_a_singularity(krpm4):
     # away from singularities small damping barely changes the answer
     J = jacobian(krpm4, deg(90, 0, -90, 0))
     np.testing.assert_allclose(optimal_rrl(J, v, damping=1e-4).rates, optimal_rrl(J, v).rates, atol=1e-7)
+
+
+def test_extreme_eigenvalues_match_lapack_on_ill_conditioned_matrices():
+    # The condition number decides "singular"; the compiled Jacobi must agree with LAPACK.
+    rng = np.random.default_rng(7)
+    worst = 0.0
+    for _ in range(3000):
+        m = int(rng.integers(1, 7))
+        n = m + int(rng.integers(0, 5))
+        J = rng.normal(size=(m, n)) * 10.0 ** rng.uniform(-3, 3, size=(m, 1))
+        if rng.random() < 0.3:  # two nearly parallel rows
+            J[-1] = J[0] * (1.0 + 10.0 ** rng.uniform(-12, -3))
+        weights = 10.0 ** rng.uniform(0, 2, n)
+        M = J @ (J.T / weights[:, None])
+        M = (M + M.T) / 2.0
+        lowest, highest = extreme_eigenvalues(M)
+        reference = np.linalg.eigvalsh(M)
+        assert highest == pytest.approx(reference[-1], rel=1e-12)
+        if reference[0] > 0.0 and reference[-1] / reference[0] < 1e10:
+            worst = max(worst, abs(highest / lowest / (reference[-1] / reference[0]) - 1.0))
+    assert worst < 1e-5
