@@ -1,16 +1,21 @@
 """The goal move (eqs. 12-13): s straight-line RRL steps, then a Newton-Raphson trim."""
 
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
 from krpm_ros.arm import PLANAR
-from krpm_ros.kinematics import Pose, clamp_parts, forward_kinematics, part_norms, pose_and_jacobian, task_error
-from krpm_ros.rrl import SINGULAR_CONDITION, optimal_rrl
+from krpm_ros.compiled import as_floats, compiled
+from krpm_ros.ik import limited_ik
+from krpm_ros.kinematics import (Pose, _clamp_parts, _part_norms, _pose_and_jacobian, _task_error,
+                                 forward_kinematics, part_norms, task_error)
+from krpm_ros.rrl import SINGULAR_CONDITION, _optimal_rrl
 from krpm_ros.status import Code
-from krpm_ros.weighting import FixedWeights
+from krpm_ros.weighting import FixedWeights, algorithm_weights
 
 MAX_STEPS = 100000  # more steps than this is a mistake, not a finer path
+FALLBACKS = ('none', 'joint_space')
 
 
 @dataclass
@@ -28,6 +33,7 @@ class GoalMoveResult:
     position_error, orientation_error: final distance (m) and rotation angle (rad) to the target.
     max_path_deviation: largest distance (m) of the hand path from the straight line.
     limit_margins: (n,) smallest distance of each joint to its nearer limit over the path (< 0: passed).
+    strategy: 'straight_line' (eqs. 12-13 and the trim) or 'joint_space' (the fallback; A = I in `weights`).
     """
 
     code: Code
@@ -42,6 +48,7 @@ class GoalMoveResult:
     orientation_error: float = np.inf
     max_path_deviation: float = 0.0
     limit_margins: np.ndarray = None
+    strategy: str = 'straight_line'
 
     @property
     def reached(self):
@@ -97,9 +104,47 @@ def reach_problem(arm, target):
     return None
 
 
+@compiled
+def _straight_line_and_trim(origins, axes, tip, rows, k, lower, upper, kernel, params, q_start,
+                            target_position, target_rotation, steps, step_lengths, tolerance,
+                            max_nr_iterations, damping, singular_condition):
+    """The loop of goal_move, compiled: every row's joints, weights, hand position and rotation;
+    then whether it stopped singular, the last condition number, NR iterations and final errors."""
+    n, cap = len(q_start), steps + max_nr_iterations + 1
+    positions, weights = np.empty((cap, n)), np.empty((cap - 1, n))
+    hand, rotations = np.empty((cap, 3)), np.empty((cap, 3, 3))
+    q, direction = q_start.copy(), np.zeros(n)
+    position, rotation, J = _pose_and_jacobian(origins, axes, tip, rows, q)
+    positions[0], hand[0], rotations[0] = q, position, rotation
+    rows_done, iteration, condition, singular = 1, 0, 1.0, False
+    errors = (np.inf, np.inf)
+    for step in range(cap):
+        dx = _task_error(position, rotation, target_position, target_rotation, rows)
+        trimming = step >= steps
+        if trimming:  # Newton-Raphson: the whole remaining error
+            errors = _part_norms(dx, k)
+            if max(errors) <= tolerance or iteration == max_nr_iterations:
+                break
+        else:  # eq. 13: one straight-line step of the fixed lengths, re-aimed
+            dx = _clamp_parts(dx, k, step_lengths[0], step_lengths[1])
+        A = algorithm_weights(kernel, params, q, direction, lower, upper)
+        rates, condition, singular = _optimal_rrl(J, dx, A, damping, singular_condition)
+        if singular and damping == 0.0:
+            break
+        q += rates
+        direction = np.sign(rates)
+        position, rotation, J = _pose_and_jacobian(origins, axes, tip, rows, q)
+        positions[rows_done], weights[rows_done - 1] = q, A
+        hand[rows_done], rotations[rows_done] = position, rotation
+        rows_done += 1
+        iteration += trimming
+    return (positions[:rows_done], weights[:rows_done - 1], hand[:rows_done], rotations[:rows_done],
+            singular and damping == 0.0, condition, iteration, errors)
+
+
 def goal_move(arm, q_start, target, steps=80, weighting=FixedWeights(), tolerance=1e-9,
               max_nr_iterations=50, hard_limits=False, damping=0.0,
-              singular_condition=SINGULAR_CONDITION):
+              singular_condition=SINGULAR_CONDITION, fallback='none'):
     """Move the hand from its pose at q_start to `target` (eqs. 12-13).
 
     Delta x = x_final - x_initial (eq. 12) fixes one step length in distance
@@ -112,6 +157,11 @@ def goal_move(arm, q_start, target, steps=80, weighting=FixedWeights(), toleranc
 
     hard_limits: report Code.LIMIT_VIOLATED when any joint passes a limit
         on the way (the path is still returned, to be inspected).
+    fallback: 'none' (the paper), or 'joint_space': when the straight line
+        ends SINGULAR, NOT_CONVERGED or LIMIT_VIOLATED, search joint angles
+        inside the limits that reach the target (krpm_ros.ik) and move to
+        them along a straight line in joint space; `strategy` of the result
+        says which path it is, its message why.
     Returns a GoalMoveResult; bad arguments raise ValueError.
     """
     q = np.array(q_start, dtype=float)
@@ -121,17 +171,16 @@ def goal_move(arm, q_start, target, steps=80, weighting=FixedWeights(), toleranc
         raise ValueError(f'steps must be an integer in 1..{MAX_STEPS} (got {steps!r})')
     if not (tolerance > 0.0 and max_nr_iterations >= 0):
         raise ValueError('tolerance must be > 0 and max_nr_iterations >= 0')
+    if fallback not in FALLBACKS:
+        raise ValueError(f"unknown fallback '{fallback}': use one of {', '.join(FALLBACKS)}")
     target = Pose(np.asarray(target[0], dtype=float), np.asarray(target[1], dtype=float))
 
     start_pose = forward_kinematics(arm, q)
-    positions, weights, path = [q.copy()], [], [start_pose]
 
-    def result(code, message, nr_iterations=0, errors=(np.inf, np.inf)):
-        rows = np.array(positions)
-        hand = np.array([p.position for p in path])
+    def result(code, message, rows=q[None], weights=np.empty((0, arm.n)), hand=start_pose.position[None],
+               rotations=start_pose.rotation[None], nr_iterations=0, errors=(np.inf, np.inf)):
         return GoalMoveResult(
-            code=code, message=message, positions=rows, weights=np.array(weights).reshape(-1, arm.n),
-            hand_path=hand, hand_rotations=np.array([p.rotation for p in path]),
+            code=code, message=message, positions=rows, weights=weights, hand_path=hand, hand_rotations=rotations,
             steps=min(len(rows) - 1 - nr_iterations, steps), nr_iterations=nr_iterations,
             position_error=errors[0], orientation_error=errors[1],
             max_path_deviation=path_deviation(hand, start_pose.position, target.position),
@@ -141,52 +190,51 @@ def goal_move(arm, q_start, target, steps=80, weighting=FixedWeights(), toleranc
     if problem:
         return result(Code.OUT_OF_REACH, f'target out of reach: {problem}')
 
-    step_lengths = [length / steps for length in part_norms(arm, task_error(arm, start_pose, target))]
-    direction = np.zeros(arm.n)
+    line = _straight_line(arm, q, target, steps, weighting, tolerance, max_nr_iterations, hard_limits, damping,
+                          singular_condition, start_pose, result)
+    if line.reached or fallback == 'none':
+        return line
+    q_goal, searches, iterations = limited_ik(arm, target, [line.final_positions, q], weighting, tolerance,
+                                              singular_condition=singular_condition)
+    if q_goal is None:
+        line.message += f'; joint-space fallback: no joint angles inside the limits found ({searches} searches)'
+        return line
+    t = np.linspace(0.0, 1.0, steps + 1)[:, None]
+    rows = (1.0 - t) * q + t * q_goal  # convex combinations: inside the limits when both ends are
+    poses = [forward_kinematics(arm, row) for row in rows]
+    moved = result(Code.OK, f'{line.message}; moved in joint space instead, to joint angles inside the limits '
+                            f'(search {searches}, {iterations} Newton-Raphson iterations): the hand path is not '
+                            f'straight', rows=rows, weights=np.ones((steps, arm.n)),
+                   hand=np.array([pose.position for pose in poses]),
+                   rotations=np.array([pose.rotation for pose in poses]),
+                   errors=part_norms(arm, task_error(arm, poses[-1], target)))
+    moved.strategy = 'joint_space'
+    return moved
 
-    def advance(J, dx):
-        A = weighting.weights(q, direction, arm.lower, arm.upper)
-        solution = optimal_rrl(J, dx, A, damping, singular_condition)
-        if solution.singular and damping == 0.0:
-            return solution
-        q[:] += solution.rates
-        direction[:] = np.sign(solution.rates)
-        positions.append(q.copy())
-        weights.append(A)
-        return solution
 
-    pose, J = pose_and_jacobian(arm, q)
-    for k in range(steps):
-        solution = advance(J, clamp_parts(arm, task_error(arm, pose, target), *step_lengths))
-        if solution.singular and damping == 0.0:
-            return result(Code.SINGULAR, f'singular at step {k + 1} of {steps}: condition of J A^-1 J^T '
-                                         f'{solution.condition:.3g} > {singular_condition:.3g}')
-        pose, J = pose_and_jacobian(arm, q)
-        path.append(pose)
-
-    iteration = 0
-    while True:
-        dx = task_error(arm, pose, target)
-        errors = part_norms(arm, dx)
-        if max(errors) <= tolerance or iteration == max_nr_iterations:
-            break
-        solution = advance(J, dx)
-        if solution.singular and damping == 0.0:
-            return result(Code.SINGULAR, f'singular in the Newton-Raphson trim (iteration {iteration + 1})',
-                          iteration, errors)
-        iteration += 1
-        pose, J = pose_and_jacobian(arm, q)
-        path.append(pose)
-
+def _straight_line(arm, q, target, steps, weighting, tolerance, max_nr_iterations, hard_limits, damping,
+                   singular_condition, start_pose, result):
+    """The paper's goal move: eqs. 12-13 and the NR trim, with its failure codes."""
+    step_lengths = np.array(part_norms(arm, task_error(arm, start_pose, target))) / steps
+    rows, weights, hand, rotations, singular, condition, iteration, errors = _straight_line_and_trim(
+        arm.origins, arm.axes, arm.tip, arm.rows, arm.translation_dim, arm.lower, arm.upper,
+        weighting.kernel, weighting.params, q, *as_floats(*target), steps, step_lengths, float(tolerance),
+        int(max_nr_iterations), float(damping), float(singular_condition))
+    done = partial(result, rows=rows, weights=weights, hand=hand, rotations=rotations, nr_iterations=iteration,
+                   errors=errors)
+    if singular:
+        where = (f'in the Newton-Raphson trim (iteration {iteration + 1})' if len(rows) - 1 >= steps
+                 else f'at step {len(rows)} of {steps}')
+        return done(Code.SINGULAR, f'singular {where}: condition of J A^-1 J^T {condition:.3g} > '
+                                   f'{singular_condition:.3g}')
     if max(errors) > tolerance:
-        return result(Code.NOT_CONVERGED,
-                      f'Newton-Raphson trim did not converge in {max_nr_iterations} iterations: '
-                      f'errors {errors[0]:.3g} m, {errors[1]:.3g} rad > {tolerance:.3g}', iteration, errors)
-    done = result(Code.OK, f'reached in {steps} steps and {iteration} Newton-Raphson iterations',
-                  iteration, errors)
-    if hard_limits and np.any(done.limit_margins < 0.0):
-        worst = int(np.argmin(done.limit_margins))
-        done.code = Code.LIMIT_VIOLATED
-        done.message = (f'joint {arm.joint_names[worst]} passes its reach limit by '
-                        f'{np.degrees(-done.limit_margins[worst]):.2f} deg')
-    return done
+        return done(Code.NOT_CONVERGED,
+                    f'Newton-Raphson trim did not converge in {max_nr_iterations} iterations: '
+                    f'errors {errors[0]:.3g} m, {errors[1]:.3g} rad > {tolerance:.3g}')
+    moved = done(Code.OK, f'reached in {steps} steps and {iteration} Newton-Raphson iterations')
+    if hard_limits and np.any(moved.limit_margins < 0.0):
+        worst = int(np.argmin(moved.limit_margins))
+        moved.code = Code.LIMIT_VIOLATED
+        moved.message = (f'joint {arm.joint_names[worst]} passes its reach limit by '
+                         f'{np.degrees(-moved.limit_margins[worst]):.2f} deg')
+    return moved

@@ -1,5 +1,7 @@
 """The goal move's contract: statuses, checks before moving, the figures it reports."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -61,6 +63,7 @@ def test_nan_target_is_out_of_reach_with_a_reason(krpm4):
     (dict(q_start=[0.0, 0.0, 0.0]), 'start must be 4 finite joint angles'),
     (dict(q_start=[0.0, np.nan, 0.0, 0.0]), 'start must be 4 finite joint angles'),
     (dict(tolerance=0.0), 'tolerance must be > 0'),
+    (dict(fallback='rrt'), "unknown fallback 'rrt': use one of none, joint_space"),
 ])
 def test_bad_arguments_raise_with_a_message(krpm4, kwargs, message):
     args = dict(q_start=deg(90, 0, -90, 0), target=planar_pose(3, 0, 0), steps=10)
@@ -85,6 +88,30 @@ def test_hard_limits_report_the_violated_joint(krpm4):
     assert goal_move(krpm4, deg(90, 0, -135, 90), target, 80, make_weighting('graded'), hard_limits=True).reached
 
 
+def test_joint_space_fallback_reaches_what_the_straight_line_cannot(krpm4):
+    # The straight line to this target forces joint 1 past +160 deg even with graded avoidance.
+    start, target = deg(90, 0, -90, 0), forward_kinematics(krpm4, deg(90, 90, 0, -60))
+    line = goal_move(krpm4, start, target, 80, make_weighting('graded'), hard_limits=True)
+    assert line.code == Code.LIMIT_VIOLATED and 'joint1 passes its reach limit' in line.message
+    moved = goal_move(krpm4, start, target, 80, make_weighting('graded'), hard_limits=True, fallback='joint_space')
+    assert moved.reached and moved.strategy == 'joint_space' and len(moved.positions) == 81
+    assert 'passes its reach limit' in moved.message and 'moved in joint space' in moved.message
+    assert np.all(moved.limit_margins >= 0.0)  # every row inside the limits, not only the end
+    final = forward_kinematics(krpm4, moved.final_positions)
+    assert np.abs(task_vector(krpm4, final) - task_vector(krpm4, target)).max() <= 1e-9
+    # a straight line that works is kept: the fallback changes nothing then
+    easy = goal_move(krpm4, start, planar_pose(3, 0, 0), 80, make_weighting('graded'), fallback='joint_space')
+    assert easy.strategy == 'straight_line' and easy.reached
+
+
+def test_fallback_gives_up_with_the_reason_when_no_joint_angles_fit(krpm4):
+    # Hand turned back on itself: within the links' reach, not with every joint within +-10 deg.
+    tight = dataclasses.replace(krpm4, lower=deg(-10, -10, -10, -10), upper=deg(10, 10, 10, 10))
+    moved = goal_move(tight, np.zeros(4) + 0.01, planar_pose(0.5, 0.0, np.pi), 20, make_weighting('graded'),
+                      hard_limits=True, fallback='joint_space')
+    assert not moved.reached and 'no joint angles inside the limits found' in moved.message
+
+
 def test_singular_start_is_reported(krpm4):
     result = goal_move(krpm4, np.zeros(4), planar_pose(3.5, 0.5, 0), 10)
     assert result.code == Code.SINGULAR and 'singular at step 1' in result.message
@@ -102,20 +129,25 @@ def test_spatial_arm_reaches_random_targets(panda, capsys):
     """Issue: 200 random reachable targets from the default pose with graded avoidance."""
     rng = np.random.default_rng(2026)
     weighting = make_weighting('graded', 100.0)
-    reached = inside = 0
+    reached = kept = 0
     codes = {}
     for _ in range(200):
         target = forward_kinematics(panda, rng.uniform(panda.lower, panda.upper))
-        result = goal_move(panda, panda.default_positions, target, 80, weighting)
-        assert np.all(np.isfinite(result.positions))
-        final = forward_kinematics(panda, result.final_positions)
-        if result.reached:  # a success claim must be true
-            assert np.linalg.norm(final.position - target.position) <= 1e-9
-            assert result.position_error <= 1e-9 and result.orientation_error <= 1e-9
-            reached += 1
-        inside += bool(np.all(result.limit_margins >= 0))
-        codes[result.code.name] = codes.get(result.code.name, 0) + 1
+        for fallback in ('none', 'joint_space'):
+            result = goal_move(panda, panda.default_positions, target, 80, weighting, hard_limits=True,
+                               fallback=fallback)
+            assert np.all(np.isfinite(result.positions))
+            final = forward_kinematics(panda, result.final_positions)
+            if result.reached:  # a success claim must be true: at the target, every row inside the limits
+                assert np.linalg.norm(final.position - target.position) <= 1e-9
+                assert result.position_error <= 1e-9 and result.orientation_error <= 1e-9
+                assert np.all(result.limit_margins >= 0)
+            if fallback == 'none':
+                reached += result.reached
+                codes[result.code.name] = codes.get(result.code.name, 0) + 1
+            else:
+                kept += result.reached
     with capsys.disabled():
-        print(f'\n[panda, 200 random targets, graded] reached within 1e-9: {reached}, '
-              f'inside the limits throughout: {inside}, codes: {codes}')
-    assert reached >= 150
+        print(f'\n[panda, 200 random targets, graded, hard limits] straight line: {reached} reached inside the '
+              f'limits, codes {codes}; with the joint-space fallback: {kept}')
+    assert reached >= 100 and kept >= 195
