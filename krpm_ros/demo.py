@@ -48,7 +48,9 @@ def run_maneuvers(client, maneuvers, log_dir, speed_scale):
     results = []
     for arm_file in dict.fromkeys(m.arm_file for m in maneuvers):
         mock = NodeProcess('mock_arm_node', log_dir, arm_file=arm_file)
-        rrl = NodeProcess('rrl_node', log_dir, arm_file=arm_file, trajectory_speed_scale=speed_scale)
+        # fallback none: the paper's straight line, also where it passes a limit (planned only then)
+        rrl = NodeProcess('rrl_node', log_dir, arm_file=arm_file, trajectory_speed_scale=speed_scale,
+                          fallback='none')
         try:
             for topic in TOPICS:  # nothing moves before the recorder hears every topic
                 wait_for(lambda: subscribed(client.node, topic, 'bag_record'), 30,

@@ -32,7 +32,7 @@ from std_srvs.srv import Trigger
 
 from krpm_ros.conversions import (JointStateReader, check_frame, pose_from_msg, pose_to_msg, trajectory_msg,
                                   twist_to_task)
-from krpm_ros.goal_move import MAX_STEPS, goal_move, reach_problem
+from krpm_ros.goal_move import FALLBACKS, MAX_STEPS, goal_move, reach_problem
 from krpm_ros.kinematics import forward_kinematics, part_norms, task_error
 from krpm_ros.node_support import declare, declare_arm, spin
 from krpm_ros.servo import Servo, ServoSettings
@@ -141,6 +141,9 @@ class RRLNode(Node):
         d('singular_condition', 1e8, 'Condition number of J A^-1 J^T above which a step is singular.',
           10.0, 1e16)
         d('hard_limits', True, 'A move_to plan that passes a reach limit fails (LIMIT_VIOLATED) and is not executed.')
+        d('fallback', 'joint_space', "When the paper's straight line fails (passes a limit, singular, not converged): "
+                                     'joint_space moves to joint angles inside the limits that reach the target '
+                                     '(hand path not straight); none answers the failure.')
         d('goal_position_tolerance', 1e-6, 'Execution ends when the hand is this close to the target, m.',
           1e-12, 1.0)
         d('goal_orientation_tolerance', 1e-6, '... and its rotation this close, rad.', 1e-12, 1.0)
@@ -165,6 +168,8 @@ class RRLNode(Node):
         if p['service_introspection'] not in INTROSPECTION:
             raise ValueError(f"service_introspection must be one of {', '.join(INTROSPECTION)} "
                              f"(got {p['service_introspection']!r})")
+        if p['fallback'] not in FALLBACKS:
+            raise ValueError(f"fallback must be one of {', '.join(FALLBACKS)} (got {p['fallback']!r})")
         weighting = make_weighting(p['algorithm'], p['abig'], p['tolerance'], p['fixed_weights'])
         return ServoSettings(
             velocity_limits=np.array(p['velocity_limits'], dtype=float), weighting=weighting,
@@ -354,7 +359,7 @@ class RRLNode(Node):
             code = Code.NO_JOINT_STATE if q is None else Code.STALE_JOINT_STATE
             return None, code, 'no fresh joint_states to plan from'
         result = goal_move(self.arm, q, target, int(steps), weighting, p['nr_tolerance'], p['nr_max_iterations'],
-                           p['hard_limits'], p['damping'], p['singular_condition'])
+                           p['hard_limits'], p['damping'], p['singular_condition'], p['fallback'])
         return (result, target), result.code, result.message
 
     async def _on_move_to(self, request, response):

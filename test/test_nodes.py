@@ -181,7 +181,6 @@ def test_bad_joint_states_are_ignored(fresh):
     (dict(abig=math.nan), Code.INVALID_REQUEST, 'abig must be'),
     (dict(abig=0.5), Code.INVALID_REQUEST, 'abig must be a finite number >= 1'),
     (dict(tolerance=-1.0), Code.INVALID_REQUEST, 'tolerance must be'),
-    (dict(algorithm='none', target=planar_pose(3, 0, 0)), Code.LIMIT_VIOLATED, 'joint3 passes its reach limit'),
 ])
 def test_bad_move_to_is_refused_and_nothing_moves(fresh, fields, code, words):
     args = dict(target=planar_pose(3, 0, 0), steps=80, algorithm='graded', execute=True)
@@ -191,6 +190,25 @@ def test_bad_move_to_is_refused_and_nothing_moves(fresh, fields, code, words):
     time.sleep(0.2)
     q = positions(fresh.joint_states.snapshot(), ARM.joint_names)
     assert np.abs(q - START).max() < 1e-9
+
+
+def test_plan_past_a_limit_falls_back_to_joint_space_or_is_refused(fresh):
+    # Figure 4 without avoidance takes joint 3 past its -100 deg limit.
+    response = move_to(fresh, planar_pose(3, 0, 0), algorithm='none', execute=False)
+    assert response.success and 'joint3 passes its reach limit' in response.message, response.message
+    assert 'moved in joint space' in response.message
+    planned = np.array([point.positions for point in response.trajectory.points])
+    assert np.all(planned >= ARM.lower) and np.all(planned <= ARM.upper)
+    assert set_parameter(fresh, 'fallback', 'none').successful
+    try:
+        response = move_to(fresh, planar_pose(3, 0, 0), algorithm='none', execute=True)
+    finally:
+        assert set_parameter(fresh, 'fallback', 'joint_space').successful
+    assert not response.success and response.code == Code.LIMIT_VIOLATED
+    assert 'joint3 passes its reach limit' in response.message
+    time.sleep(0.2)
+    assert np.abs(positions(fresh.joint_states.snapshot(), ARM.joint_names) - START).max() < 1e-9
+    assert 'fallback must be one of none, joint_space' in set_parameter(fresh, 'fallback', 'rrt').reason
 
 
 def test_nan_pose_in_move_to(fresh):
