@@ -1,0 +1,171 @@
+"""Core speed and reach quality (issue 6 items 1-3), with pinocchio measured in the same run.
+
+    bash scripts/bench.sh                      # every benchmark; installs pinocchio first
+    source env.sh && taskset -c 1 python bench/core_bench.py [--targets 1000] [--json out/bench/core.json]
+
+1. One RRL step (krpm_ros.rrl.rrl_step: FK + Jacobian + graded weights + eq. 8,
+   numpy arrays in and out) on the paper's 4-joint arm and the 7-joint Panda;
+   beside it pinocchio's computeFrameJacobian + the same weighted solve in
+   numpy, and the largest difference of the two rate vectors.
+2. Goal move (s = 80 + the NR trim, graded): the Figure 4 maneuver, and a
+   Panda maneuver of similar size (hand 0.47 m of its 1.2 m reach, and 1.32 rad).
+3. Reach quality: targets = FK of random joint vectors inside the limits
+   (numpy default_rng(2026)), each goal-moved from the arm's default pose with
+   rrl_node's defaults (graded, hard limits, joint-space fallback). Success =
+   hand within 1e-6 m and 1e-6 rad, every row of the path inside the limits.
+   Also the paper's straight line alone, with its failure modes.
+Timings: median with min and max over repeated runs (per call).
+"""
+
+import argparse
+import json
+import platform
+import sys
+import time
+import timeit
+from collections import Counter
+from pathlib import Path
+
+import numba
+import numpy as np
+
+from krpm_ros.arm_file import load_arm
+from krpm_ros.goal_move import goal_move
+from krpm_ros.kinematics import forward_kinematics, planar_pose, task_error, part_norms
+from krpm_ros.rrl import rrl_step
+from krpm_ros.weighting import make_weighting
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIG = ROOT / 'config'
+GRADED = make_weighting('graded')
+TARGETS = {'krpm4_fig4': (np.radians([90.0, 0.0, -90.0, 0.0]), planar_pose(3.0, 0.0, 0.0))}
+
+
+def per_call(fn, number, repeat):
+    """Median, min, max time of one call of fn (us), over `repeat` runs of `number` calls."""
+    fn()  # compiled / warm
+    runs = np.array(timeit.repeat(fn, number=number, repeat=repeat)) / number * 1e6
+    return {'median_us': float(np.median(runs)), 'min_us': float(runs.min()), 'max_us': float(runs.max())}
+
+
+def pinocchio_model(arm):
+    """The arm as a pinocchio model and the frame id of its hand, or None without pinocchio."""
+    try:
+        import pinocchio as pin
+    except ImportError:
+        return None
+    if arm.kind == 'spatial':
+        model = pin.buildModelFromUrdf(str(CONFIG / 'panda.urdf'))
+        return pin, model, model.getFrameId(arm.tip_frame)
+    model, parent = pin.Model(), 0
+    for i, origin in enumerate(arm.origins):  # planar: pitch joints (RY) along x
+        parent = model.addJoint(parent, pin.JointModelRY(), pin.SE3(np.eye(3), origin[:3, 3]), f'joint{i + 1}')
+    frame = pin.Frame('hand', parent, pin.SE3(np.eye(3), arm.tip[:3, 3]), pin.FrameType.OP_FRAME)
+    return pin, model, model.addFrame(frame)
+
+
+def step_bench(arm, number, repeat):
+    q = arm.default_positions + 0.1
+    direction, v = np.zeros(arm.n), np.full(arm.m, 0.01)
+    ours = per_call(lambda: rrl_step(arm, GRADED, q, direction, v), number, repeat)
+    row = {'arm': arm.name, 'joints': arm.n, 'krpm_ros': ours}
+    reference = pinocchio_model(arm)
+    if reference is None:
+        row['pinocchio'] = 'not installed (bash scripts/bench.sh installs it)'
+        return row
+    pin, model, frame = reference
+    data = model.createData()
+
+    def pinocchio_step():
+        J = pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL_WORLD_ALIGNED)[arm.rows]
+        A_inv_JT = J.T / GRADED.weights(q, direction, arm.lower, arm.upper)[:, None]
+        return A_inv_JT @ np.linalg.solve(J @ A_inv_JT, v)
+
+    row['pinocchio'] = per_call(pinocchio_step, number, repeat)
+    row['pinocchio_version'] = pin.__version__
+    row['max_rate_difference'] = float(np.abs(pinocchio_step() - rrl_step(arm, GRADED, q, direction, v)[0].rates).max())
+    return row
+
+
+def goal_move_bench(arm, start, target, number, repeat):
+    result = goal_move(arm, start, target, 80, GRADED)
+    linear, angular = part_norms(arm, task_error(arm, forward_kinematics(arm, start), target))
+    timing = per_call(lambda: goal_move(arm, start, target, 80, GRADED), number, repeat)
+    return {'arm': arm.name, 'maneuver': f'{linear:.2f} m, {angular:.2f} rad', 'code': result.code.name,
+            'nr_iterations': result.nr_iterations, **timing}
+
+
+def reach_bench(arm, count, seed=2026):
+    rng = np.random.default_rng(seed)
+    ok, straight, failures, line_codes, times = 0, 0, Counter(), Counter(), []
+    for i in range(count):
+        target = forward_kinematics(arm, rng.uniform(arm.lower, arm.upper))
+        line = goal_move(arm, arm.default_positions, target, 80, GRADED, hard_limits=True)
+        line_codes[line.code.name] += 1
+        start = time.perf_counter()
+        r = goal_move(arm, arm.default_positions, target, 80, GRADED, hard_limits=True, fallback='joint_space')
+        times.append(time.perf_counter() - start)
+        good = (r.reached and max(r.position_error, r.orientation_error) <= 1e-6
+                and bool(np.all(r.limit_margins >= 0.0)))
+        ok += good
+        straight += good and r.strategy == 'straight_line'
+        if not good:
+            failures[r.code.name] += 1
+        if (i + 1) % 250 == 0:
+            print(f'  {arm.name}: {i + 1}/{count} targets, {ok} reached', file=sys.stderr, flush=True)
+    times = np.array(times) * 1e3
+    return {'arm': arm.name, 'targets': count, 'seed': seed, 'reached_share': ok / count,
+            'by_straight_line': straight, 'by_joint_space_fallback': ok - straight,
+            'failures': dict(failures), 'straight_line_alone': dict(line_codes),
+            'median_ms': float(np.median(times)), 'p95_ms': float(np.percentile(times, 95)),
+            'max_ms': float(times.max())}
+
+
+def fmt(t):
+    return f"{t['median_us']:7.2f} [{t['min_us']:.2f}, {t['max_us']:.2f}]"
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('--targets', type=int, default=1000, help='reach-quality targets per arm')
+    parser.add_argument('--repeat', type=int, default=25, help='timing runs per figure')
+    parser.add_argument('--json', default=str(ROOT / 'out' / 'bench' / 'core.json'))
+    args = parser.parse_args()
+    krpm4, fig4, panda = (load_arm(CONFIG / f) for f in ('krpm4.yaml', 'krpm4_fig4.yaml', 'panda.yaml'))
+    panda_start = panda.default_positions
+    panda_target = forward_kinematics(panda, panda_start + np.array([1.0, 0.4, 0.0, 0.8, 0.0, 0.5, 0.0]))
+
+    print('1. one RRL step (FK + J + graded weights + eq. 8), us per call: median [min, max]')
+    steps = [step_bench(arm, 2000, args.repeat) for arm in (krpm4, panda)]
+    for s in steps:
+        ref = s['pinocchio'] if isinstance(s['pinocchio'], str) else (
+            f"{fmt(s['pinocchio'])}  (pinocchio {s['pinocchio_version']} J + numpy solve; "
+            f"rates agree to {s['max_rate_difference']:.1e})")
+        print(f"   {s['arm']:6} n={s['joints']}: krpm_ros {fmt(s['krpm_ros'])}   pinocchio {ref}")
+
+    print('2. goal move (s = 80 + NR trim, graded), ms per call: median [min, max]')
+    moves = [goal_move_bench(fig4, *TARGETS['krpm4_fig4'], 20, args.repeat),
+             goal_move_bench(panda, panda_start, panda_target, 20, args.repeat)]
+    for m in moves:
+        print(f"   {m['arm']:10} ({m['maneuver']}): {m['median_us'] / 1e3:.3f} "
+              f"[{m['min_us'] / 1e3:.3f}, {m['max_us'] / 1e3:.3f}] ms, {m['code']}, NR {m['nr_iterations']}")
+
+    print(f'3. reach quality, {args.targets} random targets per arm (seed 2026), rrl_node defaults')
+    reach = [reach_bench(arm, args.targets) for arm in (krpm4, panda)]
+    for r in reach:
+        print(f"   {r['arm']:6}: {100 * r['reached_share']:.1f}% within 1e-6 m / 1e-6 rad inside the limits "
+              f"({r['by_straight_line']} straight line + {r['by_joint_space_fallback']} joint-space fallback); "
+              f"failures {r['failures'] or 'none'}; time median {r['median_ms']:.2f} ms, p95 {r['p95_ms']:.2f} ms, "
+              f"max {r['max_ms']:.1f} ms")
+        print(f"           the paper's straight line alone: {r['straight_line_alone']}")
+
+    machine = {'python': platform.python_version(), 'numpy': np.__version__, 'numba': numba.__version__,
+               'cpu': platform.processor() or platform.machine()}
+    out = Path(args.json)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps({'machine': machine, 'rrl_step': steps, 'goal_move': moves, 'reach': reach}, indent=2))
+    print(f'figures written to {out}')
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# Every benchmark of issue 6: prints the tables and writes the figures to out/bench/*.json.
+# Not part of the tests' pass/fail. Sets up first (scripts/setup.sh), then installs
+# what the benchmarks compare against (requirements/bench.txt: pinocchio) into .venv.
+#   bash scripts/bench.sh            # full run, ~15 min (10 of them the memory run at 1 kHz)
+#   bash scripts/bench.sh --quick    # shorter runs of everything, ~3 min
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$ROOT"
+QUICK=0
+[[ "${1:-}" == "--quick" ]] && QUICK=1
+
+bash scripts/setup.sh
+stamp="$(sha256sum requirements/bench.txt | cut -d' ' -f1)"
+if [[ "$(cat .venv/.krpm-bench 2>/dev/null)" != "$stamp" ]]; then
+  echo "[bench] installing requirements/bench.txt (pinocchio)..."
+  .venv/bin/python -m pip install --quiet --disable-pip-version-check --no-input -r requirements/bench.txt \
+    2> >(grep -v "^WARNING: Location '.*' is ignored" >&2)
+  echo "$stamp" >.venv/.krpm-bench
+fi
+set +u
+source env.sh
+set -u
+mkdir -p out/bench
+# One core for the core timings (the machine has 2; the other takes the noise).
+if ((QUICK)); then
+  taskset -c 1 python bench/core_bench.py --targets 200 --repeat 10
+else
+  taskset -c 1 python bench/core_bench.py
+fi
