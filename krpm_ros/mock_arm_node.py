@@ -6,9 +6,16 @@ Services    ~/reset (krpm_interfaces/ResetJoints)
 It clamps at the reach limits like hard stops and holds still when the
 commands stop coming (command_timeout), as a ros2_control velocity
 interface with a watchdog would.
+
+The integration runs in a thread of its own (krpm_ros.message_loop), off the
+executor: it sleeps until the next step, takes the commands that came
+meanwhile (the newest counts) and publishes joint_states, so it holds 1 kHz.
+The reset service and parameters run in the executor of the main thread.
 """
 
 import sys
+import threading
+import time
 
 import numpy as np
 from krpm_interfaces.srv import ResetJoints
@@ -18,6 +25,7 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from krpm_ros.message_loop import MessageLoop, take_all
 from krpm_ros.node_support import declare, declare_arm, spin
 
 
@@ -38,11 +46,14 @@ class MockArmNode(Node):
         self.w_stamp = -np.inf
         self.dt = 1.0 / rate
         self.step_stamp = None
-        self.create_subscription(Float64MultiArray, 'velocity_controller/commands', self._on_command, 10)
+        self.lock = threading.Lock()  # a reset (executor thread) between the reading and writing of a step
+        self.loop = MessageLoop(self, 'integration loop')
+        self.command_sub = self.loop.subscribe(Float64MultiArray, 'velocity_controller/commands', 10, wake=False)
         self.pub = self.create_publisher(JointState, 'joint_states', qos_profile_sensor_data)
+        self.msg = JointState(name=list(self.arm.joint_names))
         self.create_service(ResetJoints, '~/reset', self._on_reset)
-        self.create_timer(self.dt, self._step)
         self.add_on_set_parameters_callback(self._on_parameters)
+        self.loop.start(self._integration_loop)
         self.get_logger().info(f'{self.arm.name}: {self.arm.n} joints at {rate:g} Hz from '
                                f'{np.degrees(self.q).round(3).tolist()} deg')
 
@@ -76,9 +87,22 @@ class MockArmNode(Node):
             return
         self.w, self.w_stamp = w, self._now()
 
+    def _integration_loop(self, loop):
+        """The body of the integration thread: a step every dt, on a fixed schedule."""
+        due = time.monotonic()
+        while not loop.closing:
+            loop.wait(due - time.monotonic())
+            if loop.closing:
+                break
+            for msg, _ in take_all(self.command_sub):
+                self._on_command(msg)
+            with self.lock:
+                self._step()
+            due = max(due + self.dt, time.monotonic() - self.dt)  # after a pause: on again, no burst
+
     def _step(self):
         now = self._now()
-        # Integrate over the time that really passed: a late timer must not slow the arm down
+        # Integrate over the time that really passed: a late step must not slow the arm down
         # (a real arm keeps moving); no longer than a command stays fresh, so a stall is no leap.
         dt = self.dt if self.step_stamp is None else min(now - self.step_stamp, self.timeout)
         self.step_stamp = now
@@ -86,7 +110,8 @@ class MockArmNode(Node):
         q = np.clip(self.q + w * dt, self.arm.lower, self.arm.upper)  # hard stops
         velocity = (q - self.q) / dt if dt > 0 else np.zeros(self.arm.n)
         self.q = q
-        msg = JointState(name=list(self.arm.joint_names), position=q.tolist(), velocity=velocity.tolist())
+        msg = self.msg
+        msg.position, msg.velocity = q.tolist(), velocity.tolist()
         msg.header.stamp = self.get_clock().now().to_msg()
         self.pub.publish(msg)
 
@@ -97,13 +122,19 @@ class MockArmNode(Node):
         except ValueError as e:
             response.success, response.message = False, str(e)
             return response
-        self.q, self.w, self.w_stamp = q, np.zeros(self.arm.n), -np.inf
+        with self.lock:
+            self.q, self.w, self.w_stamp = q, np.zeros(self.arm.n), -np.inf
         response.success = True
         response.message = f'joints set to {np.degrees(q).round(6).tolist()} deg'
         return response
 
+    def alive(self):
+        """False once the integration loop has failed (node_support.spin then stops the node)."""
+        return not self.loop.failed
+
     def halt(self):
-        """Nothing to do: a mock arm stops with its node."""
+        """Stop the integration loop (a mock arm stops with its node)."""
+        self.loop.stop()
 
 
 def main(args=None):

@@ -69,7 +69,8 @@ def spin(node_class, executor_class=SingleThreadedExecutor, args=None):
 
     The signal handlers only take note: raised inside a callback, a KeyboardInterrupt would
     leave that entity in use and destroy_node would spin forever; the loop checks the note
-    every 0.1 s, then the node commands zero velocity before it goes.
+    every 0.1 s, then the node commands zero velocity before it goes.  A node may have an
+    alive() method (false when a loop thread of its own failed): spin then stops it too.
     """
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = []
@@ -83,8 +84,9 @@ def spin(node_class, executor_class=SingleThreadedExecutor, args=None):
         return 1
     executor = executor_class()
     executor.add_node(node)
+    alive = getattr(node, 'alive', lambda: True)  # a node whose own loop thread failed stops (exit code 1)
     try:
-        while not stop and rclpy.ok():
+        while not stop and rclpy.ok() and alive():
             executor.spin_once(timeout_sec=0.1)
     except ExternalShutdownException:
         pass
@@ -93,4 +95,4 @@ def spin(node_class, executor_class=SingleThreadedExecutor, args=None):
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    return 0 if alive() else 1

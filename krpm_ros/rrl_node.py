@@ -7,9 +7,18 @@ Publishes   velocity_controller/commands (std_msgs/Float64MultiArray, ros2_contr
             ~/status (krpm_interfaces/Status)
 Services    ~/move_to (krpm_interfaces/MoveTo), ~/stop (std_srvs/Trigger)
 The parameters are declared in `_declare_parameters` and documented in config/rrl_node.yaml.
+
+The control loop runs in a thread of its own (krpm_ros.message_loop), off the executor: it
+waits for joint_states, twist_cmd and pose_cmd only and computes the command from each
+joint_states message as it arrives, at most `rate` times a second (faster joint_states are
+thinned out); when none comes for half a period past the due time it ticks anyway with the
+last one, so a silent arm still gets zero velocity once its joint_states are stale.  It also
+publishes ~/status.  Services and parameters run in the executor of the main thread.  On
+shutdown the node logs its latency (joint_states received -> command published).
 """
 
 import sys
+import threading
 import time
 from collections import deque
 from dataclasses import dataclass
@@ -34,12 +43,15 @@ from krpm_ros.conversions import (JointStateReader, check_frame, pose_from_msg, 
                                   twist_to_task)
 from krpm_ros.goal_move import MAX_STEPS, goal_move, reach_problem
 from krpm_ros.kinematics import forward_kinematics, part_norms, task_error
+from krpm_ros.message_loop import MessageLoop, take_all
 from krpm_ros.node_support import declare, declare_arm, spin
 from krpm_ros.servo import Servo, ServoSettings
 from krpm_ros.status import Code
 from krpm_ros.trajectory import time_waypoints
 from krpm_ros.weighting import ALGORITHMS, make_weighting
 
+
+LATENCY_TICKS = 100_000  # ticks whose in-node latency the node keeps (100 s at 1 kHz; 800 kB)
 
 INTROSPECTION = {'off': ServiceIntrospectionState.OFF, 'metadata': ServiceIntrospectionState.METADATA,
                  'contents': ServiceIntrospectionState.CONTENTS}
@@ -86,31 +98,39 @@ class RRLNode(Node):
         self.mode = Status.MODE_IDLE
         self.bad_messages = 0
         self.ticks = deque()  # monotonic times of the control ticks of the last second
+        self.execution_lock = threading.Lock()  # the loop and ~/stop may both end an execution
 
-        # One thread (a single-threaded executor) runs everything: the control loop costs least so,
-        # and an executing move_to waits as a coroutine, not a blocked thread.  The group must be
-        # reentrant, or that waiting coroutine would hold back the loop that ends it.
+        # The control loop thread takes joint_states and the hand commands itself (see the module
+        # docstring).  The executor runs the services in the main thread; an executing move_to waits
+        # there as a coroutine, not a blocked thread, so the group must be reentrant.
         group = ReentrantCallbackGroup()
-        # Each QoS-event handler is one more entity in every wait-set rebuild, the executor's main cost
-        # at 500 Hz. The hot entities go without: a best-effort subscription and volatile reliable
-        # publishers are compatible with any peer, so their incompatible-QoS warnings cannot fire.
+        self.loop = MessageLoop(self, 'control loop')
+        # QoS-event handlers would be waitables of the executor's wait set; the loop's entities go
+        # without: a best-effort subscription and volatile reliable publishers are compatible with any
+        # peer, so their incompatible-QoS warnings cannot fire.
         quiet_sub = SubscriptionEventCallbacks(use_default_callbacks=False)
         quiet_pub = PublisherEventCallbacks(use_default_callbacks=False)
-        self.create_subscription(JointState, 'joint_states', self._on_joint_state, qos_profile_sensor_data,
-                                 callback_group=group, event_callbacks=quiet_sub)
-        self.create_subscription(TwistStamped, '~/twist_cmd', self._on_twist, 10, callback_group=group)
-        self.create_subscription(PoseStamped, '~/pose_cmd', self._on_pose, 10, callback_group=group)
+        self.joint_state_sub = self.loop.subscribe(JointState, 'joint_states', qos_profile_sensor_data,
+                                                   event_callbacks=quiet_sub)
+        self.twist_sub = self.loop.subscribe(TwistStamped, '~/twist_cmd', 10)
+        self.pose_sub = self.loop.subscribe(PoseStamped, '~/pose_cmd', 10)
+        # joint_states received -> command published, ns, of the last LATENCY_TICKS ticks (logged at the end)
+        self.latency = np.zeros(LATENCY_TICKS)
+        self.latency_count = 0
+        self.q_received = 0
         self.command_pub = self.create_publisher(Float64MultiArray, 'velocity_controller/commands', 10,
                                                  event_callbacks=quiet_pub)
         self.velocity_pub = self.create_publisher(JointState, '~/joint_command', 10, event_callbacks=quiet_pub)
-        self.status_pub = self.create_publisher(Status, '~/status', 10)
+        self.status_pub = self.create_publisher(Status, '~/status', 10, event_callbacks=quiet_pub)
+        # Published every tick: made once, only their values change (building them cost 14 us a tick).
+        self.command_msg = Float64MultiArray()
+        self.velocity_msg = JointState(name=list(self.arm.joint_names))
+        self.velocity_msg.header.frame_id = self.arm.base_frame
         self.move_to_service = self.create_service(MoveTo, '~/move_to', self._on_move_to, callback_group=group)
         self._introspect(self.p['service_introspection'])
         self.create_service(Trigger, '~/stop', self._on_stop, callback_group=group)
-        self.timer = self.create_timer(1.0 / self.p['rate'], self._tick, callback_group=group)
-        self.status_timer = self.create_timer(1.0 / self.p['status_rate'], self._publish_status,
-                                              callback_group=group)
         self.add_on_set_parameters_callback(self._on_parameters)
+        self.loop.start(self._control_loop)
         self.get_logger().info(
             f"{self.arm.name}: {self.arm.n} joints {list(self.arm.joint_names)}, {self.arm.kind} task, "
             f"{self.p['rate']:g} Hz, weighting '{self.p['algorithm']}'")
@@ -181,13 +201,7 @@ class RRLNode(Node):
         self.servo.settings, self.p = settings, values
         if any(c.name == 'service_introspection' for c in changes):
             self._introspect(self.p['service_introspection'])
-        if any(c.name == 'rate' for c in changes):
-            self.timer.timer_period_ns = int(1e9 / self.p['rate'])
-            self.timer.reset()
-        if any(c.name == 'status_rate' for c in changes):
-            self.status_timer.timer_period_ns = int(1e9 / self.p['status_rate'])
-            self.status_timer.reset()
-        return SetParametersResult(successful=True)
+        return SetParametersResult(successful=True)  # the control loop reads rate and status_rate each period
 
     def _introspect(self, state):
         self.move_to_service.configure_introspection(self.get_clock(), qos_profile_services_default,
@@ -202,11 +216,13 @@ class RRLNode(Node):
         self.get_logger().warning(f'{what} ignored: {problem}', throttle_duration_sec=2.0)
 
     def _on_joint_state(self, msg):
+        """Keep the joints of a joint_states message; False when it is refused."""
         q, problem = self.joints.read(msg)
         if problem:
             self._reject('joint_states', problem)
-            return
+            return False
         self.q, self.q_stamp, self.q_header_stamp = q, self._now(), msg.header.stamp
+        return True
 
     def _accept_command(self, mode, value):
         if self.execution is not None:
@@ -235,14 +251,57 @@ class RRLNode(Node):
             self._accept_command(Status.MODE_POSE, target)
 
     # --- control loop ---------------------------------------------------------------------------
-    def _tick(self):
-        now = self._now()
-        tick = time.monotonic()
-        self.ticks.append(tick)
-        while tick - self.ticks[0] > 1.0:
-            self.ticks.popleft()
-        self.last = self._control(now)
+    def _control_loop(self, loop):
+        """The body of the control loop thread: a tick per joint_states message, at most `rate` a second.
+
+        A tick is due every period (1 / rate); a message that arrives less than half a period
+        before its due time is computed at once, a later one waits for the next due time (it
+        thins joint_states that come faster than `rate`).  Half a period after the due time
+        without any message, the loop ticks with the last one: stale inputs still stop the arm.
+        """
+        clock = time.monotonic
+        due = status_due = clock()
+        while not loop.closing:
+            slack = 0.5 / self.p['rate']
+            loop.wait(min(due + slack, status_due) - clock())
+            if loop.closing:
+                break
+            for msg, _ in take_all(self.twist_sub):
+                self._on_twist(msg)
+            for msg, _ in take_all(self.pose_sub):
+                self._on_pose(msg)
+            fresh = False
+            for msg, info in take_all(self.joint_state_sub):
+                if self._on_joint_state(msg):
+                    fresh, self.q_received = True, info['received_timestamp']
+            now = clock()
+            if now >= due + slack or (fresh and now >= due - slack):
+                self._tick(now)
+                due = max(due + 2.0 * slack, now + slack)  # no burst of ticks to catch up after a pause
+            if now >= status_due:
+                self._publish_status()
+                status_due = max(status_due + 1.0 / self.p['status_rate'], now)
+
+    def _tick(self, tick):
+        ticks = self.ticks
+        ticks.append(tick)
+        while tick - ticks[0] > 1.0:
+            ticks.popleft()
+        self.last = self._control(self._now())
         self._publish(self.last.rates, self.q_header_stamp)
+        if self.q_received:  # the first tick of this joint_states message
+            self.latency[self.latency_count % LATENCY_TICKS] = time.time_ns() - self.q_received
+            self.latency_count += 1
+            self.q_received = 0
+
+    def latency_report(self):
+        """joint_states received -> command published over the last ticks: a line for the log."""
+        n = min(self.latency_count, LATENCY_TICKS)
+        if n == 0:
+            return 'control loop: no joint_states'
+        p50, p99, top = np.percentile(self.latency[:n], [50, 99, 100]) * 1e-6
+        return (f'control loop: {self.latency_count} joint_states computed; received -> command published '
+                f'over the last {n}: p50 {p50:.3f} ms, p99 {p99:.3f} ms, max {top:.3f} ms')
 
     def _control(self, now):
         """The ServoOutput of this period."""
@@ -255,9 +314,10 @@ class RRLNode(Node):
             self._finish_execution(Code.EXECUTION_FAILED, f'arm lost: {message}')
             self.mode = Status.MODE_IDLE
             return self.servo.stop(q, Code.STALE_JOINT_STATE, f'{message}; zero velocity')
-        if self.execution is not None:
+        ex = self.execution  # read once: ~/stop (executor thread) may end it meanwhile
+        if ex is not None:
             self.mode = Status.MODE_TRAJECTORY
-            return self._execute(q, now)
+            return self._execute(ex, q, now)
         command = self.command
         if command is None:
             self.mode = Status.MODE_IDLE
@@ -270,19 +330,18 @@ class RRLNode(Node):
             return self.servo.twist(q, command.value)
         return self.servo.pose(q, command.value, p['goal_position_tolerance'], p['goal_orientation_tolerance'])
 
-    def _execute(self, q, now):
-        ex = self.execution
+    def _execute(self, ex, q, now):
         t = now - ex.start
         q_ref, w_ref = ex.path.sample(t)
         out = self.servo.track(q, q_ref, w_ref)
         if t >= ex.path.duration:
             linear, angular = self._hand_errors(q, ex.target)
             if linear <= self.p['goal_position_tolerance'] and angular <= self.p['goal_orientation_tolerance']:
-                self._finish_execution(Code.OK, f'reached the target in {t:.3f} s')
+                self._finish_execution(Code.OK, f'reached the target in {t:.3f} s', ex)
                 return self.servo.stop(q, Code.OK, 'move_to reached the target')
             if now > ex.deadline:
                 self._finish_execution(Code.EXECUTION_FAILED, f'not at the target {t:.3f} s after the start: '
-                                                              f'errors {linear:.3g} m, {angular:.3g} rad')
+                                                              f'errors {linear:.3g} m, {angular:.3g} rad', ex)
                 return self.servo.stop(q, Code.EXECUTION_FAILED, 'move_to did not settle at the target')
         return out
 
@@ -290,12 +349,18 @@ class RRLNode(Node):
         error = task_error(self.arm, forward_kinematics(self.arm, q), target)
         return part_norms(self.arm, error)
 
-    def _finish_execution(self, code, message):
-        ex = self.execution
-        if ex is not None:
-            ex.code, ex.message = code, message
+    def _finish_execution(self, code, message, ex=None):
+        """End the executing move_to (only `ex`, when given) and wake the coroutine waiting for it."""
+        with self.execution_lock:
+            current = self.execution
+            if current is None or (ex is not None and current is not ex):
+                return
+            current.code, current.message = code, message
             self.execution = None
-            ex.done.set_result(code)
+        current.done.set_result(code)
+        executor = self.executor
+        if executor is not None:
+            executor.wake()  # from the loop thread: the executor resumes the waiting move_to now
 
     def _publish(self, rates, stamp=None):
         """Publish joint rates; the JointState carries the stamp of the joint_states they came from."""
@@ -304,11 +369,12 @@ class RRLNode(Node):
             self.get_logger().error(f'refused to publish rates {rates}; zero instead')  # last line of defence
             rates = np.zeros(self.arm.n)
         values = rates.tolist()
-        self.command_pub.publish(Float64MultiArray(data=values))
-        msg = JointState(name=list(self.arm.joint_names), velocity=values)
-        msg.header.stamp = stamp or self.get_clock().now().to_msg()
-        msg.header.frame_id = self.arm.base_frame
-        self.velocity_pub.publish(msg)
+        command, velocity = self.command_msg, self.velocity_msg
+        command.data = values
+        self.command_pub.publish(command)
+        velocity.velocity = values
+        velocity.header.stamp = stamp or self.get_clock().now().to_msg()
+        self.velocity_pub.publish(velocity)
 
     def _publish_status(self):
         out, mode, ticks = self.last, self.mode, self.ticks
@@ -389,9 +455,15 @@ class RRLNode(Node):
         response.position_error, response.orientation_error = self._hand_errors(self.q, target)
         return response
 
+    def alive(self):
+        """False once the control loop has failed (node_support.spin then stops the node)."""
+        return not self.loop.failed
+
     def halt(self):
-        """Command zero velocity once (on shutdown: a velocity controller holds the last command)."""
+        """Stop the control loop, then command zero velocity once (a velocity controller holds the last command)."""
+        self.loop.stop()
         self._publish(np.zeros(self.arm.n))
+        self.get_logger().info(self.latency_report())
 
 
 def main(args=None):

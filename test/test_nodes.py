@@ -50,7 +50,9 @@ def ros(nodes):
     client.twist_pub = client.node.create_publisher(TwistStamped, '/rrl_node/twist_cmd', 10)
     client.pose_pub = client.node.create_publisher(PoseStamped, '/rrl_node/pose_cmd', 10)
     client.js_pub = client.node.create_publisher(JointState, '/joint_states', 10)
-    wait_for(lambda: client.status.last() is not None and client.joint_states.last() is not None, 30,
+    # rrl_node has heard the mock arm (not only this client): discovery can take seconds on a loaded machine
+    wait_for(lambda: client.status.last() is not None and client.status.last().code != Code.NO_JOINT_STATE
+             and client.joint_states.last() is not None, 30,
              f"nodes did not come up:\n{nodes['rrl'].output()}\n{nodes['mock'].output()}")
     yield client
     every = np.array([m.data for m in client.every_command.snapshot()])
