@@ -11,7 +11,7 @@ from builtin_interfaces.msg import Duration
 
 from krpm_ros.arm import PLANAR
 from krpm_ros.kinematics import Pose
-from krpm_ros.rotations import matrix_quaternion, quaternion_matrix
+from krpm_ros.rotations import matrix_quaternion, matrix_quaternions, quaternion_matrix
 
 # Components of a TwistStamped that a planar arm can follow: linear.x, linear.z, angular.y.
 PLANAR_TWIST = (0, 2, 4)
@@ -93,6 +93,13 @@ def pose_to_msg(position, rotation):
                    orientation=Quaternion(x=float(x), y=float(y), z=float(z), w=float(w)))
 
 
+def pose_msgs(positions, rotations):
+    """geometry_msgs/Pose messages of k positions (k, 3) and rotation matrices (k, 3, 3), as pose_to_msg each."""
+    quaternions = matrix_quaternions(rotations).tolist()
+    return [PoseMsg(position=Point(x=x, y=y, z=z), orientation=Quaternion(x=qx, y=qy, z=qz, w=qw))
+            for (x, y, z), (qx, qy, qz, qw) in zip(np.asarray(positions, dtype=float).tolist(), quaternions)]
+
+
 def duration(seconds):
     """A builtin_interfaces/Duration of `seconds`."""
     sec = int(np.floor(seconds))
@@ -105,6 +112,9 @@ def trajectory_msg(joint_names, timed_path):
     positions, times = timed_path
     rates = np.zeros_like(positions)
     rates[:-1] = np.diff(positions, axis=0) / np.diff(times)[:, None]
-    msg.points = [JointTrajectoryPoint(positions=p.tolist(), velocities=w.tolist(), time_from_start=duration(t))
-                  for p, w, t in zip(positions, rates, times)]
+    # as duration() for each time, in one go: a move_to response has s + 1 points
+    sec = np.floor(times)
+    nanosec = (np.round((times - sec) * 1e9).astype(np.int64) % 1000000000).tolist()
+    msg.points = [JointTrajectoryPoint(positions=p, velocities=w, time_from_start=Duration(sec=t, nanosec=ns))
+                  for p, w, t, ns in zip(positions.tolist(), rates.tolist(), sec.astype(np.int64).tolist(), nanosec)]
     return msg

@@ -63,3 +63,34 @@ def matrix_quaternion(R):
         return np.array([0.0, 0.0, 0.0, 1.0])
     xyz = np.sin(angle / 2.0) * rv / angle
     return np.array([xyz[0], xyz[1], xyz[2], np.cos(angle / 2.0)])
+
+
+def matrix_quaternions(R):
+    """Unit quaternions (k, 4) as (x, y, z, w), w >= 0, of k rotation matrices (k, 3, 3) at once.
+
+    Shepperd's method, vectorised: each row from the largest of the trace and the diagonal,
+    so never a division by a small number.  Equal to matrix_quaternion row by row (a move_to
+    response's hand path has s + 1 rotations: a few numpy calls instead of s + 1 of them).
+    """
+    R = np.asarray(R, dtype=float).reshape(-1, 3, 3)
+    d = np.stack([R[:, 0, 0], R[:, 1, 1], R[:, 2, 2]], axis=1)
+    anti = np.stack([R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]], axis=1)  # 4 w (x, y, z)
+    sym = {(0, 1): R[:, 0, 1] + R[:, 1, 0], (0, 2): R[:, 0, 2] + R[:, 2, 0], (1, 2): R[:, 1, 2] + R[:, 2, 1]}
+    trace = d.sum(axis=1)
+    pick = np.argmax(np.column_stack([trace, d]), axis=1)  # 0: w largest, 1..3: x, y, z largest
+    q = np.empty((len(R), 4))
+    k = pick == 0
+    s = 2.0 * np.sqrt(1.0 + trace[k])  # 4 w
+    q[k, 3] = 0.25 * s
+    q[k, :3] = anti[k] / s[:, None]
+    for i in range(3):
+        k = pick == i + 1
+        s = 2.0 * np.sqrt(np.maximum(1.0 + 2.0 * d[k, i] - trace[k], 1e-300))  # 4 |q_i|
+        q[k, i] = 0.25 * s
+        q[k, 3] = anti[k, i] / s
+        for j in range(3):
+            if j != i:
+                q[k, j] = sym[(min(i, j), max(i, j))][k] / s
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    q[q[:, 3] < 0] *= -1.0
+    return q

@@ -39,7 +39,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
-from krpm_ros.conversions import (JointStateReader, check_frame, pose_from_msg, pose_to_msg, trajectory_msg,
+from krpm_ros.conversions import (JointStateReader, check_frame, pose_from_msg, pose_msgs, trajectory_msg,
                                   twist_to_task)
 from krpm_ros.goal_move import MAX_STEPS, goal_move, reach_problem
 from krpm_ros.kinematics import forward_kinematics, part_norms, task_error
@@ -139,7 +139,9 @@ class RRLNode(Node):
     def _declare_parameters(self):
         n = self.arm.n
         d = partial(declare, self)
-        d('rate', 100.0, 'Control loop rate, Hz.', 1.0, 2000.0)
+        d('rate', 100.0, 'Control loop rate, Hz: a command per joint_states message, at most this often '
+                         '(joint_states that come faster are thinned out); this often without joint_states.',
+          1.0, 2000.0)
         d('status_rate', 10.0, 'Rate of ~/status, Hz.', 0.1, 100.0)
         d('algorithm', 'graded', f"Reach-avoidance weighting: {', '.join(ALGORITHMS)}.")
         d('abig', 100.0, 'ABIG: weight of a joint at (tolerance, tolerance_release) or graded toward '
@@ -424,22 +426,18 @@ class RRLNode(Node):
         return (result, target), result.code, result.message
 
     async def _on_move_to(self, request, response):
+        started = time.perf_counter()
         planned, code, message = self._plan_request(request)
         response.code, response.message = int(code), message
         if planned is None:
             response.success = False
             return response
         result, target = planned
-        timed = time_waypoints(result.positions, self.servo.settings.velocity_limits,
-                               self.p['trajectory_speed_scale'])
-        response.trajectory = trajectory_msg(self.arm.joint_names, timed)
-        response.trajectory.header.frame_id = self.arm.base_frame
-        response.hand_path = [pose_to_msg(p, R) for p, R in zip(result.hand_path, result.hand_rotations)]
-        response.position_error, response.orientation_error = result.position_error, result.orientation_error
-        response.nr_iterations = result.nr_iterations
-        response.max_path_deviation = result.max_path_deviation
-        response.limit_margins = result.limit_margins.tolist()
-        response.success = result.reached
+        planned_at = time.perf_counter()
+        timed = fill_plan_response(response, self.arm, result, self.servo.settings.velocity_limits,
+                                   self.p['trajectory_speed_scale'])
+        self.get_logger().debug(f'move_to: planned in {(planned_at - started) * 1e3:.3f} ms, response filled in '
+                                f'{(time.perf_counter() - planned_at) * 1e3:.3f} ms')  # for bench/service_round_trip.py
         if not (result.reached and request.execute):
             return response
         if self.execution is not None:
@@ -464,6 +462,20 @@ class RRLNode(Node):
         self.loop.stop()
         self._publish(np.zeros(self.arm.n))
         self.get_logger().info(self.latency_report())
+
+
+def fill_plan_response(response, arm, result, velocity_limits, speed_scale):
+    """Put a goal-move result into a MoveTo response: the timed trajectory, hand path, errors; returns the timing."""
+    timed = time_waypoints(result.positions, velocity_limits, speed_scale)
+    response.trajectory = trajectory_msg(arm.joint_names, timed)
+    response.trajectory.header.frame_id = arm.base_frame
+    response.hand_path = pose_msgs(result.hand_path, result.hand_rotations)
+    response.position_error, response.orientation_error = result.position_error, result.orientation_error
+    response.nr_iterations = result.nr_iterations
+    response.max_path_deviation = result.max_path_deviation
+    response.limit_margins = result.limit_margins.tolist()
+    response.success = result.reached
+    return timed
 
 
 def main(args=None):

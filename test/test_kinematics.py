@@ -6,7 +6,8 @@ import pytest
 from conftest import deg
 from krpm_ros.arm import planar_arm
 from krpm_ros.kinematics import (forward_kinematics, jacobian, planar_pose, task_error, task_vector)
-from krpm_ros.rotations import axis_angle_matrix, matrix_quaternion, quaternion_matrix, rotation_vector
+from krpm_ros.rotations import (axis_angle_matrix, matrix_quaternion, matrix_quaternions, quaternion_matrix,
+                                rotation_vector)
 from test_arm_file import planar_file
 from krpm_ros.arm_file import arm_from_dict
 
@@ -75,3 +76,14 @@ def test_rotation_vector_and_quaternions_round_trip(angle):
     np.testing.assert_allclose(axis_angle_matrix(rv / max(np.linalg.norm(rv), 1e-300), np.linalg.norm(rv)), R,
                                atol=1e-9)
     np.testing.assert_allclose(quaternion_matrix(matrix_quaternion(R)), R, atol=1e-9)
+
+
+def test_matrix_quaternions_agree_with_matrix_quaternion():
+    rng = np.random.default_rng(6)
+    axes = rng.normal(size=(500, 3))
+    angles = np.concatenate([rng.uniform(0, np.pi - 1e-6, 496), [0.0, 1e-9, 2.0, np.pi - 1e-6]])
+    R = np.array([axis_angle_matrix(a / np.linalg.norm(a), t) for a, t in zip(axes, angles)])
+    q = matrix_quaternions(R)
+    np.testing.assert_allclose([quaternion_matrix(x) for x in q], R, atol=1e-12)
+    away = angles < np.pi - 1e-3  # nearer pi, matrix_quaternion (via the rotation vector) is the less exact
+    np.testing.assert_allclose(q[away], [matrix_quaternion(r) for r in R[away]], atol=1e-9)
