@@ -24,27 +24,14 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / 'test'))
 from ros_support import executable  # noqa: E402  (sets ROS_DOMAIN_ID and localhost-only discovery)
 
+from krpm_ros.processes import cpu_seconds, memory_kib  # noqa: E402
+
 from krpm_ros.bag import bag_info, format_size, read_bag  # noqa: E402
 
 TOPICS = ['/joint_states', '/velocity_controller/commands', '/rrl_node/status']
 # Message i of the load publisher carries i here: which ones are missing, if any.
 INDEX = {'/joint_states': lambda m: int(m.position[0]), '/velocity_controller/commands': lambda m: int(m.data[0]),
          '/rrl_node/status': lambda m: int(m.bad_messages)}
-CLOCK_TICKS = os.sysconf('SC_CLK_TCK')
-
-
-def cpu_seconds(pid):
-    """user + sys CPU time of a process so far, s."""
-    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / CLOCK_TICKS
-
-
-def memory_kib(pid):
-    """(VmRSS, VmHWM) of a process, KiB."""
-    values = dict(line.split(':', 1) for line in Path(f'/proc/{pid}/status').read_text().splitlines() if ':' in line)
-    return int(values['VmRSS'].split()[0]), int(values['VmHWM'].split()[0])
-
-
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--duration', type=float, default=60.0, help='seconds of publishing (default 60)')

@@ -8,7 +8,7 @@ rrl_node:
     robot_description: ""         # URDF string: when set, used instead of arm_file...
     base_link: base_link          # ...with the chain from base_link...
     tip_link: tool0               # ...to tip_link
-    rate: 100.0                   # control loop, Hz (1..2000)
+    rate: 100.0                   # control loop, Hz (1..2000): a command per joint_states, at most this often
     status_rate: 10.0             # ~/status, Hz
     algorithm: graded             # none | tolerance | tolerance_release | graded (the paper's 0..3)
     abig: 100.0                   # ABIG, the weight at a reach limit (>= 1)

@@ -13,7 +13,11 @@ from pathlib import Path
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import qos_profile_sensor_data
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+
+from krpm_ros.message_loop import LoopGroup, take_all
+
+CLOCK_TICKS = os.sysconf('SC_CLK_TCK')
 
 
 def executable(name):
@@ -26,11 +30,14 @@ def executable(name):
 
 
 class NodeProcess:
-    """A krpm_ros executable in its own process (command-line `cli`, ROS parameters); output to a log file."""
+    """A krpm_ros executable in its own process (command-line `cli`, ROS parameters); output to a log file.
 
-    def __init__(self, name, log_dir, namespace='', cli=(), **params):
+    prefix: a command to run it under, e.g. ('taskset', '-c', '1').
+    """
+
+    def __init__(self, name, log_dir, namespace='', cli=(), prefix=(), **params):
         self.name = name
-        args = [str(executable(name)), *cli]
+        args = [*prefix, str(executable(name)), *cli]
         if namespace or params:
             args.append('--ros-args')
         if namespace:
@@ -58,6 +65,18 @@ class NodeProcess:
                 self.process.wait()
         self.log.close()
         return self.process.returncode
+
+
+def cpu_seconds(pid):
+    """user + sys CPU time of a process so far, s."""
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / CLOCK_TICKS
+
+
+def memory_kib(pid):
+    """(VmRSS, VmHWM) of a process, KiB: resident memory now and at its peak."""
+    values = dict(line.split(':', 1) for line in Path(f'/proc/{pid}/status').read_text().splitlines() if ':' in line)
+    return int(values['VmRSS'].split()[0]), int(values['VmHWM'].split()[0])
 
 
 def _param_text(value):
@@ -98,6 +117,32 @@ class Recorder:
             self.times.clear()
 
 
+class Tap:
+    """Every message of a topic with the middleware's send and receive times, taken in batches.
+
+    Cheaper than a Recorder at 1 kHz: no executor wakes up per message (its subscription is in a
+    LoopGroup); call take() every few ms.  The queue is deep enough for a pause of `depth` messages.
+    """
+
+    def __init__(self, node, msg_type, topic, reliable=True, depth=5000):
+        qos = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE if reliable
+                         else ReliabilityPolicy.BEST_EFFORT)
+        self.subscription = node.create_subscription(msg_type, topic, lambda msg: None, qos,
+                                                     callback_group=LoopGroup())
+        self.messages = []  # (message, source_timestamp ns, received_timestamp ns)
+
+    def take(self):
+        """Take what has arrived since the last call; returns how many."""
+        taken = take_all(self.subscription)
+        self.messages.extend((msg, info['source_timestamp'], info['received_timestamp']) for msg, info in taken)
+        return len(taken)
+
+    def clear(self):
+        """Take and forget what has arrived."""
+        self.take()
+        self.messages.clear()
+
+
 class RosClient:
     """A node of this process (test, demo, benchmark), spun in a background thread."""
 
@@ -120,19 +165,17 @@ class RosClient:
         """A Recorder with sensor-data QoS (joint_states)."""
         return self.record(msg_type, topic, qos_profile_sensor_data)
 
+    def tap(self, msg_type, topic, reliable=True, depth=5000):
+        """A Tap of `topic` (reliable=False for sensor-data publishers such as joint_states)."""
+        return Tap(self.node, msg_type, topic, reliable, depth)
+
     def call(self, srv_type, name, request, timeout=30.0):
         """Call a service and wait for the response (raises TimeoutError)."""
         client = self.node.create_client(srv_type, name)
         try:
             if not client.wait_for_service(timeout_sec=timeout):
                 raise TimeoutError(f'service {name} not available')
-            future = client.call_async(request)
-            deadline = time.monotonic() + timeout
-            while not future.done():
-                if time.monotonic() > deadline:
-                    raise TimeoutError(f'service {name} did not answer in {timeout} s')
-                time.sleep(0.005)
-            return future.result()
+            return call_client(client, request, timeout)
         finally:
             self.node.destroy_client(client)
 
@@ -141,6 +184,17 @@ class RosClient:
         self.executor.shutdown()
         self.node.destroy_node()
         self.thread.join(2.0)
+
+
+def call_client(client, request, timeout=30.0):
+    """Send a request with an rclpy Client (of a spun node) and wait for the response (raises TimeoutError)."""
+    answered = threading.Event()
+    future = client.call_async(request)
+    future.add_done_callback(lambda _: answered.set())
+    if not answered.wait(timeout):
+        client.remove_pending_request(future)
+        raise TimeoutError(f'service {client.srv_name} did not answer in {timeout} s')
+    return future.result()
 
 
 def subscribed(node, topic, subscriber):

@@ -115,7 +115,7 @@ class RRLNode(Node):
         self.twist_sub = self.loop.subscribe(TwistStamped, '~/twist_cmd', 10)
         self.pose_sub = self.loop.subscribe(PoseStamped, '~/pose_cmd', 10)
         # joint_states received -> command published, ns, of the last LATENCY_TICKS ticks (logged at the end)
-        self.latency = np.zeros(LATENCY_TICKS)
+        self.latency = np.full(LATENCY_TICKS, np.nan)  # written now: resident from the start, not as it fills
         self.latency_count = 0
         self.q_received = 0
         self.command_pub = self.create_publisher(Float64MultiArray, 'velocity_controller/commands', 10,

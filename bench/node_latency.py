@@ -1,0 +1,156 @@
+"""rrl_node's control loop with mock_arm_node, both as processes: achieved rate, latency, CPU (issue 6, item 4).
+
+    source env.sh && python bench/node_latency.py [--rates 100 500 1000] [--seconds 30] [--repeat 1]
+        [--taskset CPUS] [--json out/bench/node_latency.json]
+
+For each rate R, mock_arm_node publishes joint_states at R Hz and rrl_node runs its loop at
+`rate` R while a twist stream (bench/node_rig.py) keeps it solving the RRL every tick.
+The bench taps both topics off its executor and reads the middleware's timestamps:
+- latency: a joint_states message is stamped when mock_arm_node publishes it; the
+  ~/joint_command computed from it carries that stamp, and the middleware stamps the
+  command when rrl_node publishes it (source timestamp).  latency = command sent - joint_states
+  stamp: transport in, wake-up, take, RRL step, publish.  "at bench" adds the way back to
+  this process (its reception time).  Same machine, same system clock.
+- achieved rate: commands per second; "computed" = share of the joint_states messages
+  published in the window that got a command of their own; the loop rate rrl_node reports
+  in ~/status (median, min).
+- CPU: user + sys of each node over the window, share of one core.
+With --repeat N every figure is the median over N runs with min and max beside it.
+Nothing else of the bench runs during the window except this process (taking messages every 2 ms).
+"""
+
+import argparse
+import re
+import time
+
+import numpy as np
+
+from node_rig import NodeRig, RosClient  # noqa: E402  (sets the ROS environment first)
+from report import add_json_option, over_runs, print_table, progress, spread, summary, write_json  # noqa: E402
+
+from sensor_msgs.msg import JointState  # noqa: E402
+
+WARMUP = 3.0  # s before the window: discovery settled, the loop-rate window of ~/status full
+
+
+def stamp_ns(msg):
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+
+def analyse(commands, joint_states, statuses, seconds, cpu):
+    """The figures of one window from the tapped (msg, sent ns, received ns) lists."""
+    first = {}  # joint_states stamp -> (sent, received) of the first command computed from it
+    for msg, sent, received in commands:
+        first.setdefault(stamp_ns(msg), (sent, received))
+    published = {stamp_ns(msg): received for msg, _, received in joint_states}
+    stamps = np.array(sorted(first))
+    sent = np.array([first[s][0] for s in stamps])
+    received = np.array([first[s][1] for s in stamps])
+    transport = np.array([received_ns - s for s, received_ns in published.items()])
+    rates = [m.loop_rate for m in statuses]
+    return {
+        'commands_per_s': len(commands) / seconds,
+        'joint_states_per_s': len(joint_states) / seconds,
+        'computed_share': len(set(first) & set(published)) / max(len(published), 1),
+        'status_loop_rate': summary(rates),
+        'latency_ms': summary(sent - stamps, 1e-6),
+        'latency_at_bench_ms': summary(received - stamps, 1e-6),
+        'joint_states_transport_ms': summary(transport, 1e-6),
+        'cpu_share': cpu,
+    }
+
+
+def one_run(client, rate, seconds, prefix, taps):
+    commands, joint_states = taps
+    rig = NodeRig(client, rate, prefix=prefix)
+    try:
+        rig.wait_until_up()
+        rig.run(WARMUP, taps)
+        for tap in taps:
+            tap.clear()
+        rig.status.clear()
+        cpu0, t0 = rig.cpu(), time.monotonic()
+
+        def report(elapsed):
+            if int(elapsed) % 5 == 0:
+                progress(f'{rate:g} Hz: {elapsed:.0f}/{seconds:g} s, {len(commands.messages)} commands')
+        rig.run(seconds, taps, report=report)
+        elapsed = time.monotonic() - t0
+        cpu = {name: (value - cpu0[name]) / elapsed for name, value in rig.cpu().items()}
+        result = analyse(commands.messages, joint_states.messages, rig.status.snapshot(), elapsed, cpu)
+    finally:
+        codes = rig.stop()
+    for tap in taps:
+        tap.clear()
+    result['exit_codes'] = codes
+    result['in_node_ms'] = in_node_latency(rig.rrl.output())
+    return result
+
+
+def in_node_latency(log):
+    """p50, p99, max of joint_states received -> command published, as rrl_node logs them when it stops."""
+    found = re.search(r'p50 ([\d.]+) ms, p99 ([\d.]+) ms, max ([\d.]+) ms', log)
+    keys = ('median', 'p99', 'max')
+    return dict(zip(keys, map(float, found.groups()))) if found else dict.fromkeys(keys, float('nan'))
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('--rates', type=float, nargs='+', default=[100.0, 500.0, 1000.0], help='loop rates, Hz')
+    parser.add_argument('--seconds', type=float, default=30.0, help='length of the measured window per run')
+    parser.add_argument('--repeat', type=int, default=1, help='runs per rate (figures: median [min, max])')
+    parser.add_argument('--taskset', metavar='CPUS', help='run both nodes under taskset -c CPUS (e.g. 1)')
+    add_json_option(parser, 'node_latency')
+    args = parser.parse_args()
+    prefix = ('taskset', '-c', args.taskset) if args.taskset else ()
+    client = RosClient('krpm_bench')
+    taps = (client.tap(JointState, '/rrl_node/joint_command'), client.tap(JointState, '/joint_states', reliable=False))
+    runs = {rate: [] for rate in args.rates}
+    try:
+        for k in range(args.repeat):
+            for rate in args.rates:
+                progress(f'run {k + 1}/{args.repeat}: {rate:g} Hz for {args.seconds:g} s')
+                runs[rate].append(one_run(client, rate, args.seconds, prefix, taps))
+    finally:
+        client.close()
+
+    rows, figures = [], {}
+    for rate, results in runs.items():
+        def field(path):  # one figure of every run: median [min, max] over the runs
+            return over_runs([{'value': r[path[0]] if len(path) == 1 else r[path[0]][path[1]]} for r in results],
+                             'value')
+        f = {
+            'commands_per_s': field(['commands_per_s']),
+            'computed_share': field(['computed_share']),
+            'status_loop_rate_median': field(['status_loop_rate', 'median']),
+            'status_loop_rate_min': field(['status_loop_rate', 'min']),
+            'latency_p50_ms': field(['latency_ms', 'median']),
+            'latency_p99_ms': field(['latency_ms', 'p99']),
+            'latency_max_ms': field(['latency_ms', 'max']),
+            'latency_at_bench_p50_ms': field(['latency_at_bench_ms', 'median']),
+            'latency_at_bench_p99_ms': field(['latency_at_bench_ms', 'p99']),
+            'in_node_p50_ms': field(['in_node_ms', 'median']),
+            'in_node_p99_ms': field(['in_node_ms', 'p99']),
+            'in_node_max_ms': field(['in_node_ms', 'max']),
+            'joint_states_transport_p50_ms': field(['joint_states_transport_ms', 'median']),
+            'rrl_cpu': field(['cpu_share', 'rrl_node']),
+            'mock_cpu': field(['cpu_share', 'mock_arm_node']),
+        }
+        figures[f'{rate:g}'] = {'summary': f, 'runs': results}
+        rows.append([f'{rate:g}', spread(f['commands_per_s'], 4), spread(f['computed_share']),
+                     spread(f['status_loop_rate_min'], 4), spread(f['latency_p50_ms']), spread(f['latency_p99_ms']),
+                     spread(f['latency_max_ms']), spread(f['in_node_p50_ms']), spread(f['in_node_p99_ms']),
+                     spread(f['latency_at_bench_p99_ms']),
+                     spread(f['rrl_cpu'], 2), spread(f['mock_cpu'], 2)])
+    print(f'\nrrl_node loop, {args.seconds:g} s windows, {args.repeat} run(s) per rate: median [min, max] over runs')
+    print_table(['rate Hz', 'commands/s', 'computed', 'status min Hz', 'latency p50 ms', 'p99 ms', 'max ms',
+                 'in node p50', 'in node p99', 'at bench p99 ms', 'rrl CPU', 'mock CPU'], rows)
+    print('latency: joint_states stamp -> command sent by rrl_node; in node: joint_states received by rrl_node ->'
+          ' command published (its log, warm-up included); at bench: -> command received by this process')
+    write_json(args.json, {'benchmark': 'node_latency', 'seconds': args.seconds, 'repeat': args.repeat,
+                           'taskset': args.taskset, 'target': '1000 Hz held, p99 latency <= 1 ms',
+                           'rates': figures})
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,93 @@
+"""mock_arm_node and rrl_node as separate processes, rrl_node driven by a twist stream: for the node benchmarks.
+
+The twist is a slow back-and-forth of the hand along X (5 cm/s peak, 4 s period), so every
+control tick solves the RRL (eq. 8) with the weights of the default algorithm, and the arm
+stays far from its limits and singularities however long it runs.
+"""
+
+import math
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'test'))
+from ros_support import NodeProcess, RosClient, wait_for  # noqa: E402,F401  (sets the ROS environment first)
+
+from geometry_msgs.msg import TwistStamped  # noqa: E402
+from krpm_interfaces.msg import Status  # noqa: E402
+
+from krpm_ros.processes import cpu_seconds, memory_kib  # noqa: E402
+
+LOGS = Path('/tmp/krpm_bench_logs')
+TWIST_PERIOD = 0.02  # s between twist messages (command_timeout is 0.25 s)
+
+
+class NodeRig:
+    """The two nodes at `rate` Hz (mock_arm_node publishes joint_states at it, rrl_node's loop runs at it).
+
+    drive(): publish the next twist when due; call it every few ms.  prefix: e.g. taskset for both.
+    """
+
+    def __init__(self, client, rate, mock_rate=None, prefix=(), twist=True, mock_params=None, rrl_cli=(),
+                 **rrl_params):
+        LOGS.mkdir(exist_ok=True)
+        self.client = client
+        self.twist = twist
+        if not hasattr(client, 'twist_pub'):  # one per client, for every rig it runs in turn
+            client.twist_pub = client.node.create_publisher(TwistStamped, '/rrl_node/twist_cmd', 10)
+            client.status = client.record(Status, '/rrl_node/status')
+        self.status = client.status
+        self.status.clear()
+        self.mock = NodeProcess('mock_arm_node', LOGS, prefix=prefix, rate=float(mock_rate or rate),
+                                **(mock_params or {}))
+        self.rrl = NodeProcess('rrl_node', LOGS, cli=rrl_cli, prefix=prefix, rate=float(rate), **rrl_params)
+        self.started = time.monotonic()
+        self.next_twist = 0.0
+        self.msg = TwistStamped()
+        self.msg.header.frame_id = 'base_link'
+
+    def wait_until_up(self, timeout=30.0):
+        def up():
+            if self.rrl.process.poll() is not None or self.mock.process.poll() is not None:
+                raise RuntimeError(f'a node stopped:\n{self.rrl.output()}\n{self.mock.output()}')
+            return self.status.last() is not None and self.status.last().code != 7  # 7: NO_JOINT_STATE
+        wait_for(up, timeout, f'nodes did not come up:\n{self.rrl.output()}\n{self.mock.output()}')
+
+    def drive(self):
+        if not self.twist:
+            return
+        now = time.monotonic()
+        if now >= self.next_twist:
+            self.msg.twist.linear.x = 0.05 * math.sin(2 * math.pi * (now - self.started) / 4.0)
+            self.client.twist_pub.publish(self.msg)
+            self.next_twist = now + TWIST_PERIOD
+
+    def run(self, seconds, taps=(), every=0.002, report=None):
+        """Drive for `seconds`, taking the taps' messages every `every` s; report(elapsed) once a second."""
+        start = time.monotonic()
+        next_report = start + 1.0
+        while (now := time.monotonic()) < start + seconds:
+            self.drive()
+            for tap in taps:
+                tap.take()
+            if report and now >= next_report:
+                report(now - start)
+                next_report += 1.0
+            time.sleep(every)
+        for tap in taps:
+            tap.take()
+
+    def pids(self):
+        return {'rrl_node': self.rrl.process.pid, 'mock_arm_node': self.mock.process.pid}
+
+    def cpu(self):
+        """user + sys CPU seconds of each node so far."""
+        return {name: cpu_seconds(pid) for name, pid in self.pids().items()}
+
+    def memory(self):
+        """(VmRSS, VmHWM) KiB of each node."""
+        return {name: memory_kib(pid) for name, pid in self.pids().items()}
+
+    def stop(self):
+        """Stop both (SIGTERM); their exit codes."""
+        return {'rrl_node': self.rrl.stop(), 'mock_arm_node': self.mock.stop()}
