@@ -1,7 +1,7 @@
 """rrl_node's control loop with mock_arm_node, both as processes: achieved rate, latency, CPU (issue 6, item 4).
 
     source env.sh && python bench/node_latency.py [--rates 100 500 1000] [--seconds 30] [--repeat 1]
-        [--taskset CPUS] [--json out/bench/node_latency.json]
+        [--taskset CPUS] [--rt PRIORITY] [--json out/bench/node_latency.json]
 
 For each rate R, mock_arm_node publishes joint_states at R Hz and rrl_node runs its loop at
 `rate` R while a twist stream (bench/node_rig.py) keeps it solving the RRL every tick.
@@ -100,9 +100,12 @@ def main():
     parser.add_argument('--seconds', type=float, default=30.0, help='length of the measured window per run')
     parser.add_argument('--repeat', type=int, default=1, help='runs per rate (figures: median [min, max])')
     parser.add_argument('--taskset', metavar='CPUS', help='run both nodes under taskset -c CPUS (e.g. 1)')
+    parser.add_argument('--rt', type=int, metavar='PRIORITY',
+                        help='run both nodes with SCHED_FIFO at PRIORITY (chrt -f; as a deployed controller '
+                             'would run; needs the right to)')
     add_json_option(parser, 'node_latency')
     args = parser.parse_args()
-    prefix = ('taskset', '-c', args.taskset) if args.taskset else ()
+    prefix = (('taskset', '-c', args.taskset) if args.taskset else ()) + (('chrt', '-f', str(args.rt)) if args.rt else ())
     client = RosClient('krpm_bench')
     taps = (client.tap(JointState, '/rrl_node/joint_command'), client.tap(JointState, '/joint_states', reliable=False))
     runs = {rate: [] for rate in args.rates}
@@ -142,13 +145,14 @@ def main():
                      spread(f['latency_max_ms']), spread(f['in_node_p50_ms']), spread(f['in_node_p99_ms']),
                      spread(f['latency_at_bench_p99_ms']),
                      spread(f['rrl_cpu'], 2), spread(f['mock_cpu'], 2)])
-    print(f'\nrrl_node loop, {args.seconds:g} s windows, {args.repeat} run(s) per rate: median [min, max] over runs')
+    print(f'\nrrl_node loop, {args.seconds:g} s windows, {args.repeat} run(s) per rate: median [min, max] over runs'
+          f"{', nodes under ' + ' '.join(prefix) if prefix else ''}")
     print_table(['rate Hz', 'commands/s', 'computed', 'status min Hz', 'latency p50 ms', 'p99 ms', 'max ms',
                  'in node p50', 'in node p99', 'at bench p99 ms', 'rrl CPU', 'mock CPU'], rows)
     print('latency: joint_states stamp -> command sent by rrl_node; in node: joint_states received by rrl_node ->'
           ' command published (its log, warm-up included); at bench: -> command received by this process')
     write_json(args.json, {'benchmark': 'node_latency', 'seconds': args.seconds, 'repeat': args.repeat,
-                           'taskset': args.taskset, 'target': '1000 Hz held, p99 latency <= 1 ms',
+                           'taskset': args.taskset, 'rt_priority': args.rt, 'target': '1000 Hz held, p99 latency <= 1 ms',
                            'rates': figures})
 
 

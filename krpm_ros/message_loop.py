@@ -11,6 +11,7 @@ parameters and the other subscriptions stay in the node's ordinary executor
 in the main thread, where signals are handled (krpm_ros.node_support.spin).
 """
 
+import gc
 import sys
 import threading
 import traceback
@@ -84,8 +85,15 @@ class MessageLoop:
         return subscription
 
     def start(self, body):
-        """Start the thread (once every subscription is made)."""
+        """Start the thread (once every subscription is made).
+
+        Everything made so far (modules, node, messages) goes to the garbage collector's
+        permanent generation: its full collections then scan only what the loop makes, a
+        pause of well under a millisecond instead of several.
+        """
         sys.setswitchinterval(min(sys.getswitchinterval(), SWITCH_INTERVAL))
+        gc.collect()
+        gc.freeze()
         self._wait_set = _rclpy.WaitSet(len(self._waking), 1, 0, 0, 0, 0, self.node.context.handle)
         self._thread = threading.Thread(target=self._run, args=(body,), name=self.name, daemon=True)
         self._thread.start()
