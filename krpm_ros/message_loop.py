@@ -110,13 +110,18 @@ class MessageLoop:
             self.node.get_logger().error(f'{self.name} failed, stopping:\n{traceback.format_exc()}')
 
     def wait(self, timeout):
-        """Sleep until a message arrives on a subscription, wake() is called, or `timeout` s pass."""
+        """Sleep until a message arrives on a subscription, wake() is called, or `timeout` s pass.
+
+        Returns the (waking) subscriptions that have messages: only those are worth a take
+        (an empty take costs as much as a wait here).
+        """
         wait_set = self._wait_set
         wait_set.clear_entities()
         for subscription in self._waking:
             wait_set.add_subscription(subscription.handle)
         wait_set.add_guard_condition(self._guard.handle)
         wait_set.wait(max(int(timeout * 1e9), 0))
+        return [s for i, s in enumerate(self._waking) if wait_set.is_ready('subscription', i)]
 
     def wake(self):
         """Make wait() return now."""

@@ -35,6 +35,7 @@ class MockArmNode(Node):
     def __init__(self):
         super().__init__('mock_arm_node')
         self.arm = declare_arm(self)
+        self.clock_handle = self.get_clock().handle
         rate = declare(self, 'rate', 500.0, 'Integration and joint_states rate, Hz.', 1.0, 5000.0, read_only=True)
         self.timeout = declare(self, 'command_timeout', 0.1,
                                'Commands older than this, s, are dropped and the arm holds still.', 0.001, 60.0)
@@ -77,7 +78,7 @@ class MockArmNode(Node):
         return SetParametersResult(successful=True)
 
     def _now(self):
-        return self.get_clock().now().nanoseconds * 1e-9
+        return self.clock_handle.get_now().nanoseconds * 1e-9
 
     def _on_command(self, msg):
         w = np.asarray(msg.data, dtype=float)
@@ -101,7 +102,8 @@ class MockArmNode(Node):
             due = max(due + self.dt, time.monotonic() - self.dt)  # after a pause: on again, no burst
 
     def _step(self):
-        now = self._now()
+        now_ns = self.clock_handle.get_now().nanoseconds  # one clock read a step, without an rclpy Time
+        now = now_ns * 1e-9
         # Integrate over the time that really passed: a late step must not slow the arm down
         # (a real arm keeps moving); no longer than a command stays fresh, so a stall is no leap.
         dt = self.dt if self.step_stamp is None else min(now - self.step_stamp, self.timeout)
@@ -112,7 +114,7 @@ class MockArmNode(Node):
         self.q = q
         msg = self.msg
         msg.position, msg.velocity = q.tolist(), velocity.tolist()
-        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(now_ns, 1_000_000_000)
         self.pub.publish(msg)
 
     def _on_reset(self, request, response):

@@ -85,6 +85,7 @@ class RRLNode(Node):
     def __init__(self):
         super().__init__('rrl_node')
         self.arm = declare_arm(self)
+        self.clock_handle = self.get_clock().handle
         self._declare_parameters()
         self.p = self._values()
         self.servo = Servo(self.arm, self._settings(self.p))
@@ -211,7 +212,8 @@ class RRLNode(Node):
 
     # --- inputs ---------------------------------------------------------------------------------
     def _now(self):
-        return self.get_clock().now().nanoseconds * 1e-9
+        """The node's clock (ROS time), s; without making an rclpy Time (5x the cost, twice a tick)."""
+        return self.clock_handle.get_now().nanoseconds * 1e-9
 
     def _reject(self, what, problem):
         self.bad_messages += 1
@@ -263,19 +265,21 @@ class RRLNode(Node):
         """
         clock = time.monotonic
         due = status_due = clock()
+        handlers = {self.twist_sub: self._on_twist, self.pose_sub: self._on_pose}
         while not loop.closing:
             slack = 0.5 / self.p['rate']
-            loop.wait(min(due + slack, status_due) - clock())
+            ready = loop.wait(min(due + slack, status_due) - clock())
             if loop.closing:
                 break
-            for msg, _ in take_all(self.twist_sub):
-                self._on_twist(msg)
-            for msg, _ in take_all(self.pose_sub):
-                self._on_pose(msg)
             fresh = False
-            for msg, info in take_all(self.joint_state_sub):
-                if self._on_joint_state(msg):
-                    fresh, self.q_received = True, info['received_timestamp']
+            for subscription in ready:
+                if subscription is self.joint_state_sub:
+                    for msg, info in take_all(subscription):
+                        if self._on_joint_state(msg):
+                            fresh, self.q_received = True, info['received_timestamp']
+                else:
+                    for msg, _ in take_all(subscription):
+                        handlers[subscription](msg)
             now = clock()
             if now >= due + slack or (fresh and now >= due - slack):
                 self._tick(now)
