@@ -1,7 +1,7 @@
 """rrl_node's control loop with mock_arm_node, both as processes: achieved rate, latency, CPU (issue 6, item 4).
 
     source env.sh && python bench/node_latency.py [--rates 100 500 1000] [--seconds 30] [--repeat 1]
-        [--taskset CPUS] [--rt PRIORITY] [--json out/bench/node_latency.json]
+        [--taskset CPUS] [--rt PRIORITY] [--idle] [--json out/bench/node_latency.json]
 
 For each rate R, mock_arm_node publishes joint_states at R Hz and rrl_node runs its loop at
 `rate` R while a twist stream (bench/node_rig.py) keeps it solving the RRL every tick.
@@ -11,11 +11,15 @@ The bench taps both topics off its executor and reads the middleware's timestamp
   command when rrl_node publishes it (source timestamp).  latency = command sent - joint_states
   stamp: transport in, wake-up, take, RRL step, publish.  "at bench" adds the way back to
   this process (its reception time).  Same machine, same system clock.
+- in node: rrl_node's own figures, logged when it stops: joint_states received by its
+  middleware -> command published, and the part of it after the loop thread woke up
+  ("compute": take, RRL step, publish); the rest is the wake-up (scheduler, GIL).
 - achieved rate: commands per second; "computed" = share of the joint_states messages
   published in the window that got a command of their own; the loop rate rrl_node reports
   in ~/status (median, min).
 - CPU: user + sys of each node over the window, share of one core.
 With --repeat N every figure is the median over N runs with min and max beside it.
+--idle: no twist, so rrl_node only sends zero rates (no RRL solve): the node's own cost.
 Nothing else of the bench runs during the window except this process (taking messages every 2 ms).
 """
 
@@ -60,9 +64,9 @@ def analyse(commands, joint_states, statuses, seconds, cpu):
     }
 
 
-def one_run(client, rate, seconds, prefix, taps):
+def one_run(client, rate, seconds, prefix, taps, twist=True):
     commands, joint_states = taps
-    rig = NodeRig(client, rate, prefix=prefix)
+    rig = NodeRig(client, rate, prefix=prefix, twist=twist)
     try:
         rig.wait_until_up()
         rig.run(WARMUP, taps)
@@ -88,9 +92,11 @@ def one_run(client, rate, seconds, prefix, taps):
 
 
 def in_node_latency(log):
-    """p50, p99, max of joint_states received -> command published, as rrl_node logs them when it stops."""
-    found = re.search(r'p50 ([\d.]+) ms, p99 ([\d.]+) ms, max ([\d.]+) ms', log)
-    keys = ('median', 'p99', 'max')
+    """p50, p99, max of joint_states received -> command published, and of woken -> published (the
+    compute part), as rrl_node logs them when it stops."""
+    found = re.search(r'p50 ([\d.]+) ms, p99 ([\d.]+) ms, max ([\d.]+) ms; of which woken -> published: '
+                      r'p50 ([\d.]+) ms, p99 ([\d.]+) ms, max ([\d.]+) ms', log)
+    keys = ('median', 'p99', 'max', 'compute_median', 'compute_p99', 'compute_max')
     return dict(zip(keys, map(float, found.groups()))) if found else dict.fromkeys(keys, float('nan'))
 
 
@@ -103,6 +109,7 @@ def main():
     parser.add_argument('--rt', type=int, metavar='PRIORITY',
                         help='run both nodes with SCHED_FIFO at PRIORITY (chrt -f; as a deployed controller '
                              'would run; needs the right to)')
+    parser.add_argument('--idle', action='store_true', help='no twist: zero rates, no RRL solve (node overhead)')
     add_json_option(parser, 'node_latency')
     args = parser.parse_args()
     prefix = (('taskset', '-c', args.taskset) if args.taskset else ()) + (('chrt', '-f', str(args.rt)) if args.rt else ())
@@ -113,7 +120,7 @@ def main():
         for k in range(args.repeat):
             for rate in args.rates:
                 progress(f'run {k + 1}/{args.repeat}: {rate:g} Hz for {args.seconds:g} s')
-                runs[rate].append(one_run(client, rate, args.seconds, prefix, taps))
+                runs[rate].append(one_run(client, rate, args.seconds, prefix, taps, not args.idle))
     finally:
         client.close()
 
@@ -135,6 +142,8 @@ def main():
             'in_node_p50_ms': field(['in_node_ms', 'median']),
             'in_node_p99_ms': field(['in_node_ms', 'p99']),
             'in_node_max_ms': field(['in_node_ms', 'max']),
+            'compute_p50_ms': field(['in_node_ms', 'compute_median']),
+            'compute_p99_ms': field(['in_node_ms', 'compute_p99']),
             'joint_states_transport_p50_ms': field(['joint_states_transport_ms', 'median']),
             'rrl_cpu': field(['cpu_share', 'rrl_node']),
             'mock_cpu': field(['cpu_share', 'mock_arm_node']),
@@ -143,16 +152,19 @@ def main():
         rows.append([f'{rate:g}', spread(f['commands_per_s'], 4), spread(f['computed_share']),
                      spread(f['status_loop_rate_min'], 4), spread(f['latency_p50_ms']), spread(f['latency_p99_ms']),
                      spread(f['latency_max_ms']), spread(f['in_node_p50_ms']), spread(f['in_node_p99_ms']),
+                     spread(f['compute_p50_ms']), spread(f['compute_p99_ms']),
                      spread(f['latency_at_bench_p99_ms']),
                      spread(f['rrl_cpu'], 2), spread(f['mock_cpu'], 2)])
     print(f'\nrrl_node loop, {args.seconds:g} s windows, {args.repeat} run(s) per rate: median [min, max] over runs'
           f"{', nodes under ' + ' '.join(prefix) if prefix else ''}")
     print_table(['rate Hz', 'commands/s', 'computed', 'status min Hz', 'latency p50 ms', 'p99 ms', 'max ms',
-                 'in node p50', 'in node p99', 'at bench p99 ms', 'rrl CPU', 'mock CPU'], rows)
+                 'in node p50', 'in node p99', 'compute p50', 'compute p99', 'at bench p99 ms', 'rrl CPU',
+                 'mock CPU'], rows)
     print('latency: joint_states stamp -> command sent by rrl_node; in node: joint_states received by rrl_node ->'
-          ' command published (its log, warm-up included); at bench: -> command received by this process')
+          ' command published (its log, warm-up included); compute: the part after its loop woke up;'
+          ' at bench: -> command received by this process')
     write_json(args.json, {'benchmark': 'node_latency', 'seconds': args.seconds, 'repeat': args.repeat,
-                           'taskset': args.taskset, 'rt_priority': args.rt, 'target': '1000 Hz held, p99 latency <= 1 ms',
+                           'taskset': args.taskset, 'rt_priority': args.rt, 'idle': args.idle, 'target': '1000 Hz held, p99 latency <= 1 ms',
                            'rates': figures})
 
 

@@ -51,7 +51,7 @@ from krpm_ros.trajectory import time_waypoints
 from krpm_ros.weighting import ALGORITHMS, make_weighting
 
 
-LATENCY_TICKS = 100_000  # ticks whose in-node latency the node keeps (100 s at 1 kHz; 800 kB)
+LATENCY_TICKS = 100_000  # ticks whose in-node latency the node keeps (100 s at 1 kHz; 1.6 MB)
 
 INTROSPECTION = {'off': ServiceIntrospectionState.OFF, 'metadata': ServiceIntrospectionState.METADATA,
                  'contents': ServiceIntrospectionState.CONTENTS}
@@ -115,10 +115,11 @@ class RRLNode(Node):
                                                    event_callbacks=quiet_sub)
         self.twist_sub = self.loop.subscribe(TwistStamped, '~/twist_cmd', 10)
         self.pose_sub = self.loop.subscribe(PoseStamped, '~/pose_cmd', 10)
-        # joint_states received -> command published, ns, of the last LATENCY_TICKS ticks (logged at the end)
-        self.latency = np.full(LATENCY_TICKS, np.nan)  # written now: resident from the start, not as it fills
+        # Of the last LATENCY_TICKS ticks, ns: joint_states received -> command published, and the part of
+        # it after the loop woke up (logged at the end).  Written now: resident from the start.
+        self.latency = np.full((LATENCY_TICKS, 2), np.nan)
         self.latency_count = 0
-        self.q_received = 0
+        self.q_received = self.woke = 0
         self.command_pub = self.create_publisher(Float64MultiArray, 'velocity_controller/commands', 10,
                                                  event_callbacks=quiet_pub)
         self.velocity_pub = self.create_publisher(JointState, '~/joint_command', 10, event_callbacks=quiet_pub)
@@ -271,6 +272,7 @@ class RRLNode(Node):
             ready = loop.wait(min(due + slack, status_due) - clock())
             if loop.closing:
                 break
+            self.woke = time.time_ns()
             fresh = False
             for subscription in ready:
                 if subscription is self.joint_state_sub:
@@ -296,18 +298,20 @@ class RRLNode(Node):
         self.last = self._control(self._now())
         self._publish(self.last.rates, self.q_header_stamp)
         if self.q_received:  # the first tick of this joint_states message
-            self.latency[self.latency_count % LATENCY_TICKS] = time.time_ns() - self.q_received
+            published = time.time_ns()
+            self.latency[self.latency_count % LATENCY_TICKS] = published - self.q_received, published - self.woke
             self.latency_count += 1
             self.q_received = 0
 
     def latency_report(self):
-        """joint_states received -> command published over the last ticks: a line for the log."""
+        """joint_states received -> command published over the last ticks (and the part after waking): for the log."""
         n = min(self.latency_count, LATENCY_TICKS)
         if n == 0:
             return 'control loop: no joint_states'
-        p50, p99, top = np.percentile(self.latency[:n], [50, 99, 100]) * 1e-6
+        (p50, w50), (p99, w99), (top, wtop) = np.percentile(self.latency[:n], [50, 99, 100], axis=0) * 1e-6
         return (f'control loop: {self.latency_count} joint_states computed; received -> command published '
-                f'over the last {n}: p50 {p50:.3f} ms, p99 {p99:.3f} ms, max {top:.3f} ms')
+                f'over the last {n}: p50 {p50:.3f} ms, p99 {p99:.3f} ms, max {top:.3f} ms; of which woken -> '
+                f'published: p50 {w50:.3f} ms, p99 {w99:.3f} ms, max {wtop:.3f} ms')
 
     def _control(self, now):
         """The ServoOutput of this period."""
