@@ -12,7 +12,8 @@ of its response took (in the node, so under the same load as the service).  Serv
 overhead = round trip - (plan + fill in the node), per call: the executor wake-ups on both
 sides, (de)serialising request and response, transport, and the service-event copies when
 service_introspection is 'contents'.  For reference, the same plan in this process
-(goal_move alone, nothing else running in it).  Runs once per --introspection value
+(goal_move alone, nothing else running in it), and the (de)serialisation of the response
+that rclpy does on each side.  Runs once per --introspection value
 (rrl_node restarted with it).
 """
 
@@ -26,7 +27,7 @@ from node_rig import NodeRig, RosClient  # noqa: E402  (sets the ROS environment
 from report import add_json_option, print_table, progress, spread, summary, write_json  # noqa: E402
 
 from krpm_interfaces.srv import MoveTo  # noqa: E402
-from rclpy.serialization import serialize_message  # noqa: E402
+from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 
 from krpm_ros.arm_file import load_arm  # noqa: E402
 from krpm_ros.conversions import pose_to_msg  # noqa: E402
@@ -55,7 +56,7 @@ def time_calls(fn, n):
 
 
 def in_process(steps, n):
-    """Plan time (goal_move) and response-fill time in this process, s; the response's serialized size."""
+    """Plan time (goal_move), response-fill, serialize and deserialize times in this process, s; the response's size."""
     arm = load_arm(ARM_FILE)
     weighting = make_weighting('graded', ABIG, TOLERANCE, [1.0] * arm.n)
 
@@ -67,7 +68,10 @@ def in_process(steps, n):
                        n)
     response = MoveTo.Response()
     fill_plan_response(response, arm, result, arm.velocity_limits, SPEED_SCALE)
-    return plans, fills, len(serialize_message(response)), result.reached
+    data = serialize_message(response)
+    serialize = time_calls(lambda: serialize_message(response), n)
+    deserialize = time_calls(lambda: deserialize_message(data, MoveTo.Response), n)
+    return plans, fills, serialize, deserialize, len(data), result.reached
 
 
 def round_trips(client, introspection, calls, steps):
@@ -111,8 +115,9 @@ def main():
     args = parser.parse_args()
 
     progress(f'planning in this process ({args.calls} times)')
-    plans, fills, size, reached = in_process(args.steps, args.calls)
+    plans, fills, serialize, deserialize, size, reached = in_process(args.steps, args.calls)
     plan, fill = summary(plans, 1e3), summary(fills, 1e3)
+    serialize, deserialize = summary(serialize, 1e3), summary(deserialize, 1e3)
     client = RosClient('krpm_bench')
     results = {}
     try:
@@ -136,13 +141,16 @@ def main():
                  [f'{name}: fill in rrl_node', spread(r['fill_in_node_ms']), f"{r['fill_in_node_ms']['p99']:.3g}", ''],
                  [f'{name}: service overhead', spread(r['overhead_ms']), f"{r['overhead_ms']['p99']:.3g}", '']]
     rows += [['goal_move in this process', spread(plan), f"{plan['p99']:.3g}", ''],
-             ['fill_plan_response in this process', spread(fill), f"{fill['p99']:.3g}", '']]
+             ['fill_plan_response in this process', spread(fill), f"{fill['p99']:.3g}", ''],
+             ['serialize the response (node side)', spread(serialize), f"{serialize['p99']:.3g}", ''],
+             ['deserialize the response (client side)', spread(deserialize), f"{deserialize['p99']:.3g}", '']]
     print(f'\nmove_to, plan only, Figure 4 (s = {args.steps}), {args.calls} calls, by service_introspection: ms')
     print_table(['what', 'median [min, max]', 'p99', 'failed'], rows)
     print(f'service overhead = round trip - (plan + fill in rrl_node), per call; response {size} bytes '
           f'serialized; plan reached the target: {reached}')
     write_json(args.json, {'benchmark': 'service_round_trip', 'calls': args.calls, 'steps': args.steps,
                            'target': 'p50 <= 5 ms', 'plan_ms': plan, 'fill_response_ms': fill,
+                           'serialize_response_ms': serialize, 'deserialize_response_ms': deserialize,
                            'response_bytes': size, 'round_trips': results})
 
 
