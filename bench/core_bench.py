@@ -18,24 +18,20 @@ Timings: median with min and max over repeated runs (per call).
 """
 
 import argparse
-import json
-import platform
-import sys
 import time
 import timeit
 from collections import Counter
-from pathlib import Path
 
 import numba
 import numpy as np
 
 from krpm_ros.arm_file import load_arm
 from krpm_ros.goal_move import goal_move
-from krpm_ros.kinematics import forward_kinematics, planar_pose, task_error, part_norms
+from krpm_ros.kinematics import forward_kinematics, part_norms, planar_pose, task_error
 from krpm_ros.rrl import rrl_step
 from krpm_ros.weighting import make_weighting
+from report import ROOT, add_json_option, progress, write_json  # bench/report.py
 
-ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / 'config'
 GRADED = make_weighting('graded')
 TARGETS = {'krpm4_fig4': (np.radians([90.0, 0.0, -90.0, 0.0]), planar_pose(3.0, 0.0, 0.0))}
@@ -112,7 +108,7 @@ def reach_bench(arm, count, seed=2026):
         if not good:
             failures[r.code.name] += 1
         if (i + 1) % 250 == 0:
-            print(f'  {arm.name}: {i + 1}/{count} targets, {ok} reached', file=sys.stderr, flush=True)
+            progress(f'{arm.name}: {i + 1}/{count} targets, {ok} reached')
     times = np.array(times) * 1e3
     return {'arm': arm.name, 'targets': count, 'seed': seed, 'reached_share': ok / count,
             'by_straight_line': straight, 'by_joint_space_fallback': ok - straight,
@@ -129,7 +125,7 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--targets', type=int, default=1000, help='reach-quality targets per arm')
     parser.add_argument('--repeat', type=int, default=25, help='timing runs per figure')
-    parser.add_argument('--json', default=str(ROOT / 'out' / 'bench' / 'core.json'))
+    add_json_option(parser, 'core')
     args = parser.parse_args()
     krpm4, fig4, panda = (load_arm(CONFIG / f) for f in ('krpm4.yaml', 'krpm4_fig4.yaml', 'panda.yaml'))
     panda_start = panda.default_positions
@@ -159,12 +155,8 @@ def main():
               f"max {r['max_ms']:.1f} ms")
         print(f"           the paper's straight line alone: {r['straight_line_alone']}")
 
-    machine = {'python': platform.python_version(), 'numpy': np.__version__, 'numba': numba.__version__,
-               'cpu': platform.processor() or platform.machine()}
-    out = Path(args.json)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({'machine': machine, 'rrl_step': steps, 'goal_move': moves, 'reach': reach}, indent=2))
-    print(f'figures written to {out}')
+    write_json(args.json, {'benchmark': 'core', 'numpy': np.__version__, 'numba': numba.__version__,
+                           'rrl_step': steps, 'goal_move': moves, 'reach': reach})
 
 
 if __name__ == '__main__':

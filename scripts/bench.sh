@@ -2,8 +2,8 @@
 # Every benchmark of issue 6: prints the tables and writes the figures to out/bench/*.json.
 # Not part of the tests' pass/fail. Sets up first (scripts/setup.sh), then installs
 # what the benchmarks compare against (requirements/bench.txt: pinocchio) into .venv.
-#   bash scripts/bench.sh            # full run, ~15 min (10 of them the memory run at 1 kHz)
-#   bash scripts/bench.sh --quick    # shorter runs of everything, ~3 min
+#   bash scripts/bench.sh            # full run, ~17 min (10 of them the memory run at 1 kHz)
+#   bash scripts/bench.sh --quick    # shorter runs of everything, ~4 min
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
@@ -22,9 +22,17 @@ set +u
 source env.sh
 set -u
 mkdir -p out/bench
+export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$((100 + $$ % 50))}" ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 # One core for the core timings (the machine has 2; the other takes the noise).
 if ((QUICK)); then
   taskset -c 1 python bench/core_bench.py --targets 200 --repeat 10
+  python bench/node_latency.py --seconds 10
+  python bench/service_round_trip.py --calls 100
+  python bench/node_memory.py --minutes 1
 else
   taskset -c 1 python bench/core_bench.py
+  python bench/node_latency.py --seconds 30
+  python bench/service_round_trip.py --calls 500
+  python bench/node_memory.py --minutes 10
 fi
+echo "[bench] figures in out/bench/*.json"
