@@ -286,9 +286,11 @@ def test_play_start_offset_and_loop_until_sigint(recorded):
     finally:
         client.close()
     values = [m.bad_messages for m in status.snapshot()]
-    first = values[0]
-    assert 9 <= first <= 11  # 1 s into a 10 Hz topic
-    assert values.count(first) >= 2  # started over: looped
+    # Looped: the count starts over, each time 1 s into the 10 Hz topic.  (The first messages
+    # of the first pass may come before this client has discovered the player, so judge the
+    # restarts, not the first message heard.)
+    restarts = [after for before, after in zip(values, values[1:]) if after < before]
+    assert restarts and all(9 <= value <= 11 for value in restarts), values
 
 
 def test_service_types_and_status_decode_from_installed_definitions(tmp_path):
