@@ -86,6 +86,11 @@ class Recorder:
         with self.lock:
             return list(self.messages)
 
+    def timed(self):
+        """The messages so far and their arrival times (monotonic, s), as two lists of one length."""
+        with self.lock:
+            return list(self.messages), list(self.times)
+
     def last(self):
         """The newest message, or None."""
         with self.lock:

@@ -36,10 +36,14 @@ from krpm_ros.goal_move import MAX_STEPS, goal_move, reach_problem
 from krpm_ros.kinematics import forward_kinematics, part_norms, task_error
 from krpm_ros.node_support import declare, declare_arm, spin
 from krpm_ros.servo import Servo, ServoSettings
+from krpm_ros.singularity import STOP_AT, approach
 from krpm_ros.status import Code
 from krpm_ros.trajectory import time_waypoints
 from krpm_ros.weighting import ALGORITHMS, make_weighting
 
+
+WARN_PERIOD = 2.0  # s: at most one warning per input topic in this time; the next says how many it left out
+SLOW_SHARE = 0.9  # a control loop below this share of `rate` over the last second is reported (SLOW_LOOP)
 
 INTROSPECTION = {'off': ServiceIntrospectionState.OFF, 'metadata': ServiceIntrospectionState.METADATA,
                  'contents': ServiceIntrospectionState.CONTENTS}
@@ -80,11 +84,14 @@ class RRLNode(Node):
         self.q = None
         self.q_stamp = -np.inf
         self.q_header_stamp = None
+        self.q_header_time = 0.0  # s, the stamp of the last accepted joint_states
         self.command = None
         self.execution = None
         self.last = self.servo.stop(self.arm.default_positions, Code.NO_JOINT_STATE, 'no joint_states yet')
         self.mode = Status.MODE_IDLE
         self.bad_messages = 0
+        self.last_bad = (-np.inf, '')  # monotonic time and text of the last rejected message
+        self.warned = {}  # input topic -> (monotonic time of its last warning, rejections left unsaid since)
         self.ticks = deque()  # monotonic times of the control ticks of the last second
 
         # One thread (a single-threaded executor) runs everything: the control loop costs least so,
@@ -198,15 +205,41 @@ class RRLNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _reject(self, what, problem):
+        """Count a bad message; warn at most once per WARN_PERIOD per topic, saying how many went unsaid."""
         self.bad_messages += 1
-        self.get_logger().warning(f'{what} ignored: {problem}', throttle_duration_sec=2.0)
+        now = time.monotonic()
+        self.last_bad = (now, f'{what} ignored: {problem}')
+        last, unsaid = self.warned.get(what, (-np.inf, 0))
+        if now - last < WARN_PERIOD:
+            self.warned[what] = (last, unsaid + 1)
+            return
+        self.warned[what] = (now, 0)
+        more = f' ({unsaid} more ignored since the last warning)' if unsaid else ''
+        self.get_logger().warning(f'{self.last_bad[1]}{more}')
+
+    def _stamp_problem(self, stamp):
+        """Why a joint_states stamp is not usable, or None (stamp 0: unstamped, judged by arrival)."""
+        t = stamp.sec + stamp.nanosec * 1e-9
+        if t == 0.0:
+            return None
+        now, timeout = self._now(), self.p['joint_state_timeout']
+        if now - t > timeout:
+            return (f'stamp {now - t:.3f} s old > joint_state_timeout {timeout} s '
+                    '(late, or the clocks of the hosts disagree)')
+        if t - now > timeout:
+            return f'stamp {t - now:.3f} s in the future (the clocks of the hosts disagree)'
+        if t < self.q_header_time and now - self.q_stamp <= timeout:
+            return 'stamp older than the last joint_states (out of order: two publishers?)'
+        return None
 
     def _on_joint_state(self, msg):
         q, problem = self.joints.read(msg)
+        problem = problem or self._stamp_problem(msg.header.stamp)
         if problem:
             self._reject('joint_states', problem)
             return
         self.q, self.q_stamp, self.q_header_stamp = q, self._now(), msg.header.stamp
+        self.q_header_time = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
 
     def _accept_command(self, mode, value):
         if self.execution is not None:
@@ -267,8 +300,33 @@ class RRLNode(Node):
             return self.servo.stop(q, Code.STALE_COMMAND, f'command stale for {now - command.stamp:.3f} s > '
                                                           f"{p['command_timeout']} s; zero velocity")
         if command.mode == Status.MODE_TWIST:
-            return self.servo.twist(q, command.value)
-        return self.servo.pose(q, command.value, p['goal_position_tolerance'], p['goal_orientation_tolerance'])
+            return self._near_singular(q, self.servo.twist(q, command.value))
+        return self._near_singular(q, self.servo.pose(q, command.value, p['goal_position_tolerance'],
+                                                      p['goal_orientation_tolerance']))
+
+    def _near_singular(self, q, out):
+        """Undamped: slow the servo's rates while they take the arm toward a singular configuration.
+
+        See krpm_ros.singularity: without it the velocity-limited rates jump past the singular
+        configuration and the arm chatters about it at its velocity limits.  With damping > 0
+        damped least squares bounds the rates; the approach is only reported.
+        """
+        if out.code not in (Code.OK, Code.VELOCITY_LIMITED):
+            return out
+        damping, threshold = self.p['damping'], self.p['singular_condition']
+        near = approach(self.arm, q, out.rates, out.weights, out.condition, threshold)
+        if near.scale >= 1.0:
+            return out
+        if damping > 0.0:
+            out.code, out.message = Code.NEAR_SINGULAR, (
+                f'near a singular configuration (condition {out.condition:.3g}): damped least squares '
+                f'(damping {damping:g}) in use, the hand lags the command')
+            return out
+        out.rates, out.scale = out.rates * near.scale, out.scale * near.scale
+        out.code, out.message = Code.NEAR_SINGULAR, (
+            f'near a singular configuration (condition {out.condition:.3g}, stops at '
+            f'{STOP_AT * threshold:.3g}): slowed to {near.scale:.1%}; damping > 0 passes it with damped least squares')
+        return out
 
     def _execute(self, q, now):
         ex = self.execution
@@ -317,6 +375,14 @@ class RRLNode(Node):
                      limit_margins=out.limit_margins.tolist(), velocities=out.rates.tolist(),
                      condition=float(out.condition), scale=float(out.scale), bad_messages=self.bad_messages)
         msg.loop_rate = (len(ticks) - 1) / (ticks[-1] - ticks[0]) if len(ticks) > 1 else 0.0
+        if msg.code == Code.OK:  # nothing wrong with the control: say what else is
+            bad_time, bad_text = self.last_bad
+            if time.monotonic() - bad_time < 1.0:
+                msg.code, msg.message = int(Code.BAD_INPUT), f'{bad_text} ({self.bad_messages} since start)'
+            elif len(ticks) > 1 and ticks[-1] - ticks[0] > 0.5 and msg.loop_rate < SLOW_SHARE * self.p['rate']:
+                msg.code, msg.message = int(Code.SLOW_LOOP), (
+                    f"control loop at {msg.loop_rate:.1f} Hz < {SLOW_SHARE:.0%} of rate {self.p['rate']:g} Hz "
+                    '(CPU overloaded?)')
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.header.frame_id = self.arm.base_frame
         self.status_pub.publish(msg)
@@ -344,6 +410,10 @@ class RRLNode(Node):
             value = getattr(request, name)
             if not np.isfinite(value) or value < 0:
                 return None, Code.INVALID_REQUEST, f'{name} must be >= 0, 0 for the parameter (got {value})'
+            high = self.describe_parameter(name).floating_point_range[0].to_value
+            if value > high:
+                return None, Code.INVALID_REQUEST, (f'{name} must be at most {high:g}, the range of the '
+                                                    f'parameter (got {value:g})')
         try:
             weighting = make_weighting(request.algorithm or p['algorithm'], request.abig or p['abig'],
                                        request.tolerance or p['tolerance'], p['fixed_weights'])

@@ -20,3 +20,5 @@ class Code(IntEnum):
     EXECUTION_FAILED = 11
     VELOCITY_LIMITED = 12
     BAD_INPUT = 13
+    NEAR_SINGULAR = 14
+    SLOW_LOOP = 15

@@ -15,6 +15,13 @@ os.environ.setdefault('RCUTILS_LOGGING_BUFFERED_STREAM', '0')
 
 from krpm_ros.processes import NodeProcess, Recorder, RosClient, executable, wait_for  # noqa: E402,F401
 
+from geometry_msgs.msg import TwistStamped  # noqa: E402
+from krpm_interfaces.srv import MoveTo  # noqa: E402
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue  # noqa: E402
+from rcl_interfaces.srv import SetParameters  # noqa: E402
+
+from krpm_ros.conversions import pose_to_msg  # noqa: E402
+
 
 def positions(joint_states, names):
     """(k, n) joint positions, in the order of `names`, of recorded JointState messages."""
@@ -28,3 +35,40 @@ def positions(joint_states, names):
 def stamps(msgs):
     """Header stamps of messages, s."""
     return np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in msgs])
+
+
+def twist(x=0.0, z=0.0, pitch=0.0, frame='base_link'):
+    """A TwistStamped for a planar arm: linear.x, linear.z, angular.y."""
+    msg = TwistStamped()
+    msg.header.frame_id = frame
+    msg.twist.linear.x, msg.twist.linear.z, msg.twist.angular.y = x, z, pitch
+    return msg
+
+
+def move_to(ros, target, steps=80, algorithm='graded', execute=True, node='/rrl_node', timeout=60, **fields):
+    """Call NODE/move_to for a (position, rotation) target and wait for the response."""
+    request = MoveTo.Request(target=pose_to_msg(*target), steps=steps, algorithm=algorithm, execute=execute,
+                             **fields)
+    return ros.call(MoveTo, f'{node}/move_to', request, timeout=timeout)
+
+
+PARAMETER_KINDS = {bool: (ParameterType.PARAMETER_BOOL, 'bool_value'),
+                   float: (ParameterType.PARAMETER_DOUBLE, 'double_value'),
+                   str: (ParameterType.PARAMETER_STRING, 'string_value'),
+                   int: (ParameterType.PARAMETER_INTEGER, 'integer_value')}
+
+
+def parameter_msg(name, value):
+    """An rcl_interfaces/Parameter of a Python value (bool, float, str, int, or a list of floats)."""
+    if isinstance(value, list):
+        value_msg = ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY, double_array_value=value)
+    else:
+        kind, field = PARAMETER_KINDS[type(value)]
+        value_msg = ParameterValue(type=kind, **{field: value})
+    return Parameter(name=name, value=value_msg)
+
+
+def set_parameter(ros, name, value, node='/rrl_node'):
+    """Set one parameter of a node; its SetParametersResult."""
+    request = SetParameters.Request(parameters=[parameter_msg(name, value)])
+    return ros.call(SetParameters, f'{node}/set_parameters', request).results[0]

@@ -7,13 +7,11 @@ import numpy as np
 import pytest
 
 from conftest import CONFIG, deg
-from ros_support import NodeProcess, RosClient, positions, stamps, wait_for
+from ros_support import NodeProcess, RosClient, move_to, positions, set_parameter, stamps, twist, wait_for
 
 from geometry_msgs.msg import PoseStamped, TwistStamped  # noqa: E402 (ros_support sets the environment)
 from krpm_interfaces.msg import Status
 from krpm_interfaces.srv import MoveTo, ResetJoints
-from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-from rcl_interfaces.srv import SetParameters
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
@@ -76,19 +74,6 @@ def fresh(ros):
 def hand(msg):
     """Task vector (X, Z, P) of a JointState of the mock arm."""
     return task_vector(ARM, forward_kinematics(ARM, positions([msg], ARM.joint_names)[0]))
-
-
-def move_to(ros, target, steps=80, algorithm='graded', execute=True, **fields):
-    request = MoveTo.Request(target=pose_to_msg(*target), steps=steps, algorithm=algorithm, execute=execute,
-                             **fields)
-    return ros.call(MoveTo, '/rrl_node/move_to', request, timeout=60)
-
-
-def twist(x=0.0, z=0.0, pitch=0.0, frame='base_link'):
-    msg = TwistStamped()
-    msg.header.frame_id = frame
-    msg.twist.linear.x, msg.twist.linear.z, msg.twist.angular.y = x, z, pitch
-    return msg
 
 
 def test_figure4_move_to_keeps_the_limit_and_reaches_the_target(fresh):
@@ -228,15 +213,6 @@ def test_stop_aborts_an_executing_move(fresh):
     time.sleep(0.1)
     assert np.all(np.array(fresh.commands.last().data) == 0.0)
     fresh.node.destroy_client(client)
-
-
-def set_parameter(ros, name, value):
-    kinds = {float: (ParameterType.PARAMETER_DOUBLE, 'double_value'),
-             str: (ParameterType.PARAMETER_STRING, 'string_value'),
-             int: (ParameterType.PARAMETER_INTEGER, 'integer_value')}
-    kind, field = kinds[type(value)]
-    param = Parameter(name=name, value=ParameterValue(type=kind, **{field: value}))
-    return ros.call(SetParameters, '/rrl_node/set_parameters', SetParameters.Request(parameters=[param])).results[0]
 
 
 def test_parameters_are_checked_and_changeable_at_run_time(fresh):

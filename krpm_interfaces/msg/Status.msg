@@ -16,6 +16,8 @@ uint8 ABORTED = 10           # an executing move was stopped (~/stop, arm lost, 
 uint8 EXECUTION_FAILED = 11  # execution ended without the hand at the target within tolerance
 uint8 VELOCITY_LIMITED = 12  # rates were scaled down uniformly to the joint velocity limits
 uint8 BAD_INPUT = 13         # an incoming message was rejected (counted in bad_messages)
+uint8 NEAR_SINGULAR = 14     # nearing a singular configuration: slowed to a stop (damping 0) or damped (damping > 0)
+uint8 SLOW_LOOP = 15         # the control loop ran below 90% of its rate over the last second (CPU overloaded)
 
 # Modes.
 uint8 MODE_IDLE = 0          # no command: zero velocity
