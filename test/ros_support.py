@@ -45,6 +45,20 @@ def twist(x=0.0, z=0.0, pitch=0.0, frame='base_link'):
     return msg
 
 
+def start_move_to(ros, target, steps=80, algorithm='graded', node='/rrl_node'):
+    """Call NODE/move_to (executed) without waiting; (client, future) once NODE/status says it runs.
+
+    `ros.status` must record NODE/status.  Destroy the client when done.
+    """
+    from krpm_interfaces.msg import Status
+    client = ros.node.create_client(MoveTo, f'{node}/move_to')
+    client.wait_for_service(5)
+    future = client.call_async(MoveTo.Request(target=pose_to_msg(*target), steps=steps, algorithm=algorithm,
+                                              execute=True))
+    wait_for(lambda: ros.status.last().mode == Status.MODE_TRAJECTORY, 5, 'the move did not start')
+    return client, future
+
+
 def move_to(ros, target, steps=80, algorithm='graded', execute=True, node='/rrl_node', timeout=60, **fields):
     """Call NODE/move_to for a (position, rotation) target and wait for the response."""
     request = MoveTo.Request(target=pose_to_msg(*target), steps=steps, algorithm=algorithm, execute=execute,

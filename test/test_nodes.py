@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from conftest import CONFIG, deg
-from ros_support import NodeProcess, RosClient, move_to, positions, set_parameter, stamps, twist, wait_for
+from ros_support import (NodeProcess, RosClient, move_to, positions, set_parameter, stamps, start_move_to, twist,
+                          wait_for)
 
 from geometry_msgs.msg import PoseStamped, TwistStamped  # noqa: E402 (ros_support sets the environment)
 from krpm_interfaces.msg import Status
@@ -188,12 +189,7 @@ def test_nan_pose_in_move_to(fresh):
 
 def start_figure4_move(ros):
     """Call move_to (Figure 4, executed) without waiting; returns the client and the future once it runs."""
-    client = ros.node.create_client(MoveTo, '/rrl_node/move_to')
-    client.wait_for_service(5)
-    future = client.call_async(MoveTo.Request(target=pose_to_msg(*planar_pose(3, 0, 0)), steps=80,
-                                              algorithm='graded', execute=True))
-    wait_for(lambda: ros.status.last().mode == Status.MODE_TRAJECTORY, 5, 'the move did not start')
-    return client, future
+    return start_move_to(ros, planar_pose(3, 0, 0))
 
 
 def test_second_move_to_while_executing_is_busy(fresh):
