@@ -26,11 +26,14 @@ def executable(name):
 
 
 class NodeProcess:
-    """A krpm_ros executable in its own process (command-line `cli`, ROS parameters); output to a log file."""
+    """A krpm_ros executable in its own process (command-line `cli`, ROS parameters); output to a log file.
 
-    def __init__(self, name, log_dir, namespace='', cli=(), **params):
+    prefix: a command it runs under (e.g. `ip netns exec NAME`); env: its environment (default: ours).
+    """
+
+    def __init__(self, name, log_dir, namespace='', cli=(), prefix=(), env=None, **params):
         self.name = name
-        args = [str(executable(name)), *cli]
+        args = [*prefix, str(executable(name)), *cli]
         if namespace or params:
             args.append('--ros-args')
         if namespace:
@@ -39,7 +42,7 @@ class NodeProcess:
             args += ['-p', f'{key}:={_param_text(value)}']
         self.log_path = Path(log_dir) / f'{name}{namespace.replace("/", "_")}.log'
         self.log = open(self.log_path, 'w')
-        self.process = subprocess.Popen(args, stdout=self.log, stderr=subprocess.STDOUT)
+        self.process = subprocess.Popen(args, stdout=self.log, stderr=subprocess.STDOUT, env=env)
 
     def output(self):
         """What the node printed so far."""
