@@ -115,8 +115,13 @@ class RosClient:
         self.node = Node(name)
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
-        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self._closing = threading.Event()
+        self.thread = threading.Thread(target=self._spin, daemon=True)
         self.thread.start()
+
+    def _spin(self):
+        while not self._closing.is_set():
+            self.executor.spin_once(timeout_sec=0.05)
 
     def record(self, msg_type, topic, qos=10):
         """A Recorder subscribed to `topic`."""
@@ -145,10 +150,11 @@ class RosClient:
             self.node.destroy_client(client)
 
     def close(self):
-        """Stop spinning and destroy the node."""
+        """Stop spinning, then destroy the node (the spin thread has ended: nothing uses it any more)."""
+        self._closing.set()
+        self.thread.join(5.0)
         self.executor.shutdown()
         self.node.destroy_node()
-        self.thread.join(2.0)
 
 
 def subscribed(node, topic, subscriber):

@@ -52,10 +52,11 @@ def start_move_to(ros, target, steps=80, algorithm='graded', node='/rrl_node'):
     """
     from krpm_interfaces.msg import Status
     client = ros.node.create_client(MoveTo, f'{node}/move_to')
-    client.wait_for_service(5)
+    assert client.wait_for_service(15), f'no {node}/move_to'
     future = client.call_async(MoveTo.Request(target=pose_to_msg(*target), steps=steps, algorithm=algorithm,
                                               execute=True))
-    wait_for(lambda: ros.status.last().mode == Status.MODE_TRAJECTORY, 5, 'the move did not start')
+    wait_for(lambda: ros.status.last().mode == Status.MODE_TRAJECTORY, 15,  # a loaded machine is slow to match
+             f'the move did not start (move_to answered: {future.done() and future.result().message})')
     return client, future
 
 

@@ -28,7 +28,7 @@ START = deg(90, 0, -90, 0)
 TARGET = planar_pose(3, 0, 0)
 JOINT_STATE_TIMEOUT = 0.5
 COMMAND_TIMEOUT = 0.3
-LOAD_PAUSE = 0.3  # s: the margin for a loaded machine's scheduling pauses
+LOAD_PAUSE = 0.7  # s: the margin for a loaded machine's scheduling pauses (0.5 s seen with 2 other engineers busy)
 
 
 def start_mock(logs):
