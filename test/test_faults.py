@@ -1,7 +1,7 @@
 """Faults: the mock arm or rrl_node killed (SIGKILL) in the middle of the executed Figure 4 move, then restarted.
 
-Each test starts its own pair of processes.  Timeouts as in test_nodes (a loaded 2-core
-machine pauses a process 0.2 s): rrl_node joint_state_timeout 0.5 s, the mock's
+Each test starts its own pair of processes.  Timeouts wider than the defaults (a loaded 2-core
+machine pauses a process 0.2-0.7 s): rrl_node joint_state_timeout 1.0 s, the mock's
 command_timeout 0.3 s.  The times printed are measured from the kill, in this process.
 """
 
@@ -26,9 +26,9 @@ ARM_FILE = str(CONFIG / 'krpm4_fig4.yaml')
 ARM = load_arm(ARM_FILE)
 START = deg(90, 0, -90, 0)
 TARGET = planar_pose(3, 0, 0)
-JOINT_STATE_TIMEOUT = 0.5
+JOINT_STATE_TIMEOUT = 1.0  # wider than test_nodes: a move must survive the 0.7 s pauses seen here
 COMMAND_TIMEOUT = 0.3
-LOAD_PAUSE = 0.7  # s: the margin for a loaded machine's scheduling pauses (0.5 s seen with 2 other engineers busy)
+LOAD_PAUSE = 1.0  # s: the slack for a loaded machine's scheduling pauses (0.5-0.7 s seen with others busy)
 
 
 def start_mock(logs):
