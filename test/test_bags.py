@@ -279,7 +279,8 @@ def test_play_start_offset_and_loop_until_sigint(recorded):
     try:
         status = client.record(Status, STATUS)
         player = NodeProcess('bag_play', recorded['tmp'], cli=[
-            recorded['bag'], '--topics', STATUS, '--start-offset', '1.0', '--rate', '4', '--loop', '--delay', '1'])
+            recorded['bag'], '--topics', STATUS, '--start-offset', '1.0', '--rate', '4', '--loop',
+            '--delay', '3'])  # discovery before the first message: 1 s was not always enough on a loaded machine
         with cleaned_up(player):
             wait_for(lambda: len(status.snapshot()) > 25, 20, 'bag_play did not loop')
             assert interrupt(player) == 0
