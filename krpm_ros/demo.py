@@ -33,6 +33,7 @@ def _environment():
 
 def run_maneuvers(client, maneuvers, log_dir, speed_scale):
     """Drive the nodes through the maneuvers, one node pair per arm file; returns (name, response) pairs."""
+    from krpm_interfaces.msg import Status
     from krpm_interfaces.srv import MoveTo, ResetJoints
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
     from rcl_interfaces.srv import SetParameters
@@ -42,9 +43,11 @@ def run_maneuvers(client, maneuvers, log_dir, speed_scale):
     from krpm_ros.conversions import pose_to_msg
     from krpm_ros.kinematics import planar_pose
     from krpm_ros.processes import NodeProcess, subscribed, wait_for
+    from krpm_ros.status import Code
 
     label = client.node.create_publisher(String, '/krpm_demo/maneuver', 10)
     joint_states = client.record_sensor(JointState, '/joint_states')
+    status = client.record(Status, '/rrl_node/status')
     results = []
     for arm_file in dict.fromkeys(m.arm_file for m in maneuvers):
         mock = NodeProcess('mock_arm_node', log_dir, arm_file=arm_file)
@@ -53,6 +56,9 @@ def run_maneuvers(client, maneuvers, log_dir, speed_scale):
             for topic in TOPICS:  # nothing moves before the recorder hears every topic
                 wait_for(lambda: subscribed(client.node, topic, 'bag_record'), 30,
                          f'bag_record did not subscribe to {topic}')
+            status.clear()  # ...and before rrl_node has the mock arm's joint_states (discovery can take seconds)
+            wait_for(lambda: status.last() is not None and status.last().code != Code.NO_JOINT_STATE, 30,
+                     'rrl_node has no joint_states from mock_arm_node')
             for m in (m for m in maneuvers if m.arm_file == arm_file):
                 print(f'[demo] {m.figure:9} {m.name:26} algorithm {m.algorithm:17} steps {m.steps:3} '
                       f'{"execute" if m.execute else "plan only"}', flush=True)
