@@ -32,10 +32,10 @@ def executable(name):
 class NodeProcess:
     """A krpm_ros executable in its own process (command-line `cli`, ROS parameters); output to a log file.
 
-    prefix: a command to run it under, e.g. ('taskset', '-c', '1').
+    prefix: a command it runs under (e.g. `ip netns exec NAME`); env: its environment (default: ours).
     """
 
-    def __init__(self, name, log_dir, namespace='', cli=(), prefix=(), **params):
+    def __init__(self, name, log_dir, namespace='', cli=(), prefix=(), env=None, **params):
         self.name = name
         args = [*prefix, str(executable(name)), *cli]
         if namespace or params:
@@ -46,7 +46,7 @@ class NodeProcess:
             args += ['-p', f'{key}:={_param_text(value)}']
         self.log_path = Path(log_dir) / f'{name}{namespace.replace("/", "_")}.log'
         self.log = open(self.log_path, 'w')
-        self.process = subprocess.Popen(args, stdout=self.log, stderr=subprocess.STDOUT)
+        self.process = subprocess.Popen(args, stdout=self.log, stderr=subprocess.STDOUT, env=env)
 
     def output(self):
         """What the node printed so far."""
@@ -105,6 +105,11 @@ class Recorder:
         with self.lock:
             return list(self.messages)
 
+    def timed(self):
+        """The messages so far and their arrival times (monotonic, s), as two lists of one length."""
+        with self.lock:
+            return list(self.messages), list(self.times)
+
     def last(self):
         """The newest message, or None."""
         with self.lock:
@@ -152,8 +157,13 @@ class RosClient:
         self.node = Node(name)
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
-        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self._closing = threading.Event()
+        self.thread = threading.Thread(target=self._spin, daemon=True)
         self.thread.start()
+
+    def _spin(self):
+        while not self._closing.is_set():
+            self.executor.spin_once(timeout_sec=0.05)
 
     def record(self, msg_type, topic, qos=10):
         """A Recorder subscribed to `topic`."""
@@ -180,10 +190,11 @@ class RosClient:
             self.node.destroy_client(client)
 
     def close(self):
-        """Stop spinning and destroy the node."""
+        """Stop spinning, then destroy the node (the spin thread has ended: nothing uses it any more)."""
+        self._closing.set()
+        self.thread.join(5.0)
         self.executor.shutdown()
         self.node.destroy_node()
-        self.thread.join(2.0)
 
 
 def call_client(client, request, timeout=30.0):

@@ -52,6 +52,8 @@ from krpm_ros.weighting import ALGORITHMS, make_weighting
 
 
 LATENCY_TICKS = 100_000  # ticks whose in-node latency the node keeps (100 s at 1 kHz; 1.6 MB)
+WARN_PERIOD = 2.0  # s: at most one warning per input topic in this time; the next says how many it left out
+SLOW_SHARE = 0.9  # a control loop below this share of `rate` over the last second is reported (SLOW_LOOP)
 
 INTROSPECTION = {'off': ServiceIntrospectionState.OFF, 'metadata': ServiceIntrospectionState.METADATA,
                  'contents': ServiceIntrospectionState.CONTENTS}
@@ -93,11 +95,14 @@ class RRLNode(Node):
         self.q = None
         self.q_stamp = -np.inf
         self.q_header_stamp = None
+        self.q_header_time = 0.0  # s, the stamp of the last accepted joint_states
         self.command = None
         self.execution = None
         self.last = self.servo.stop(self.arm.default_positions, Code.NO_JOINT_STATE, 'no joint_states yet')
         self.mode = Status.MODE_IDLE
         self.bad_messages = 0
+        self.last_bad = (-np.inf, '')  # monotonic time and text of the last rejected message
+        self.warned = {}  # input topic -> (monotonic time of its last warning, rejections left unsaid since)
         self.ticks = deque()  # monotonic times of the control ticks of the last second
         self.execution_lock = threading.Lock()  # the loop and ~/stop may both end an execution
 
@@ -222,16 +227,42 @@ class RRLNode(Node):
         return self.clock_handle.get_now().nanoseconds * 1e-9
 
     def _reject(self, what, problem):
+        """Count a bad message; warn at most once per WARN_PERIOD per topic, saying how many went unsaid."""
         self.bad_messages += 1
-        self.get_logger().warning(f'{what} ignored: {problem}', throttle_duration_sec=2.0)
+        now = time.monotonic()
+        self.last_bad = (now, f'{what} ignored: {problem}')
+        last, unsaid = self.warned.get(what, (-np.inf, 0))
+        if now - last < WARN_PERIOD:
+            self.warned[what] = (last, unsaid + 1)
+            return
+        self.warned[what] = (now, 0)
+        more = f' ({unsaid} more ignored since the last warning)' if unsaid else ''
+        self.get_logger().warning(f'{self.last_bad[1]}{more}')
+
+    def _stamp_problem(self, stamp):
+        """Why a joint_states stamp is not usable, or None (stamp 0: unstamped, judged by arrival)."""
+        t = stamp.sec + stamp.nanosec * 1e-9
+        if t == 0.0:
+            return None
+        now, timeout = self._now(), self.p['joint_state_timeout']
+        if now - t > timeout:
+            return (f'stamp {now - t:.3f} s old > joint_state_timeout {timeout} s '
+                    '(late, or the clocks of the hosts disagree)')
+        if t - now > timeout:
+            return f'stamp {t - now:.3f} s in the future (the clocks of the hosts disagree)'
+        if t < self.q_header_time and now - self.q_stamp <= timeout:
+            return 'stamp older than the last joint_states (out of order: two publishers?)'
+        return None
 
     def _on_joint_state(self, msg):
         """Keep the joints of a joint_states message; False when it is refused."""
         q, problem = self.joints.read(msg)
+        problem = problem or self._stamp_problem(msg.header.stamp)
         if problem:
             self._reject('joint_states', problem)
             return False
         self.q, self.q_stamp, self.q_header_stamp = q, self._now(), msg.header.stamp
+        self.q_header_time = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
         return True
 
     def _accept_command(self, mode, value):
@@ -398,6 +429,14 @@ class RRLNode(Node):
                      limit_margins=out.limit_margins.tolist(), velocities=out.rates.tolist(),
                      condition=float(out.condition), scale=float(out.scale), bad_messages=self.bad_messages)
         msg.loop_rate = (len(ticks) - 1) / (ticks[-1] - ticks[0]) if len(ticks) > 1 else 0.0
+        if msg.code == Code.OK:  # nothing wrong with the control: say what else is
+            bad_time, bad_text = self.last_bad
+            if time.monotonic() - bad_time < 1.0:
+                msg.code, msg.message = int(Code.BAD_INPUT), f'{bad_text} ({self.bad_messages} since start)'
+            elif len(ticks) > 1 and ticks[-1] - ticks[0] > 0.5 and msg.loop_rate < SLOW_SHARE * self.p['rate']:
+                msg.code, msg.message = int(Code.SLOW_LOOP), (
+                    f"control loop at {msg.loop_rate:.1f} Hz < {SLOW_SHARE:.0%} of rate {self.p['rate']:g} Hz "
+                    '(CPU overloaded?)')
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.header.frame_id = self.arm.base_frame
         self.status_pub.publish(msg)
@@ -425,6 +464,10 @@ class RRLNode(Node):
             value = getattr(request, name)
             if not np.isfinite(value) or value < 0:
                 return None, Code.INVALID_REQUEST, f'{name} must be >= 0, 0 for the parameter (got {value})'
+            high = self.describe_parameter(name).floating_point_range[0].to_value
+            if value > high:
+                return None, Code.INVALID_REQUEST, (f'{name} must be at most {high:g}, the range of the '
+                                                    f'parameter (got {value:g})')
         try:
             weighting = make_weighting(request.algorithm or p['algorithm'], request.abig or p['abig'],
                                        request.tolerance or p['tolerance'], p['fixed_weights'])

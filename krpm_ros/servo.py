@@ -4,7 +4,8 @@ The calculation behind rrl_node, with no ROS in it (as MoveIt Servo splits
 its servo calculation from its node): weights of the selected algorithm for
 the latest joint angles, the RRL (eq. 8) for a hand velocity, for the error
 to a hand target, or joint-space tracking of a planned trajectory, then one
-uniform scale (direction kept) that brings every rate within its limit.
+uniform scale (direction kept) that brings every rate within its limit, and
+a slow-down while the rates drive the arm toward a singular configuration.
 """
 
 from dataclasses import dataclass, field
@@ -14,6 +15,7 @@ import numpy as np
 from krpm_ros.goal_move import limit_margins
 from krpm_ros.kinematics import clamp_parts, forward_kinematics, part_norms, task_error
 from krpm_ros.rrl import SINGULAR_CONDITION, rrl_step
+from krpm_ros.singularity import STOP_AT, approach
 from krpm_ros.status import Code
 from krpm_ros.weighting import FixedWeights
 
@@ -106,6 +108,32 @@ class Servo:
         out = self._limited(q, solution.rates, weights, solution.condition)
         if solution.singular:
             out.code, out.message = Code.SINGULAR, 'singular: damped least squares in use'
+            return out
+        return self._near_singular(q, out)
+
+    def _near_singular(self, q, out):
+        """Undamped: slow the rates while they take the arm toward a singular configuration.
+
+        See krpm_ros.singularity: without it the velocity-limited rates jump past the singular
+        configuration and the arm chatters about it at its velocity limits.  With damping > 0
+        damped least squares bounds the rates; the approach is only reported.
+        """
+        s = self.settings
+        if out.code not in (Code.OK, Code.VELOCITY_LIMITED):
+            return out
+        near = approach(self.arm, q, out.rates, out.weights, out.condition, s.singular_condition)
+        if near.scale >= 1.0:
+            return out
+        if s.damping > 0.0:
+            out.code, out.message = Code.NEAR_SINGULAR, (
+                f'near a singular configuration (condition {out.condition:.3g}): damped least squares '
+                f'(damping {s.damping:g}) in use, the hand lags the command')
+            return out
+        out.rates, out.scale = out.rates * near.scale, out.scale * near.scale
+        out.code, out.message = Code.NEAR_SINGULAR, (
+            f'near a singular configuration (condition {out.condition:.3g}, stops at '
+            f'{STOP_AT * s.singular_condition:.3g}): slowed to {near.scale:.1%}; damping > 0 passes it with '
+            f'damped least squares')
         return out
 
     def _limited(self, q, rates, weights, condition):
