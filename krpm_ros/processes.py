@@ -47,6 +47,7 @@ class NodeProcess:
         self.log_path = Path(log_dir) / f'{name}{namespace.replace("/", "_")}.log'
         self.log = open(self.log_path, 'w')
         self.process = subprocess.Popen(args, stdout=self.log, stderr=subprocess.STDOUT, env=env)
+        self.terminated = False
 
     def output(self):
         """What the node printed so far."""
@@ -54,10 +55,17 @@ class NodeProcess:
             self.log.flush()
         return self.log_path.read_text()
 
-    def stop(self, sig_timeout=5.0):
-        """SIGTERM, then SIGKILL if it does not stop; returns the exit code."""
-        if self.process.poll() is None:
+    def terminate(self):
+        """Send SIGTERM, once: a second one that reaches the process while Python finalises (signal
+        handlers back at their defaults) kills it (exit code -15) instead of its clean exit."""
+        if self.process.poll() is None and not self.terminated:
             self.process.terminate()
+            self.terminated = True
+
+    def stop(self, sig_timeout=5.0):
+        """SIGTERM (unless sent already), then SIGKILL if it does not stop; returns the exit code."""
+        if self.process.poll() is None:
+            self.terminate()
             try:
                 self.process.wait(sig_timeout)
             except subprocess.TimeoutExpired:

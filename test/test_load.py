@@ -33,9 +33,9 @@ RATE = 100.0
 WINDOW = 10.0  # s of measurement
 SPEED = 0.04  # m/s along +X
 # The stated share: at most 10% of the periods missed on average, 25% for the worst pair, whenever
-# the machine has the CPU for 20 processes at 100 Hz.  Today it has not: one pair takes about 0.28
-# of a core at 100 Hz (rrl_node 0.14, mock 0.14, measured here), so 10 need about 2.8 cores of
-# the 2.  Then the test prints what it measured and checks only what must hold under overload:
+# the machine has the CPU for 20 processes at 100 Hz: one pair takes about 0.13 of a core at 100 Hz
+# (rrl_node 0.085, mock 0.045, measured here), so 10 need about 1.3 of the 2 cores.  Where that is
+# more than the machine can spare, the test prints what it measured and checks only what must hold:
 # every hand follows the twist, never faster, slower only by the stalls that stop it (a process
 # paused past joint_state_timeout or the mock's command_timeout), no pair starves, and a slow
 # loop says SLOW_LOOP.
@@ -86,11 +86,11 @@ def arms(tmp_path_factory):
     finally:
         client.close()
         for p in procs:  # all at once: one by one, 20 processes take half a minute to stop here
-            p.process.terminate()
+            p.terminate()
         codes = [p.stop() for p in procs]
-        # Under this load a node SIGTERMed with 19 others now and then dies of the signal itself (-15), or
-        # is killed after 5 s (-9), instead of its clean exit: reported, not failed (test_nodes checks the
-        # clean exit of one pair).  A node that crashed (a traceback in its log) fails the test.
+        # A node that takes over 5 s to stop under this load is killed (-9): reported, not failed
+        # (test_nodes checks the clean exit of one pair).  A node that crashed (a traceback in its log)
+        # fails the test.
         odd = [(p.log_path.name, c) for p, c in zip(procs, codes) if c != 0]
         if odd:
             print(f'exit codes other than 0: {odd}')
