@@ -5,7 +5,7 @@ compiled by numba to machine code at first use and cached next to the
 sources (__pycache__; NUMBA_CACHE_DIR moves it), so a step costs
 microseconds instead of the tens of microseconds of separate numpy calls
 on 3x3..6x7 arrays.  scripts/setup.sh compiles them once (krpm_ros.compiled
-run as a script).
+run as a script); rrl_node runs `warm_up` before its loop starts.
 """
 
 import numpy as np
@@ -21,31 +21,41 @@ def as_floats(*arrays):
     return [np.ascontiguousarray(a, dtype=float) for a in arrays]
 
 
-def main():
-    """Compile (or load from the cache) every kernel, for a planar and a spatial arm."""
-    import time
-    from pathlib import Path
+def warm_up(arm):
+    """Run every kernel once with `arm` (compiling them, or loading them from the cache).
 
-    from krpm_ros.arm_file import load_arm
+    A node calls it before its control loop starts, so that no control period waits for the
+    compiler: after an install or an edit of the core the first run compiles for ~10 s.
+    Returns the seconds it took.
+    """
+    import time
+
     from krpm_ros.goal_move import goal_move
+    from krpm_ros.ik import limited_ik
     from krpm_ros.kinematics import forward_kinematics
     from krpm_ros.servo import Servo, ServoSettings
     from krpm_ros.weighting import ALGORITHMS, make_weighting
 
     start = time.perf_counter()
-    config = Path(__file__).resolve().parents[1] / 'config'
-    if not config.is_dir():  # an installed package: share/krpm_ros/config
-        from ament_index_python.packages import get_package_share_directory
-        config = Path(get_package_share_directory('krpm_ros')) / 'config'
-    for name in ('krpm4.yaml', 'panda.yaml'):
-        arm = load_arm(config / name)
-        target = forward_kinematics(arm, (arm.lower + arm.upper) / 2.0 + 0.1)
-        for algorithm in ALGORITHMS:
-            goal_move(arm, arm.default_positions, target, 5, make_weighting(algorithm))
-        servo = Servo(arm, ServoSettings(arm.velocity_limits, make_weighting('graded')))
-        servo.twist(arm.default_positions, np.full(arm.m, 0.01))
-        servo.pose(arm.default_positions, target)
-    print(f'[krpm_ros] compiled core ready in {time.perf_counter() - start:.1f} s')
+    finite = np.isfinite(arm.lower) & np.isfinite(arm.upper)
+    target = forward_kinematics(arm, np.where(finite, (arm.lower + arm.upper) / 2.0, 0.0) + 0.1)
+    for algorithm in ALGORITHMS:
+        goal_move(arm, arm.default_positions, target, 5, make_weighting(algorithm))
+    limited_ik(arm, target, [arm.default_positions], make_weighting('graded'), restarts=0)
+    servo = Servo(arm, ServoSettings(arm.velocity_limits, make_weighting('graded')))
+    servo.twist(arm.default_positions, np.full(arm.m, 0.01))
+    servo.pose(arm.default_positions, target)
+    return time.perf_counter() - start
+
+
+def main():
+    """Compile (or load from the cache) every kernel: scripts/setup.sh runs this once."""
+    from pathlib import Path
+
+    from krpm_ros.arm_file import load_arm
+
+    seconds = warm_up(load_arm(Path(__file__).resolve().parent.parent / 'config' / 'krpm4.yaml'))
+    print(f'[krpm_ros] compiled core ready in {seconds:.1f} s')
 
 
 if __name__ == '__main__':

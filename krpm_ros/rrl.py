@@ -162,8 +162,9 @@ def _rrl_step(origins, axes, tip, rows, lower, upper, kernel, params, q, directi
 def rrl_step(arm, weighting, q, direction, v, damping=0.0, singular_condition=SINGULAR_CONDITION):
     """One resolved-rate step at joint angles q: J (eq. 2), the weights A of `weighting` for q and
     the last motion `direction`, and eq. 8 for the task velocity v.  Returns (RateSolution, weights)."""
-    q, direction, v = as_floats(q, direction, v)
+    floats = np.ascontiguousarray  # (not as_floats: this call is the servo's hot path)
     rates, weights, condition, singular = _rrl_step(
         arm.origins, arm.axes, arm.tip, arm.rows, arm.lower, arm.upper, weighting.kernel, weighting.params,
-        q, direction, v, float(damping), float(singular_condition))
+        floats(q, dtype=float), floats(direction, dtype=float), floats(v, dtype=float), float(damping),
+        float(singular_condition))
     return RateSolution(rates, condition, singular), weights

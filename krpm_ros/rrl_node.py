@@ -39,6 +39,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
+from krpm_ros.compiled import warm_up
 from krpm_ros.conversions import (JointStateReader, check_frame, pose_from_msg, pose_msgs, trajectory_msg,
                                   twist_to_task)
 from krpm_ros.goal_move import FALLBACKS, MAX_STEPS, goal_move, reach_problem
@@ -91,6 +92,9 @@ class RRLNode(Node):
         self._declare_parameters()
         self.p = self._values()
         self.servo = Servo(self.arm, self._settings(self.p))
+        seconds = warm_up(self.arm)  # before any subscription: the loop never waits for the compiler
+        if seconds > 1.0:
+            self.get_logger().info(f'compiled the core in {seconds:.1f} s (first start after an install or edit)')
         self.joints = JointStateReader(self.arm.joint_names)
         self.q = None
         self.q_stamp = -np.inf
