@@ -6,6 +6,7 @@ sets that environment, so import it before anything that imports rclpy.
 """
 
 import os
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -16,11 +17,37 @@ os.environ.setdefault('RCUTILS_LOGGING_BUFFERED_STREAM', '0')
 from krpm_ros.processes import NodeProcess, Recorder, RosClient, executable, wait_for  # noqa: E402,F401
 
 from geometry_msgs.msg import TwistStamped  # noqa: E402
+from krpm_interfaces.msg import Status  # noqa: E402
 from krpm_interfaces.srv import MoveTo  # noqa: E402
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue  # noqa: E402
 from rcl_interfaces.srv import SetParameters  # noqa: E402
 
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import Float64MultiArray  # noqa: E402
+
 from krpm_ros.conversions import pose_to_msg  # noqa: E402
+
+
+@contextmanager
+def arm_and_rrl_node(logs, arm_file, mock_params=(), rrl_params=()):
+    """mock_arm_node and rrl_node running (timeouts wider than the defaults: a loaded machine pauses
+    processes ~0.2 s), and a RosClient recording joint_states, the commands and ~/status
+    (client.joint_states, .commands, .status; the processes as client.mock, client.rrl).
+    Both nodes must stop cleanly (exit 0 on SIGTERM) at the end."""
+    mock = NodeProcess('mock_arm_node', logs, arm_file=arm_file, **{'command_timeout': 0.3, **dict(mock_params)})
+    rrl = NodeProcess('rrl_node', logs, arm_file=arm_file, **{'joint_state_timeout': 0.5, **dict(rrl_params)})
+    client = RosClient()
+    client.mock, client.rrl = mock, rrl
+    client.joint_states = client.record_sensor(JointState, '/joint_states')
+    client.commands = client.record(Float64MultiArray, '/velocity_controller/commands')
+    client.status = client.record(Status, '/rrl_node/status')
+    try:
+        wait_for(lambda: client.status.last() is not None and client.joint_states.last() is not None, 30,
+                 f'nodes did not come up:\n{rrl.output()}\n{mock.output()}')
+        yield client
+    finally:
+        client.close()
+        assert (rrl.stop(), mock.stop()) == (0, 0), (rrl.output(), mock.output())
 
 
 def positions(joint_states, names):

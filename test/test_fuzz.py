@@ -19,16 +19,14 @@ import numpy as np
 import pytest
 
 from conftest import CONFIG, deg
-from ros_support import NodeProcess, RosClient, move_to, parameter_msg, positions, twist, wait_for
+from ros_support import arm_and_rrl_node, move_to, parameter_msg, positions, twist, wait_for
 
 from builtin_interfaces.msg import Time  # noqa: E402 (ros_support sets the environment)
 from geometry_msgs.msg import PoseStamped, TwistStamped
-from krpm_interfaces.msg import Status
 from krpm_interfaces.srv import MoveTo, ResetJoints
 from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
 
 from krpm_ros.arm_file import load_arm
 from krpm_ros.conversions import pose_to_msg
@@ -204,21 +202,8 @@ def bad_parameter(rng):
 
 @pytest.fixture(scope='module')
 def ros(tmp_path_factory):
-    logs = tmp_path_factory.mktemp('fuzz_logs')
-    mock = NodeProcess('mock_arm_node', logs, arm_file=ARM_FILE, command_timeout=0.3)
-    rrl = NodeProcess('rrl_node', logs, arm_file=ARM_FILE, joint_state_timeout=0.5)
-    client = RosClient()
-    client.rrl, client.mock = rrl, mock
-    client.joint_states = client.record_sensor(JointState, '/joint_states')
-    client.commands = client.record(Float64MultiArray, '/velocity_controller/commands')
-    client.status = client.record(Status, '/rrl_node/status')
-    try:
-        wait_for(lambda: client.status.last() is not None and client.joint_states.last() is not None, 30,
-                 f'nodes did not come up:\n{rrl.output()}\n{mock.output()}')
+    with arm_and_rrl_node(tmp_path_factory.mktemp('fuzz_logs'), ARM_FILE) as client:
         yield client
-    finally:
-        client.close()
-        assert (rrl.stop(), mock.stop()) == (0, 0), (rrl.output(), mock.output())
 
 
 def test_fuzzed_input_leaves_the_node_up_safe_and_counting(ros):

@@ -12,12 +12,9 @@ import numpy as np
 import pytest
 
 from conftest import CONFIG, deg
-from ros_support import NodeProcess, RosClient, positions, set_parameter, twist, wait_for
+from ros_support import arm_and_rrl_node, positions, set_parameter, twist
 
-from krpm_interfaces.msg import Status  # noqa: E402 (ros_support sets the environment)
-from krpm_interfaces.srv import ResetJoints
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from krpm_interfaces.srv import ResetJoints  # noqa: E402 (ros_support sets the environment)
 from std_srvs.srv import Trigger
 from geometry_msgs.msg import TwistStamped
 
@@ -72,21 +69,10 @@ def test_the_guard_slows_to_a_stop_short_of_the_singularity():
 
 @pytest.fixture(scope='module')
 def ros(tmp_path_factory):
-    logs = tmp_path_factory.mktemp('singularity_logs')
-    mock = NodeProcess('mock_arm_node', logs, arm_file=ARM_FILE, command_timeout=0.3, initial_positions=START.tolist())
-    rrl = NodeProcess('rrl_node', logs, arm_file=ARM_FILE, joint_state_timeout=0.5)
-    client = RosClient()
-    client.joint_states = client.record_sensor(JointState, '/joint_states')
-    client.commands = client.record(Float64MultiArray, '/velocity_controller/commands')
-    client.status = client.record(Status, '/rrl_node/status')
-    client.twist_pub = client.node.create_publisher(TwistStamped, '/rrl_node/twist_cmd', 10)
-    try:
-        wait_for(lambda: client.status.last() is not None and client.joint_states.last() is not None, 30,
-                 f'nodes did not come up:\n{rrl.output()}\n{mock.output()}')
+    with arm_and_rrl_node(tmp_path_factory.mktemp('singularity_logs'), ARM_FILE,
+                          mock_params={'initial_positions': START.tolist()}) as client:
+        client.twist_pub = client.node.create_publisher(TwistStamped, '/rrl_node/twist_cmd', 10)
         yield client
-    finally:
-        client.close()
-        assert (rrl.stop(), mock.stop()) == (0, 0), (rrl.output(), mock.output())
 
 
 def drive(ros, damping, seconds):
