@@ -23,6 +23,7 @@ from krpm_ros.maneuvers import MANEUVERS
 
 TOPICS = ['/joint_states', '/velocity_controller/commands', '/rrl_node/status', '/rrl_node/joint_command',
           '/rrl_node/move_to/_service_event', '/krpm_demo/maneuver']
+NODE_TOPICS = [('/joint_states', 'mock_arm_node'), *((t, 'rrl_node') for t in TOPICS[1:5])]
 
 
 def _environment():
@@ -42,7 +43,7 @@ def run_maneuvers(client, maneuvers, log_dir, speed_scale):
 
     from krpm_ros.conversions import pose_to_msg
     from krpm_ros.kinematics import planar_pose
-    from krpm_ros.processes import NodeProcess, subscribed, wait_for
+    from krpm_ros.processes import NodeProcess, published, subscribed, wait_for
     from krpm_ros.status import Code
 
     label = client.node.create_publisher(String, '/krpm_demo/maneuver', 10)
@@ -55,9 +56,13 @@ def run_maneuvers(client, maneuvers, log_dir, speed_scale):
         rrl = NodeProcess('rrl_node', log_dir, arm_file=arm_file, trajectory_speed_scale=speed_scale,
                           fallback='none')
         try:
-            for topic in TOPICS:  # nothing moves before the recorder hears every topic
+            for topic in TOPICS:  # nothing moves before the recorder hears every topic...
                 wait_for(lambda: subscribed(client.node, topic, 'bag_record'), 30,
                          f'bag_record did not subscribe to {topic}')
+            for topic, node in NODE_TOPICS:  # ...of these nodes: from the second arm on, the recorder's
+                wait_for(lambda: published(client.node, topic, node), 30,  # subscriptions exist already
+                         f'{node} does not publish {topic}')
+            time.sleep(0.5)  # the recorder discovers them as this client did, give it as long again
             status.clear()  # ...and before rrl_node has the mock arm's joint_states (discovery can take seconds)
             wait_for(lambda: status.last() is not None and status.last().code != Code.NO_JOINT_STATE, 30,
                      'rrl_node has no joint_states from mock_arm_node')
@@ -134,13 +139,17 @@ def main(argv=None):
     print(f'[demo] recorded {out / "bag"}; plotting...', flush=True)
     files = plot(out / 'bag', out)
     failed = [name for name, r in results if not r.success and dict((m.name, m) for m in maneuvers)[name].execute]
+    table = out / 'table.md'
+    tabled = {line.split('|')[1].strip() for line in table.read_text().splitlines()[2:]} if table.exists() else set()
+    missing = [m.name for m in maneuvers if m.name not in tabled]
+    if missing:
+        print(f'[demo] not in the bag (the recorder missed their move_to events): {missing}', file=sys.stderr)
     print(f'[demo] done in {time.monotonic() - t0:.0f} s. Outputs:')
     for f in files:
         print(f'  {f}')
     if failed:
         print(f'[demo] executed maneuvers that failed: {failed}', file=sys.stderr)
-        return 1
-    return 0
+    return 1 if failed or missing else 0
 
 
 if __name__ == '__main__':

@@ -217,8 +217,13 @@ def call_client(client, request, timeout=30.0):
 
 
 def subscribed(node, topic, subscriber):
-    """True when the node named `subscriber` has a subscription to `topic`."""
+    """True when `node` sees that the node named `subscriber` has a subscription to `topic`."""
     return any(info.node_name == subscriber for info in node.get_subscriptions_info_by_topic(topic))
+
+
+def published(node, topic, publisher):
+    """True when `node` sees that the node named `publisher` has a publisher on `topic`."""
+    return any(info.node_name == publisher for info in node.get_publishers_info_by_topic(topic))
 
 
 def wait_for(predicate, timeout, message, period=0.01):
