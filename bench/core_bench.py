@@ -30,18 +30,16 @@ from krpm_ros.goal_move import goal_move
 from krpm_ros.kinematics import forward_kinematics, part_norms, planar_pose, task_error
 from krpm_ros.rrl import rrl_step
 from krpm_ros.weighting import make_weighting
-from report import ROOT, add_json_option, progress, write_json  # bench/report.py
+from report import ROOT, add_json_option, progress, spread, summary, write_json  # bench/report.py
 
 CONFIG = ROOT / 'config'
 GRADED = make_weighting('graded')
-TARGETS = {'krpm4_fig4': (np.radians([90.0, 0.0, -90.0, 0.0]), planar_pose(3.0, 0.0, 0.0))}
 
 
-def per_call(fn, number, repeat):
-    """Median, min, max time of one call of fn (us), over `repeat` runs of `number` calls."""
+def per_call(fn, number, repeat, scale):
+    """summary() of the time of one call of fn (s times `scale`) over `repeat` runs of `number` calls."""
     fn()  # compiled / warm
-    runs = np.array(timeit.repeat(fn, number=number, repeat=repeat)) / number * 1e6
-    return {'median_us': float(np.median(runs)), 'min_us': float(runs.min()), 'max_us': float(runs.max())}
+    return summary(np.array(timeit.repeat(fn, number=number, repeat=repeat)) / number, scale)
 
 
 def pinocchio_model(arm):
@@ -63,11 +61,11 @@ def pinocchio_model(arm):
 def step_bench(arm, number, repeat):
     q = arm.default_positions + 0.1
     direction, v = np.zeros(arm.n), np.full(arm.m, 0.01)
-    ours = per_call(lambda: rrl_step(arm, GRADED, q, direction, v), number, repeat)
-    row = {'arm': arm.name, 'joints': arm.n, 'krpm_ros': ours}
+    ours = per_call(lambda: rrl_step(arm, GRADED, q, direction, v), number, repeat, 1e6)
+    row = {'arm': arm.name, 'joints': arm.n, 'krpm_ros_us': ours}
     reference = pinocchio_model(arm)
     if reference is None:
-        row['pinocchio'] = 'not installed (bash scripts/bench.sh installs it)'
+        row['pinocchio_us'] = 'not installed (bash scripts/bench.sh installs it)'
         return row
     pin, model, frame = reference
     data = model.createData()
@@ -77,7 +75,7 @@ def step_bench(arm, number, repeat):
         A_inv_JT = J.T / GRADED.weights(q, direction, arm.lower, arm.upper)[:, None]
         return A_inv_JT @ np.linalg.solve(J @ A_inv_JT, v)
 
-    row['pinocchio'] = per_call(pinocchio_step, number, repeat)
+    row['pinocchio_us'] = per_call(pinocchio_step, number, repeat, 1e6)
     row['pinocchio_version'] = pin.__version__
     row['max_rate_difference'] = float(np.abs(pinocchio_step() - rrl_step(arm, GRADED, q, direction, v)[0].rates).max())
     return row
@@ -86,9 +84,9 @@ def step_bench(arm, number, repeat):
 def goal_move_bench(arm, start, target, number, repeat):
     result = goal_move(arm, start, target, 80, GRADED)
     linear, angular = part_norms(arm, task_error(arm, forward_kinematics(arm, start), target))
-    timing = per_call(lambda: goal_move(arm, start, target, 80, GRADED), number, repeat)
+    timing = per_call(lambda: goal_move(arm, start, target, 80, GRADED), number, repeat, 1e3)
     return {'arm': arm.name, 'maneuver': f'{linear:.2f} m, {angular:.2f} rad', 'code': result.code.name,
-            'nr_iterations': result.nr_iterations, **timing}
+            'nr_iterations': result.nr_iterations, 'time_ms': timing}
 
 
 def reach_bench(arm, count, seed=2026):
@@ -117,10 +115,6 @@ def reach_bench(arm, count, seed=2026):
             'max_ms': float(times.max())}
 
 
-def fmt(t):
-    return f"{t['median_us']:7.2f} [{t['min_us']:.2f}, {t['max_us']:.2f}]"
-
-
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--targets', type=int, default=1000, help='reach-quality targets per arm')
@@ -134,17 +128,16 @@ def main():
     print('1. one RRL step (FK + J + graded weights + eq. 8), us per call: median [min, max]')
     steps = [step_bench(arm, 2000, args.repeat) for arm in (krpm4, panda)]
     for s in steps:
-        ref = s['pinocchio'] if isinstance(s['pinocchio'], str) else (
-            f"{fmt(s['pinocchio'])}  (pinocchio {s['pinocchio_version']} J + numpy solve; "
+        ref = s['pinocchio_us'] if isinstance(s['pinocchio_us'], str) else (
+            f"{spread(s['pinocchio_us'])}  (pinocchio {s['pinocchio_version']} J + numpy solve; "
             f"rates agree to {s['max_rate_difference']:.1e})")
-        print(f"   {s['arm']:6} n={s['joints']}: krpm_ros {fmt(s['krpm_ros'])}   pinocchio {ref}")
+        print(f"   {s['arm']:6} n={s['joints']}: krpm_ros {spread(s['krpm_ros_us'])}   pinocchio {ref}")
 
     print('2. goal move (s = 80 + NR trim, graded), ms per call: median [min, max]')
-    moves = [goal_move_bench(fig4, *TARGETS['krpm4_fig4'], 20, args.repeat),
+    moves = [goal_move_bench(fig4, np.radians([90.0, 0.0, -90.0, 0.0]), planar_pose(3.0, 0.0, 0.0), 20, args.repeat),
              goal_move_bench(panda, panda_start, panda_target, 20, args.repeat)]
     for m in moves:
-        print(f"   {m['arm']:10} ({m['maneuver']}): {m['median_us'] / 1e3:.3f} "
-              f"[{m['min_us'] / 1e3:.3f}, {m['max_us'] / 1e3:.3f}] ms, {m['code']}, NR {m['nr_iterations']}")
+        print(f"   {m['arm']:10} ({m['maneuver']}): {spread(m['time_ms'])} ms, {m['code']}, NR {m['nr_iterations']}")
 
     print(f'3. reach quality, {args.targets} random targets per arm (seed 2026), rrl_node defaults')
     reach = [reach_bench(arm, args.targets) for arm in (krpm4, panda)]
