@@ -194,8 +194,7 @@ def goal_move(arm, q_start, target, steps=80, weighting=FixedWeights(), toleranc
                           singular_condition, start_pose, result)
     if line.reached or fallback == 'none':
         return line
-    q_goal, searches, iterations = limited_ik(arm, target, [line.final_positions, q], weighting, tolerance,
-                                              singular_condition=singular_condition)
+    q_goal, searches, iterations = limited_ik(arm, target, [line.final_positions, q], weighting, tolerance)
     if q_goal is None:
         line.message += f'; joint-space fallback: no joint angles inside the limits found ({searches} searches)'
         return line

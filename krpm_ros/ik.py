@@ -16,7 +16,7 @@ import numpy as np
 
 from krpm_ros.compiled import compiled
 from krpm_ros.kinematics import _clamp_parts, _part_norms, _pose_and_jacobian, _task_error
-from krpm_ros.rrl import _optimal_rrl
+from krpm_ros.rrl import SINGULAR_CONDITION, _optimal_rrl
 from krpm_ros.weighting import algorithm_weights
 
 # Damping of the search: bounded steps through the singular configurations a
@@ -27,7 +27,7 @@ SEARCH_DAMPING = 1e-3
 
 @compiled
 def _projected_newton(origins, axes, tip, rows, k, lower, upper, kernel, params, q_seed, target_position,
-                      target_rotation, max_step, tolerance, max_iterations, singular_condition):
+                      target_rotation, max_step, tolerance, max_iterations):
     """Newton-Raphson from q_seed with every iterate clipped into the limits.
     Returns the joint angles, whether they reach the target, and the iterations."""
     q, direction = np.minimum(np.maximum(q_seed, lower), upper), np.zeros(len(q_seed))
@@ -41,15 +41,14 @@ def _projected_newton(origins, axes, tip, rows, k, lower, upper, kernel, params,
             break
         dx = _clamp_parts(dx, k, max_step[0], max_step[1])  # far from the target the linearisation is poor
         A = algorithm_weights(kernel, params, q, direction, lower, upper)
-        rates, _, _ = _optimal_rrl(J, dx, A, SEARCH_DAMPING, singular_condition)
+        rates, _, _ = _optimal_rrl(J, dx, A, SEARCH_DAMPING, SINGULAR_CONDITION)  # damped: never zeroed
         moved = np.minimum(np.maximum(q + rates, lower), upper)
         direction = np.sign(moved - q)
         q = moved
     return q, False, max_iterations
 
 
-def limited_ik(arm, target, seeds, weighting, tolerance=1e-9, restarts=40, max_iterations=60, seed=0,
-               singular_condition=1e8):
+def limited_ik(arm, target, seeds, weighting, tolerance=1e-9, restarts=40, max_iterations=60, seed=0):
     """Joint angles inside the reach limits that put the hand at `target` within `tolerance`.
 
     seeds: joint vectors to start from, in order; then `restarts` random ones
@@ -67,8 +66,7 @@ def limited_ik(arm, target, seeds, weighting, tolerance=1e-9, restarts=40, max_i
         q, reached, iterations = _projected_newton(
             arm.origins, arm.axes, arm.tip, arm.rows, arm.translation_dim, arm.lower, arm.upper,
             weighting.kernel, weighting.params, np.ascontiguousarray(q_seed, dtype=float),
-            target.position, target.rotation, max_step, float(tolerance), int(max_iterations),
-            float(singular_condition))
+            target.position, target.rotation, max_step, float(tolerance), int(max_iterations))
         total += iterations
         if reached:
             return q, attempt, total
