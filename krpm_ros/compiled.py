@@ -34,15 +34,15 @@ def warm_up(arm):
     from krpm_ros.ik import limited_ik
     from krpm_ros.kinematics import forward_kinematics
     from krpm_ros.servo import Servo, ServoSettings
-    from krpm_ros.weighting import ALGORITHMS, make_weighting
+    from krpm_ros.weighting import make_weighting
 
     start = time.perf_counter()
     finite = np.isfinite(arm.lower) & np.isfinite(arm.upper)
     target = forward_kinematics(arm, np.where(finite, (arm.lower + arm.upper) / 2.0, 0.0) + 0.1)
-    for algorithm in ALGORITHMS:
-        goal_move(arm, arm.default_positions, target, 5, make_weighting(algorithm))
-    limited_ik(arm, target, [arm.default_positions], make_weighting('graded'), restarts=0)
-    servo = Servo(arm, ServoSettings(arm.velocity_limits, make_weighting('graded')))
+    graded = make_weighting('graded')  # every algorithm runs through the same compiled dispatch
+    goal_move(arm, arm.default_positions, target, 5, graded)
+    limited_ik(arm, target, [arm.default_positions], graded, restarts=0)
+    servo = Servo(arm, ServoSettings(arm.velocity_limits, graded))
     servo.twist(arm.default_positions, np.full(arm.m, 0.01))
     servo.pose(arm.default_positions, target)
     return time.perf_counter() - start

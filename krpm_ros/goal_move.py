@@ -178,13 +178,14 @@ def goal_move(arm, q_start, target, steps=80, weighting=FixedWeights(), toleranc
     start_pose = forward_kinematics(arm, q)
 
     def result(code, message, rows=q[None], weights=np.empty((0, arm.n)), hand=start_pose.position[None],
-               rotations=start_pose.rotation[None], nr_iterations=0, errors=(np.inf, np.inf)):
+               rotations=start_pose.rotation[None], nr_iterations=0, errors=(np.inf, np.inf),
+               strategy='straight_line'):
         return GoalMoveResult(
             code=code, message=message, positions=rows, weights=weights, hand_path=hand, hand_rotations=rotations,
             steps=min(len(rows) - 1 - nr_iterations, steps), nr_iterations=nr_iterations,
             position_error=errors[0], orientation_error=errors[1],
             max_path_deviation=path_deviation(hand, start_pose.position, target.position),
-            limit_margins=limit_margins(arm, rows))
+            limit_margins=limit_margins(arm, rows), strategy=strategy)
 
     problem = reach_problem(arm, target)
     if problem:
@@ -201,14 +202,12 @@ def goal_move(arm, q_start, target, steps=80, weighting=FixedWeights(), toleranc
     t = np.linspace(0.0, 1.0, steps + 1)[:, None]
     rows = (1.0 - t) * q + t * q_goal  # convex combinations: inside the limits when both ends are
     poses = [forward_kinematics(arm, row) for row in rows]
-    moved = result(Code.OK, f'{line.message}; moved in joint space instead, to joint angles inside the limits '
-                            f'(search {searches}, {iterations} Newton-Raphson iterations): the hand path is not '
-                            f'straight', rows=rows, weights=np.ones((steps, arm.n)),
-                   hand=np.array([pose.position for pose in poses]),
-                   rotations=np.array([pose.rotation for pose in poses]),
-                   errors=part_norms(arm, task_error(arm, poses[-1], target)))
-    moved.strategy = 'joint_space'
-    return moved
+    return result(Code.OK, f'{line.message}; moved in joint space instead, to joint angles inside the limits '
+                           f'(search {searches}, {iterations} Newton-Raphson iterations): the hand path is not '
+                           f'straight', rows=rows, weights=np.ones((steps, arm.n)),
+                  hand=np.array([pose.position for pose in poses]),
+                  rotations=np.array([pose.rotation for pose in poses]),
+                  errors=part_norms(arm, task_error(arm, poses[-1], target)), strategy='joint_space')
 
 
 def _straight_line(arm, q, target, steps, weighting, tolerance, max_nr_iterations, hard_limits, damping,
