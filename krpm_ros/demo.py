@@ -21,9 +21,11 @@ import numpy as np
 
 from krpm_ros.maneuvers import MANEUVERS
 
-TOPICS = ['/joint_states', '/velocity_controller/commands', '/rrl_node/status', '/rrl_node/joint_command',
-          '/rrl_node/move_to/_service_event', '/krpm_demo/maneuver']
-NODE_TOPICS = [('/joint_states', 'mock_arm_node'), *((t, 'rrl_node') for t in TOPICS[1:5])]
+# What the bag records, and which node publishes it.
+PUBLISHERS = {'/joint_states': 'mock_arm_node', '/velocity_controller/commands': 'rrl_node',
+              '/rrl_node/status': 'rrl_node', '/rrl_node/joint_command': 'rrl_node',
+              '/rrl_node/move_to/_service_event': 'rrl_node', '/krpm_demo/maneuver': 'krpm_demo'}
+TOPICS = list(PUBLISHERS)
 
 
 def _environment():
@@ -59,8 +61,8 @@ def run_maneuvers(client, maneuvers, log_dir, speed_scale):
             for topic in TOPICS:  # nothing moves before the recorder hears every topic...
                 wait_for(lambda: subscribed(client.node, topic, 'bag_record'), 30,
                          f'bag_record did not subscribe to {topic}')
-            for topic, node in NODE_TOPICS:  # ...of these nodes: from the second arm on, the recorder's
-                wait_for(lambda: published(client.node, topic, node), 30,  # subscriptions exist already
+            for topic, node in PUBLISHERS.items():  # ...of these nodes: from the second arm on, the
+                wait_for(lambda: published(client.node, topic, node), 30,  # recorder's subscriptions exist
                          f'{node} does not publish {topic}')
             time.sleep(0.5)  # the recorder discovers them as this client did, give it as long again
             status.clear()  # ...and before rrl_node has the mock arm's joint_states (discovery can take seconds)
