@@ -26,6 +26,7 @@ from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
 
 from krpm_ros.conversions import pose_to_msg  # noqa: E402
+from krpm_ros.status import Code  # noqa: E402
 
 
 @contextmanager
@@ -42,7 +43,9 @@ def arm_and_rrl_node(logs, arm_file, mock_params=(), rrl_params=()):
     client.commands = client.record(Float64MultiArray, '/velocity_controller/commands')
     client.status = client.record(Status, '/rrl_node/status')
     try:
-        wait_for(lambda: client.status.last() is not None and client.joint_states.last() is not None, 30,
+        # rrl_node has heard the mock arm (not only this client): discovery can take seconds on a loaded machine
+        wait_for(lambda: client.status.last() is not None and client.status.last().code != Code.NO_JOINT_STATE
+                 and client.joint_states.last() is not None, 30,
                  f'nodes did not come up:\n{rrl.output()}\n{mock.output()}')
         yield client
     finally:

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from conftest import CONFIG, deg
-from ros_support import (NodeProcess, RosClient, move_to, positions, set_parameter, stamps, start_move_to, twist,
+from ros_support import (arm_and_rrl_node, move_to, positions, set_parameter, stamps, start_move_to, twist,
                           wait_for)
 
 from geometry_msgs.msg import PoseStamped, TwistStamped  # noqa: E402 (ros_support sets the environment)
@@ -28,37 +28,18 @@ START = deg(90, 0, -90, 0)
 
 
 @pytest.fixture(scope='module')
-def nodes(tmp_path_factory):
-    logs = tmp_path_factory.mktemp('node_logs')
-    # Timeouts wider than the defaults: a loaded 2-core CI machine can pause a process 0.2 s.
-    mock = NodeProcess('mock_arm_node', logs, arm_file=ARM_FILE, command_timeout=0.3)
-    rrl = NodeProcess('rrl_node', logs, arm_file=ARM_FILE, rate=100.0, algorithm='graded', pose_gain=5.0,
-                      joint_state_timeout=0.5)
-    yield {'mock': mock, 'rrl': rrl, 'logs': logs}
-    codes = rrl.stop(), mock.stop()
-    assert codes == (0, 0), (rrl.output(), mock.output())  # both stop cleanly on SIGTERM
-
-
-@pytest.fixture(scope='module')
-def ros(nodes):
-    client = RosClient()
-    client.joint_states = client.record_sensor(JointState, '/joint_states')
-    client.commands = client.record(Float64MultiArray, '/velocity_controller/commands')
-    client.every_command = client.record(Float64MultiArray, '/velocity_controller/commands')  # never cleared
-    client.status = client.record(Status, '/rrl_node/status')
-    client.twist_pub = client.node.create_publisher(TwistStamped, '/rrl_node/twist_cmd', 10)
-    client.pose_pub = client.node.create_publisher(PoseStamped, '/rrl_node/pose_cmd', 10)
-    client.js_pub = client.node.create_publisher(JointState, '/joint_states', 10)
-    # rrl_node has heard the mock arm (not only this client): discovery can take seconds on a loaded machine
-    wait_for(lambda: client.status.last() is not None and client.status.last().code != Code.NO_JOINT_STATE
-             and client.joint_states.last() is not None, 30,
-             f"nodes did not come up:\n{nodes['rrl'].output()}\n{nodes['mock'].output()}")
-    yield client
-    every = np.array([m.data for m in client.every_command.snapshot()])
-    assert len(every) > 100
-    assert np.all(np.isfinite(every)), 'a command was NaN or inf'
-    assert np.all(np.abs(every) <= ARM.velocity_limits * (1 + 1e-9)), 'a command exceeded a velocity limit'
-    client.close()
+def ros(tmp_path_factory):
+    with arm_and_rrl_node(tmp_path_factory.mktemp('node_logs'), ARM_FILE,
+                          rrl_params={'rate': 100.0, 'algorithm': 'graded', 'pose_gain': 5.0}) as client:
+        client.every_command = client.record(Float64MultiArray, '/velocity_controller/commands')  # never cleared
+        client.twist_pub = client.node.create_publisher(TwistStamped, '/rrl_node/twist_cmd', 10)
+        client.pose_pub = client.node.create_publisher(PoseStamped, '/rrl_node/pose_cmd', 10)
+        client.js_pub = client.node.create_publisher(JointState, '/joint_states', 10)
+        yield client
+        every = np.array([m.data for m in client.every_command.snapshot()])
+        assert len(every) > 100
+        assert np.all(np.isfinite(every)), 'a command was NaN or inf'
+        assert np.all(np.abs(every) <= ARM.velocity_limits * (1 + 1e-9)), 'a command exceeded a velocity limit'
 
 
 @pytest.fixture
@@ -244,11 +225,11 @@ def test_parameters_are_checked_and_changeable_at_run_time(fresh):
     assert set_parameter(fresh, 'algorithm', 'graded').successful and set_parameter(fresh, 'rate', 100.0).successful
 
 
-def test_stale_joint_states_stop_the_arm(nodes, fresh):
-    nodes['mock'].process.send_signal(19)  # SIGSTOP: the arm goes silent
+def test_stale_joint_states_stop_the_arm(fresh):
+    fresh.mock.process.send_signal(19)  # SIGSTOP: the arm goes silent
     try:
         wait_for(lambda: fresh.status.last().code == Code.STALE_JOINT_STATE, 2, 'stale joint states not reported')
         assert np.all(np.array(fresh.commands.last().data) == 0.0)
     finally:
-        nodes['mock'].process.send_signal(18)  # SIGCONT
+        fresh.mock.process.send_signal(18)  # SIGCONT
     wait_for(lambda: fresh.status.last().code != Code.STALE_JOINT_STATE, 3, 'did not resume')
