@@ -40,13 +40,13 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'rrl_node = krpm_ros.rrl_node:main',
-            'mock_arm_node = krpm_ros.mock_arm_node:main',
-            'bag_record = krpm_ros.bag_record:main',
-            'bag_play = krpm_ros.bag_play:main',
-            'bag_info = krpm_ros.bag_info:main',
-            'plot_bag = krpm_ros.plot_bag:main',
-            'demo = krpm_ros.demo:main',
+            'rrl_node = krpm_ros.nodes.rrl_node:main',
+            'mock_arm_node = krpm_ros.nodes.mock_arm_node:main',
+            'bag_record = krpm_ros.tools.bag_record:main',
+            'bag_play = krpm_ros.tools.bag_play:main',
+            'bag_info = krpm_ros.tools.bag_info:main',
+            'plot_bag = krpm_ros.tools.plot_bag:main',
+            'demo = krpm_ros.demo.runner:main',
         ],
     },
 )

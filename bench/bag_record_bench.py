@@ -24,9 +24,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / 'test'))
 from ros_support import executable  # noqa: E402  (sets ROS_DOMAIN_ID and localhost-only discovery)
 
-from krpm_ros.processes import cpu_seconds, memory_kib  # noqa: E402
+from krpm_ros.nodes.processes import cpu_seconds, memory_kib  # noqa: E402
 
-from krpm_ros.bag import bag_info, format_size, read_bag  # noqa: E402
+from krpm_ros.bag.reader import bag_info, format_size, read_bag  # noqa: E402
 
 TOPICS = ['/joint_states', '/velocity_controller/commands', '/rrl_node/status']
 # Message i of the load publisher carries i here: which ones are missing, if any.

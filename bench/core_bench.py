@@ -25,11 +25,11 @@ from collections import Counter
 import numba
 import numpy as np
 
-from krpm_ros.arm_file import load_arm
-from krpm_ros.goal_move import goal_move
-from krpm_ros.kinematics import forward_kinematics, part_norms, planar_pose, task_error
-from krpm_ros.rrl import rrl_step
-from krpm_ros.weighting import make_weighting
+from krpm_ros.core.arm_file import load_arm
+from krpm_ros.core.goal_move import goal_move
+from krpm_ros.core.kinematics import forward_kinematics, part_norms, planar_pose, task_error
+from krpm_ros.core.rrl import rrl_step
+from krpm_ros.core.weighting import make_weighting
 from report import ROOT, add_json_option, progress, spread, summary, write_json  # bench/report.py
 
 CONFIG = ROOT / 'config'

@@ -2,7 +2,7 @@
 
     python bench/paper_numbers.py
 
-Prints, for each maneuver of krpm_ros.maneuvers: the joint extremes the paper
+Prints, for each maneuver of krpm_ros.demo.maneuvers: the joint extremes the paper
 talks about, the final hand error, NR iterations and the path deviation; then
 the step-size study and the 7-joint Panda over 200 random reachable targets.
 """
@@ -12,11 +12,11 @@ from pathlib import Path
 
 import numpy as np
 
-from krpm_ros.arm_file import load_arm
-from krpm_ros.goal_move import goal_move
-from krpm_ros.kinematics import forward_kinematics, planar_pose
-from krpm_ros.maneuvers import MANEUVERS
-from krpm_ros.weighting import make_weighting
+from krpm_ros.core.arm_file import load_arm
+from krpm_ros.core.goal_move import goal_move
+from krpm_ros.core.kinematics import forward_kinematics, planar_pose
+from krpm_ros.demo.maneuvers import MANEUVERS
+from krpm_ros.core.weighting import make_weighting
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config'
 

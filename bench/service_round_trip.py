@@ -29,16 +29,15 @@ from report import add_json_option, print_table, progress, spread, summary, writ
 from krpm_interfaces.srv import MoveTo  # noqa: E402
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 
-from krpm_ros.arm_file import load_arm  # noqa: E402
-from krpm_ros.conversions import pose_to_msg  # noqa: E402
-from krpm_ros.goal_move import goal_move  # noqa: E402
-from krpm_ros.kinematics import planar_pose  # noqa: E402
-from krpm_ros.node_support import package_config  # noqa: E402
-from krpm_ros.processes import call_client  # noqa: E402
-from krpm_ros.rrl_node import fill_plan_response  # noqa: E402
-from krpm_ros.weighting import make_weighting  # noqa: E402
+from krpm_ros.core.arm_file import find_arm_file, load_arm  # noqa: E402
+from krpm_ros.nodes.conversions import pose_to_msg  # noqa: E402
+from krpm_ros.core.goal_move import goal_move  # noqa: E402
+from krpm_ros.core.kinematics import planar_pose  # noqa: E402
+from krpm_ros.nodes.processes import call_client  # noqa: E402
+from krpm_ros.nodes.rrl_node import fill_plan_response  # noqa: E402
+from krpm_ros.core.weighting import make_weighting  # noqa: E402
 
-ARM_FILE = str(package_config('krpm4_fig4.yaml'))
+ARM_FILE = str(find_arm_file('krpm4_fig4.yaml'))
 START = np.radians([90.0, 0.0, -90.0, 0.0])
 TARGET = planar_pose(3, 0, 0)
 WARMUP_CALLS = 10

@@ -127,7 +127,7 @@ fi
 
 # The core's numba kernels compile once (~10 s) into krpm_ros/__pycache__; after
 # that this only loads them (~1 s), and nodes start without compiling.
-"$VENV/bin/python" -m krpm_ros.compiled | sed 's/^\[krpm_ros\]/[setup]/'
+"$VENV/bin/python" -m krpm_ros.core.warm_up | sed 's/^\[krpm_ros\]/[setup]/'
 
 # --- 4. env.sh --------------------------------------------------------------
 # Generated (absolute paths of this checkout), so it is gitignored.

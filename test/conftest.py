@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from krpm_ros.arm_file import load_arm
+from krpm_ros.core.arm_file import load_arm
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config'
 

@@ -16,18 +16,17 @@ from krpm_interfaces.msg import Status
 from krpm_interfaces.srv import MoveTo, ResetJoints
 from sensor_msgs.msg import JointState
 
-from krpm_ros.arm_file import load_arm
-from krpm_ros.conversions import JointStateReader, pose_to_msg
-from krpm_ros.kinematics import forward_kinematics, planar_pose, task_vector
-from krpm_ros.maneuvers import BY_NAME, Trace
-from krpm_ros.node_support import package_config
-from krpm_ros.processes import RosClient, wait_for
-from krpm_ros.status import Code
+from krpm_ros.core.arm_file import find_arm_file, load_arm
+from krpm_ros.nodes.conversions import JointStateReader, pose_to_msg
+from krpm_ros.core.kinematics import forward_kinematics, planar_pose, task_vector
+from krpm_ros.demo.maneuvers import BY_NAME, Trace
+from krpm_ros.nodes.processes import RosClient, wait_for
+from krpm_ros.core.status import Code
 
 
 def main():
     m = BY_NAME['figure4_graded']
-    arm = load_arm(package_config(m.arm_file))
+    arm = load_arm(find_arm_file(m.arm_file))
     reader = JointStateReader(arm.joint_names)
     client = RosClient('krpm_netns_client')
     joint_states = client.record_sensor(JointState, '/joint_states')

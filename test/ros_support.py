@@ -14,7 +14,7 @@ os.environ.setdefault('ROS_DOMAIN_ID', str(10 + os.getpid() % 90))
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('RCUTILS_LOGGING_BUFFERED_STREAM', '0')
 
-from krpm_ros.processes import NodeProcess, Recorder, RosClient, executable, wait_for  # noqa: E402,F401
+from krpm_ros.nodes.processes import NodeProcess, Recorder, RosClient, executable, wait_for  # noqa: E402,F401
 
 from geometry_msgs.msg import TwistStamped  # noqa: E402
 from krpm_interfaces.msg import Status  # noqa: E402
@@ -25,8 +25,8 @@ from rcl_interfaces.srv import SetParameters  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
 
-from krpm_ros.conversions import pose_to_msg  # noqa: E402
-from krpm_ros.status import Code  # noqa: E402
+from krpm_ros.nodes.conversions import pose_to_msg  # noqa: E402
+from krpm_ros.core.status import Code  # noqa: E402
 
 
 @contextmanager

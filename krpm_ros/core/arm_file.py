@@ -1,0 +1,280 @@
+"""Arm data files (YAML under config/) and URDF chains, loaded into an `Arm`.
+
+The paper: "the attributes of the manipulator are described in a data file".
+Three kinds of file, one `Arm` behind them (the schema is in config/README.md):
+
+- kind: planar   -- the KRPM: pitch joints, each with a link `length`;
+- kind: spatial  -- each joint with a URDF-style `origin` {xyz, rpy} and `axis`,
+                    and a fixed `tip` origin for the hand;
+- kind: urdf     -- the joints of a URDF file between `base_link` and `tip_link`.
+
+Joints carry `lower`, `upper` (reach limits), `velocity` (rate limit) and
+`default` (start angle), in the file's `angle_unit` (rad, the default, or deg).
+Every problem raises ArmFileError naming the file, the field and what is wrong.
+"""
+
+import dataclasses
+import math
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from krpm_ros.core.arm import PLANAR, PLANAR_JOINTS, SPATIAL, Arm, planar_arm, transform
+from krpm_ros.core.rotations import rpy_matrix
+
+DEFAULT_ARM = 'krpm4.yaml'  # the paper's 4-joint arm, in the package's config folder
+ANGLE_UNITS = {'rad': 1.0, 'deg': math.pi / 180.0}
+
+
+class ArmFileError(ValueError):
+    """A data file or URDF that does not describe a usable arm."""
+
+
+class _Fields:
+    """Reads typed fields out of parsed YAML, failing with the file and field named."""
+
+    def __init__(self, source):
+        self.source = source
+
+    def fail(self, field, problem):
+        raise ArmFileError(f'{self.source}: {field}: {problem}')
+
+    def get(self, mapping, key, field, default=...):
+        if not isinstance(mapping, dict):
+            self.fail(field, f'must be a mapping (got {type(mapping).__name__})')
+        if key not in mapping:
+            if default is ...:
+                self.fail(f'{field}.{key}' if field else key, 'missing')
+            return default
+        return mapping[key]
+
+    def number(self, value, field):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            self.fail(field, f'must be a number (got {value!r})')
+        if math.isnan(value):
+            self.fail(field, 'must not be NaN')
+        return float(value)
+
+    def vector(self, value, field, length):
+        if not isinstance(value, (list, tuple)) or len(value) != length:
+            self.fail(field, f'must be a list of {length} numbers (got {value!r})')
+        return np.array([self.number(v, f'{field}[{i}]') for i, v in enumerate(value)])
+
+    def text(self, value, field):
+        if not isinstance(value, str) or not value:
+            self.fail(field, f'must be a non-empty string (got {value!r})')
+        return value
+
+
+def _limits(fields, joints, unit):
+    """lower, upper, velocity, default of each joint, converted to rad."""
+    rows = []
+    for i, joint in enumerate(joints):
+        f = f'joints[{i}]'
+        lower = fields.number(fields.get(joint, 'lower', f), f'{f}.lower') * unit
+        upper = fields.number(fields.get(joint, 'upper', f), f'{f}.upper') * unit
+        if not lower < upper:
+            fields.fail(f'{f}.lower', f'must be < upper (got {lower:.6g} >= {upper:.6g} rad)')
+        velocity = fields.number(fields.get(joint, 'velocity', f, math.inf), f'{f}.velocity') * unit
+        if not velocity > 0:
+            fields.fail(f'{f}.velocity', f'must be > 0 (got {velocity})')
+        default = fields.number(fields.get(joint, 'default', f, 0.0), f'{f}.default') * unit
+        if not lower <= default <= upper:
+            fields.fail(f'{f}.default', f'{default:.6g} rad is outside the limits [{lower:.6g}, {upper:.6g}]')
+        rows.append((lower, upper, velocity, default))
+    return np.array(rows).T
+
+
+def _origin(fields, value, field):
+    xyz = fields.vector(fields.get(value, 'xyz', field, [0, 0, 0]), f'{field}.xyz', 3)
+    rpy = fields.vector(fields.get(value, 'rpy', field, [0, 0, 0]), f'{field}.rpy', 3)
+    return transform(rpy_matrix(rpy), xyz)
+
+
+def _unit_axis(fields, value, field):
+    axis = fields.vector(value, field, 3)
+    norm = np.linalg.norm(axis)
+    if not norm > 1e-9:
+        fields.fail(field, f'must be a non-zero vector (got {list(axis)})')
+    return axis / norm
+
+
+def arm_from_dict(data, source='<arm data>'):
+    """An Arm from the parsed contents of an arm data file."""
+    fields = _Fields(source)
+    if not isinstance(data, dict):
+        fields.fail('(top level)', 'must be a mapping of fields')
+    kind = fields.get(data, 'kind', '')
+    if kind == 'urdf':
+        urdf = Path(fields.text(fields.get(data, 'urdf', ''), 'urdf'))
+        path = urdf if urdf.is_absolute() else Path(source).parent / urdf
+        try:
+            xml = path.read_text()
+        except OSError as e:
+            fields.fail('urdf', f'cannot read {path}: {e.strerror}')
+        defaults = data.get('default')
+        unit = _unit(fields, data)
+        arm = arm_from_urdf(xml, fields.text(fields.get(data, 'base_link', ''), 'base_link'),
+                            fields.text(fields.get(data, 'tip_link', ''), 'tip_link'), source=str(path))
+        if defaults is not None:
+            q = fields.vector(defaults, 'default', arm.n) * unit
+            if np.any(q < arm.lower) or np.any(q > arm.upper):
+                fields.fail('default', 'outside the joint limits of the URDF')
+            arm = dataclasses.replace(arm, default_positions=q)
+        return arm
+    if kind not in (PLANAR, SPATIAL):
+        fields.fail('kind', f"must be 'planar', 'spatial' or 'urdf' (got {kind!r})")
+    unit = _unit(fields, data)
+    joints = fields.get(data, 'joints', '')
+    if not isinstance(joints, list) or not joints:
+        fields.fail('joints', 'must be a non-empty list of joints')
+    names = [fields.text(fields.get(j, 'name', f'joints[{i}]'), f'joints[{i}].name') for i, j in enumerate(joints)]
+    if len(set(names)) != len(names):
+        fields.fail('joints', f'joint names must be unique (got {names})')
+    lower, upper, velocity, default = _limits(fields, joints, unit)
+    common = dict(name=str(data.get('name', Path(source).stem)),
+                  base_frame=fields.text(data.get('base_frame', 'base_link'), 'base_frame'),
+                  tip_frame=fields.text(data.get('tip_frame', 'hand'), 'tip_frame'))
+    if kind == PLANAR:
+        if len(joints) not in PLANAR_JOINTS:
+            fields.fail('joints', f'a planar arm has {PLANAR_JOINTS.start} to {PLANAR_JOINTS.stop - 1} '
+                                  f'joints (got {len(joints)})')
+        lengths = []
+        for i, j in enumerate(joints):
+            length = fields.number(fields.get(j, 'length', f'joints[{i}]'), f'joints[{i}].length')
+            if not length > 0:
+                fields.fail(f'joints[{i}].length', f'must be > 0 m (got {length})')
+            lengths.append(length)
+        return planar_arm(lengths, lower, upper, velocity, default, names, **common)
+    for i, j in enumerate(joints):
+        if j.get('type', 'revolute') not in ('revolute', 'continuous'):
+            fields.fail(f'joints[{i}].type', f"only revolute joints are supported (got {j.get('type')!r})")
+    origins = np.array([_origin(fields, fields.get(j, 'origin', f'joints[{i}]'), f'joints[{i}].origin')
+                        for i, j in enumerate(joints)])
+    axes = np.array([_unit_axis(fields, fields.get(j, 'axis', f'joints[{i}]'), f'joints[{i}].axis')
+                     for i, j in enumerate(joints)])
+    tip = _origin(fields, fields.get(data, 'tip', '', {}), 'tip')
+    return Arm(kind=SPATIAL, joint_names=tuple(names), origins=origins, axes=axes, tip=tip,
+               lower=lower, upper=upper, velocity_limits=velocity, default_positions=default, **common)
+
+
+def _unit(fields, data):
+    unit = data.get('angle_unit', 'rad')
+    if unit not in ANGLE_UNITS:
+        fields.fail('angle_unit', f"must be 'rad' or 'deg' (got {unit!r})")
+    return ANGLE_UNITS[unit]
+
+
+def load_arm(path):
+    """The Arm described by the YAML data file at `path`."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise ArmFileError(f'{path}: cannot read the arm file: {e.strerror}') from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        raise ArmFileError(f'{path}: not valid YAML: {e}') from None
+    return arm_from_dict(data, str(path))
+
+
+def _floats(fields, text, field):
+    try:
+        return [float(v) for v in text.split()]
+    except ValueError:
+        fields.fail(field, f'must be numbers (got {text!r})')
+
+
+def arm_from_urdf(xml, base_link, tip_link, source='robot_description'):
+    """The revolute chain of a URDF (e.g. a robot_description string) from base_link to tip_link.
+
+    Fixed joints are folded into the origins; revolute joints keep their URDF
+    limits, continuous joints get infinite ones.  The planar task is not
+    inferred: a URDF arm is spatial.  Default angles are the mid-range (0 for
+    continuous joints).
+    """
+    try:
+        robot = ET.fromstring(xml)
+    except ET.ParseError as e:
+        raise ArmFileError(f'{source}: not valid URDF XML: {e}') from None
+    fields = _Fields(source)
+    by_child = {}
+    for joint in robot.iter('joint'):
+        child = joint.find('child')
+        if child is not None:
+            by_child[child.get('link')] = joint
+    links = {link.get('name') for link in robot.iter('link')}
+    for field, link in (('base_link', base_link), ('tip_link', tip_link)):
+        if link not in links:
+            fields.fail(field, f"link '{link}' not found in the URDF (links: {', '.join(sorted(links))})")
+    chain, link = [], tip_link
+    while link != base_link:
+        if link not in by_child:
+            fields.fail('tip_link', f"'{tip_link}' is not below '{base_link}' in the URDF tree")
+        chain.append(by_child[link])
+        link = by_child[link].find('parent').get('link')
+    chain.reverse()
+
+    names, origins, axes, limits, pending = [], [], [], [], np.eye(4)
+    for joint in chain:
+        name, kind = joint.get('name'), joint.get('type')
+        f = f"joint '{name}'"
+        origin = joint.find('origin')
+        T = pending if origin is None else pending @ _origin(fields, {
+            'xyz': _floats(fields, origin.get('xyz', '0 0 0'), f'{f} origin xyz'),
+            'rpy': _floats(fields, origin.get('rpy', '0 0 0'), f'{f} origin rpy')}, f'{f} origin')
+        if kind == 'fixed':
+            pending = T
+            continue
+        if kind not in ('revolute', 'continuous'):
+            fields.fail(f, f"joint type '{kind}' is not supported (revolute, continuous and fixed are)")
+        axis_el = joint.find('axis')
+        axis = [1.0, 0.0, 0.0] if axis_el is None else _floats(fields, axis_el.get('xyz', ''), f'{f} axis')
+        limit = joint.find('limit')
+        if kind == 'continuous':
+            lower, upper = -math.inf, math.inf
+        elif limit is None or limit.get('lower') is None or limit.get('upper') is None:
+            fields.fail(f, 'a revolute joint needs <limit lower= upper=>')
+        else:
+            lower, upper = (_floats(fields, limit.get(k), f'{f} limit {k}')[0] for k in ('lower', 'upper'))
+            if not lower < upper:
+                fields.fail(f'{f} limit', f'lower must be < upper (got {lower} >= {upper})')
+        velocity = math.inf if limit is None else _floats(fields, limit.get('velocity', 'inf'), f'{f} velocity')[0]
+        names.append(name)
+        origins.append(T)
+        axes.append(_unit_axis(fields, axis, f'{f} axis'))
+        limits.append((lower, upper, velocity if velocity > 0 else math.inf))
+        pending = np.eye(4)
+    if not names:
+        fields.fail('tip_link', f"no revolute joint between '{base_link}' and '{tip_link}'")
+    lower, upper, velocity = np.array(limits).T
+    finite = np.isfinite(lower) & np.isfinite(upper)
+    mid = np.where(finite, (np.where(finite, lower, 0.0) + np.where(finite, upper, 0.0)) / 2.0, 0.0)
+    return Arm(name=robot.get('name', 'urdf'), kind=SPATIAL, joint_names=tuple(names),
+               origins=np.array(origins), axes=np.array(axes), tip=pending, lower=lower, upper=upper,
+               velocity_limits=velocity, default_positions=mid, base_frame=base_link, tip_frame=tip_link)
+
+
+def package_config(name):
+    """A file of the installed share/krpm_ros/config, or of the source tree when not installed."""
+    try:
+        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+        try:
+            return Path(get_package_share_directory('krpm_ros')) / 'config' / name
+        except PackageNotFoundError:
+            pass
+    except ImportError:
+        pass
+    return Path(__file__).resolve().parents[2] / 'config' / name
+
+
+def find_arm_file(name=''):
+    """The path of the arm file `name`: as given when it exists, else in the package's config
+    folder (a bare file name such as 'panda.yaml'); empty: DEFAULT_ARM."""
+    path = Path(name or DEFAULT_ARM)
+    if not path.is_absolute() and not path.exists():
+        path = package_config(str(path))
+    return path

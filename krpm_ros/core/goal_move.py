@@ -1,0 +1,238 @@
+"""The goal move (eqs. 12-13): s straight-line RRL steps, then a Newton-Raphson trim."""
+
+from dataclasses import dataclass
+from functools import partial
+
+import numpy as np
+
+from krpm_ros.core.arm import PLANAR
+from krpm_ros.core.kernels import as_floats, compiled
+from krpm_ros.core.ik import limited_ik
+from krpm_ros.core.kinematics import (Pose, _clamp_parts, _part_norms, _pose_and_jacobian, _task_error,
+                                 forward_kinematics, part_norms, task_error)
+from krpm_ros.core.rrl import SINGULAR_CONDITION, _optimal_rrl
+from krpm_ros.core.status import Code
+from krpm_ros.core.weighting import FixedWeights, algorithm_weights
+
+MAX_STEPS = 100000  # more steps than this is a mistake, not a finer path
+FALLBACKS = ('none', 'joint_space')
+
+
+@dataclass
+class GoalMoveResult:
+    """What a goal move did.
+
+    code: Code.OK when the hand reached the target within the tolerance.
+    message: what happened, for a user.
+    positions: (k, n) joint angles, the start then one row per step and per NR iteration.
+    weights: (k - 1, n) the diagonal of A used for each row after the first.
+    hand_path: (k, 3) hand positions of each row.
+    hand_rotations: (k, 3, 3) hand rotations of each row.
+    steps: the s straight-line steps taken.
+    nr_iterations: Newton-Raphson iterations of the trim.
+    position_error, orientation_error: final distance (m) and rotation angle (rad) to the target.
+    max_path_deviation: largest distance (m) of the hand path from the straight line.
+    limit_margins: (n,) smallest distance of each joint to its nearer limit over the path (< 0: passed).
+    strategy: 'straight_line' (eqs. 12-13 and the trim) or 'joint_space' (the fallback; A = I in `weights`).
+    """
+
+    code: Code
+    message: str
+    positions: np.ndarray
+    weights: np.ndarray
+    hand_path: np.ndarray
+    hand_rotations: np.ndarray
+    steps: int = 0
+    nr_iterations: int = 0
+    position_error: float = np.inf
+    orientation_error: float = np.inf
+    max_path_deviation: float = 0.0
+    limit_margins: np.ndarray = None
+    strategy: str = 'straight_line'
+
+    @property
+    def reached(self):
+        """True when the hand ended at the target within the tolerance."""
+        return self.code == Code.OK
+
+    @property
+    def final_positions(self):
+        """The joint angles at the end of the move."""
+        return self.positions[-1]
+
+
+def limit_margins(arm, positions):
+    """Smallest distance of each joint to its nearer reach limit over rows of joint angles."""
+    positions = np.atleast_2d(positions)
+    return np.minimum(positions - arm.lower, arm.upper - positions).min(axis=0)
+
+
+def path_deviation(path, start, end):
+    """Largest distance of the points `path` from the segment start-end (m)."""
+    d = end - start
+    length2 = d @ d
+    t = np.zeros(len(path)) if length2 == 0.0 else np.clip((path - start) @ d / length2, 0.0, 1.0)
+    return float(np.max(np.linalg.norm(path - (start + t[:, None] * d), axis=1)))
+
+
+def reach_problem(arm, target):
+    """Why the hand cannot be at `target` whatever the joint angles, or None if it may be.
+
+    Planar arms: the target must lie in the X-Z plane with its rotation about
+    +Y, and the wrist (the target less the last link) within the annulus the
+    other links reach.  Spatial arms: within the sum of the link offsets of
+    the first joint.  Joint limits are not considered here.
+    """
+    p, R = target
+    if not (np.all(np.isfinite(p)) and np.all(np.isfinite(R))):
+        return 'target has a NaN or infinite component'
+    if arm.kind == PLANAR:
+        if abs(p[1]) > 1e-9 or np.abs(R[1] - (0.0, 1.0, 0.0)).max() > 1e-9:
+            return 'target of a planar arm must lie in the X-Z plane and rotate about +Y only'
+        lengths = [T[0, 3] for T in arm.origins[1:]] + [arm.tip[0, 3]]
+        wrist = p[[0, 2]] - lengths[-1] * R[[0, 2], 0]
+        r = np.linalg.norm(wrist - arm.origins[0, [0, 2], 3])
+        outer = sum(lengths[:-1])
+        inner = max(0.0, 2.0 * max(lengths[:-1]) - outer)
+        if not inner - 1e-12 <= r <= outer + 1e-12:
+            return (f'wrist point {r:.4f} m from the base, outside the reach of the inner links '
+                    f'[{inner:.4f}, {outer:.4f}] m')
+        return None
+    r = np.linalg.norm(p - arm.origins[0, :3, 3])
+    if r > arm.reach():
+        return f'target {r:.4f} m from the first joint, beyond the arm reach {arm.reach():.4f} m'
+    return None
+
+
+@compiled
+def _straight_line_and_trim(origins, axes, tip, rows, k, lower, upper, kernel, params, q_start,
+                            target_position, target_rotation, steps, step_lengths, tolerance,
+                            max_nr_iterations, damping, singular_condition):
+    """The loop of goal_move, compiled: every row's joints, weights, hand position and rotation;
+    then whether it stopped singular, the last condition number, NR iterations and final errors."""
+    n, cap = len(q_start), steps + max_nr_iterations + 1
+    positions, weights = np.empty((cap, n)), np.empty((cap - 1, n))
+    hand, rotations = np.empty((cap, 3)), np.empty((cap, 3, 3))
+    q, direction = q_start.copy(), np.zeros(n)
+    position, rotation, J = _pose_and_jacobian(origins, axes, tip, rows, q)
+    positions[0], hand[0], rotations[0] = q, position, rotation
+    rows_done, iteration, condition, singular = 1, 0, 1.0, False
+    errors = (np.inf, np.inf)
+    for step in range(cap):
+        dx = _task_error(position, rotation, target_position, target_rotation, rows)
+        trimming = step >= steps
+        if trimming:  # Newton-Raphson: the whole remaining error
+            errors = _part_norms(dx, k)
+            if max(errors) <= tolerance or iteration == max_nr_iterations:
+                break
+        else:  # eq. 13: one straight-line step of the fixed lengths, re-aimed
+            dx = _clamp_parts(dx, k, step_lengths[0], step_lengths[1])
+        A = algorithm_weights(kernel, params, q, direction, lower, upper)
+        rates, condition, singular = _optimal_rrl(J, dx, A, damping, singular_condition)
+        if singular and damping == 0.0:
+            break
+        q += rates
+        direction = np.sign(rates)
+        position, rotation, J = _pose_and_jacobian(origins, axes, tip, rows, q)
+        positions[rows_done], weights[rows_done - 1] = q, A
+        hand[rows_done], rotations[rows_done] = position, rotation
+        rows_done += 1
+        iteration += trimming
+    return (positions[:rows_done], weights[:rows_done - 1], hand[:rows_done], rotations[:rows_done],
+            singular and damping == 0.0, condition, iteration, errors)
+
+
+def goal_move(arm, q_start, target, steps=80, weighting=FixedWeights(), tolerance=1e-9,
+              max_nr_iterations=50, hard_limits=False, damping=0.0,
+              singular_condition=SINGULAR_CONDITION, fallback='none'):
+    """Move the hand from its pose at q_start to `target` (eqs. 12-13).
+
+    Delta x = x_final - x_initial (eq. 12) fixes one step length in distance
+    and one in rotation, |Delta x| / s each.  Every step re-aims the
+    remaining displacement, keeps those lengths, and takes
+    Delta theta = [RRL] Delta x_k (eq. 13) with the weights of `weighting`
+    for the current joint angles and the direction each joint last moved.
+    After step s a Newton-Raphson trim, with the same weighted RRL, brings
+    the hand within `tolerance` (m and rad) of the target.
+
+    hard_limits: report Code.LIMIT_VIOLATED when any joint passes a limit
+        on the way (the path is still returned, to be inspected).
+    fallback: 'none' (the paper), or 'joint_space': when the straight line
+        ends SINGULAR, NOT_CONVERGED or LIMIT_VIOLATED, search joint angles
+        inside the limits that reach the target (krpm_ros.core.ik) and move to
+        them along a straight line in joint space; `strategy` of the result
+        says which path it is, its message why.
+    Returns a GoalMoveResult; bad arguments raise ValueError.
+    """
+    q = np.array(q_start, dtype=float)
+    if q.shape != (arm.n,) or not np.all(np.isfinite(q)):
+        raise ValueError(f'start must be {arm.n} finite joint angles (got {q_start!r})')
+    if not (isinstance(steps, (int, np.integer)) and 1 <= steps <= MAX_STEPS):
+        raise ValueError(f'steps must be an integer in 1..{MAX_STEPS} (got {steps!r})')
+    if not (tolerance > 0.0 and max_nr_iterations >= 0):
+        raise ValueError('tolerance must be > 0 and max_nr_iterations >= 0')
+    if fallback not in FALLBACKS:
+        raise ValueError(f"unknown fallback '{fallback}': use one of {', '.join(FALLBACKS)}")
+    target = Pose(np.asarray(target[0], dtype=float), np.asarray(target[1], dtype=float))
+
+    start_pose = forward_kinematics(arm, q)
+
+    def result(code, message, rows=q[None], weights=np.empty((0, arm.n)), hand=start_pose.position[None],
+               rotations=start_pose.rotation[None], nr_iterations=0, errors=(np.inf, np.inf),
+               strategy='straight_line'):
+        return GoalMoveResult(
+            code=code, message=message, positions=rows, weights=weights, hand_path=hand, hand_rotations=rotations,
+            steps=min(len(rows) - 1 - nr_iterations, steps), nr_iterations=nr_iterations,
+            position_error=errors[0], orientation_error=errors[1],
+            max_path_deviation=path_deviation(hand, start_pose.position, target.position),
+            limit_margins=limit_margins(arm, rows), strategy=strategy)
+
+    problem = reach_problem(arm, target)
+    if problem:
+        return result(Code.OUT_OF_REACH, f'target out of reach: {problem}')
+
+    line = _straight_line(arm, q, target, steps, weighting, tolerance, max_nr_iterations, hard_limits, damping,
+                          singular_condition, start_pose, result)
+    if line.reached or fallback == 'none':
+        return line
+    q_goal, searches, iterations = limited_ik(arm, target, [line.final_positions, q], weighting, tolerance)
+    if q_goal is None:
+        line.message += f'; joint-space fallback: no joint angles inside the limits found ({searches} searches)'
+        return line
+    t = np.linspace(0.0, 1.0, steps + 1)[:, None]
+    rows = (1.0 - t) * q + t * q_goal  # convex combinations: inside the limits when both ends are
+    poses = [forward_kinematics(arm, row) for row in rows]
+    return result(Code.OK, f'{line.message}; moved in joint space instead, to joint angles inside the limits '
+                           f'(search {searches}, {iterations} Newton-Raphson iterations): the hand path is not '
+                           f'straight', rows=rows, weights=np.ones((steps, arm.n)),
+                  hand=np.array([pose.position for pose in poses]),
+                  rotations=np.array([pose.rotation for pose in poses]),
+                  errors=part_norms(arm, task_error(arm, poses[-1], target)), strategy='joint_space')
+
+
+def _straight_line(arm, q, target, steps, weighting, tolerance, max_nr_iterations, hard_limits, damping,
+                   singular_condition, start_pose, result):
+    """The paper's goal move: eqs. 12-13 and the NR trim, with its failure codes."""
+    step_lengths = np.array(part_norms(arm, task_error(arm, start_pose, target))) / steps
+    rows, weights, hand, rotations, singular, condition, iteration, errors = _straight_line_and_trim(
+        arm.origins, arm.axes, arm.tip, arm.rows, arm.translation_dim, arm.lower, arm.upper,
+        weighting.kernel, weighting.params, q, *as_floats(*target), steps, step_lengths, float(tolerance),
+        int(max_nr_iterations), float(damping), float(singular_condition))
+    done = partial(result, rows=rows, weights=weights, hand=hand, rotations=rotations, nr_iterations=iteration,
+                   errors=errors)
+    if singular:
+        where = (f'in the Newton-Raphson trim (iteration {iteration + 1})' if len(rows) - 1 >= steps
+                 else f'at step {len(rows)} of {steps}')
+        return done(Code.SINGULAR, f'singular {where}: condition of J A^-1 J^T {condition:.3g} > '
+                                   f'{singular_condition:.3g}')
+    if max(errors) > tolerance:
+        return done(Code.NOT_CONVERGED,
+                    f'Newton-Raphson trim did not converge in {max_nr_iterations} iterations: '
+                    f'errors {errors[0]:.3g} m, {errors[1]:.3g} rad > {tolerance:.3g}')
+    moved = done(Code.OK, f'reached in {steps} steps and {iteration} Newton-Raphson iterations')
+    if hard_limits and np.any(moved.limit_margins < 0.0):
+        worst = int(np.argmin(moved.limit_margins))
+        moved.code = Code.LIMIT_VIOLATED
+        moved.message = (f'joint {arm.joint_names[worst]} passes its reach limit by '
+                         f'{np.degrees(-moved.limit_margins[worst]):.2f} deg')
+    return moved

@@ -1,0 +1,73 @@
+"""Inverse kinematics inside the reach limits: the goal move's joint-space fallback.
+
+The paper's straight line fails where the line itself forces a joint past a
+reach limit or through a singularity, whatever the weighting (about 40% of
+random reachable targets on the Panda and on the 4-joint arm).  The hand can
+still get there: find joint angles inside the limits that put the hand on
+the target, then move the joints along a straight line, which stays inside
+the limits because the box lower <= q <= upper is convex.
+
+The search is Newton-Raphson with the weighted RRL (the trim of eq. 13),
+each iterate projected back into the limits, from a few seeds: the straight
+line's last joint angles, the start, then seeded random joint vectors.
+"""
+
+import numpy as np
+
+from krpm_ros.core.kernels import compiled
+from krpm_ros.core.kinematics import _clamp_parts, _part_norms, _pose_and_jacobian, _task_error
+from krpm_ros.core.rrl import SINGULAR_CONDITION, _optimal_rrl
+from krpm_ros.core.weighting import algorithm_weights
+
+# Damping of the search: bounded steps through the singular configurations a
+# random seed may start near; at the solution the damped step is still zero,
+# so the search converges to the exact target (linearly instead of quadratically).
+SEARCH_DAMPING = 1e-3
+
+
+@compiled
+def _projected_newton(origins, axes, tip, rows, k, lower, upper, kernel, params, q_seed, target_position,
+                      target_rotation, max_step, tolerance, max_iterations):
+    """Newton-Raphson from q_seed with every iterate clipped into the limits.
+    Returns the joint angles, whether they reach the target, and the iterations."""
+    q, direction = np.minimum(np.maximum(q_seed, lower), upper), np.zeros(len(q_seed))
+    for iteration in range(max_iterations + 1):
+        position, rotation, J = _pose_and_jacobian(origins, axes, tip, rows, q)
+        dx = _task_error(position, rotation, target_position, target_rotation, rows)
+        errors = _part_norms(dx, k)
+        if max(errors) <= tolerance:
+            return q, True, iteration
+        if iteration == max_iterations:
+            break
+        dx = _clamp_parts(dx, k, max_step[0], max_step[1])  # far from the target the linearisation is poor
+        A = algorithm_weights(kernel, params, q, direction, lower, upper)
+        rates, _, _ = _optimal_rrl(J, dx, A, SEARCH_DAMPING, SINGULAR_CONDITION)  # damped: never zeroed
+        moved = np.minimum(np.maximum(q + rates, lower), upper)
+        direction = np.sign(moved - q)
+        q = moved
+    return q, False, max_iterations
+
+
+def limited_ik(arm, target, seeds, weighting, tolerance=1e-9, restarts=40, max_iterations=60, seed=0):
+    """Joint angles inside the reach limits that put the hand at `target` within `tolerance`.
+
+    seeds: joint vectors to start from, in order; then `restarts` random ones
+        (uniform in the limits, from numpy's generator seeded with `seed`, so
+        a plan is reproducible).
+    Returns (q, attempts, iterations), q None when no seed converged.
+    """
+    finite = np.isfinite(arm.lower) & np.isfinite(arm.upper)
+    low, high = np.where(finite, arm.lower, -np.pi), np.where(finite, arm.upper, np.pi)
+    rng = np.random.default_rng(seed)
+    candidates = list(seeds) + [rng.uniform(low, high) for _ in range(restarts)]
+    max_step = np.array([0.25 * arm.reach(), 0.5])  # m, rad per iteration
+    total = 0
+    for attempt, q_seed in enumerate(candidates, start=1):
+        q, reached, iterations = _projected_newton(
+            arm.origins, arm.axes, arm.tip, arm.rows, arm.translation_dim, arm.lower, arm.upper,
+            weighting.kernel, weighting.params, np.ascontiguousarray(q_seed, dtype=float),
+            target.position, target.rotation, max_step, float(tolerance), int(max_iterations))
+        total += iterations
+        if reached:
+            return q, attempt, total
+    return None, len(candidates), total

@@ -1,0 +1,170 @@
+"""The optimal resolved rate law (eq. 8): w = A^-1 J^T (J A^-1 J^T)^-1 v, and one step of it at q."""
+
+from typing import NamedTuple
+
+import numpy as np
+
+from krpm_ros.core.kernels import as_floats, compiled
+from krpm_ros.core.kinematics import _pose_and_jacobian
+from krpm_ros.core.weighting import algorithm_weights
+
+
+# Largest condition number of J A^-1 J^T accepted before a step is called
+# singular.  It is the square of the singular-value ratio of J A^-1/2.  On the
+# paper's arm the condition is about 110 / d^2 at a distance d (rad) from the
+# stretched-out singularity, so 1e8 stops it about 1e-3 rad out; on the Panda
+# 2000 random configurations with random weights 1..100 all stayed below
+# 5e7 (median 1e3): the threshold marks true singularities, not weighting.
+SINGULAR_CONDITION = 1e8
+
+
+class RateSolution(NamedTuple):
+    """Result of the RRL.
+
+    rates: joint rates w (n,), zero when singular and undamped.
+    condition: condition number of J A^-1 J^T (inf when it is not invertible).
+    singular: condition above the threshold.
+    """
+
+    rates: np.ndarray
+    condition: float
+    singular: bool
+
+
+@compiled
+def extreme_eigenvalues(M):
+    """The smallest and largest eigenvalue of the small symmetric positive semi-definite M.
+
+    Cyclic Jacobi rotations until every off-diagonal entry is below 1e-15 of the
+    geometric mean of its diagonal pair, which for such matrices gives the
+    eigenvalues, the smallest too, to high relative accuracy (Demmel & Veselic,
+    1992).  At m <= 6 it takes 0.6-5 us where np.linalg.eigvalsh's call
+    overhead alone is 2-5 us.
+    """
+    A = M.copy()
+    m = len(A)
+    for _ in range(30):  # quadratic convergence: 3-7 sweeps in practice
+        rotated = False
+        for p in range(m - 1):
+            for q in range(p + 1, m):
+                apq = A[p, q]
+                if abs(apq) <= 1e-15 * np.sqrt(abs(A[p, p] * A[q, q])):
+                    continue
+                rotated = True
+                theta = (A[q, q] - A[p, p]) / (2.0 * apq)
+                t = (1.0 if theta >= 0.0 else -1.0) / (abs(theta) + np.sqrt(theta * theta + 1.0))
+                c = 1.0 / np.sqrt(t * t + 1.0)
+                s = t * c
+                A[p, p] -= t * apq
+                A[q, q] += t * apq
+                A[p, q] = A[q, p] = 0.0
+                for k in range(m):
+                    if k != p and k != q:
+                        akp, akq = A[k, p], A[k, q]
+                        A[k, p] = A[p, k] = c * akp - s * akq
+                        A[k, q] = A[q, k] = s * akp + c * akq
+        if not rotated:
+            break
+    lowest = highest = A[0, 0]
+    for i in range(1, m):
+        lowest, highest = min(lowest, A[i, i]), max(highest, A[i, i])
+    return lowest, highest
+
+
+@compiled
+def _cholesky_solve(M, v):
+    """M^-1 v for the small symmetric positive definite M, by its Cholesky factor M = L L^T.
+
+    As loops: numba's np.linalg calls LAPACK through SciPy, whose per-call
+    overhead is larger than the whole arithmetic at m <= 6.
+    """
+    m = len(v)
+    L = np.zeros((m, m))
+    for j in range(m):
+        d = M[j, j]
+        for k in range(j):
+            d -= L[j, k] * L[j, k]
+        L[j, j] = np.sqrt(d)
+        for i in range(j + 1, m):
+            e = M[i, j]
+            for k in range(j):
+                e -= L[i, k] * L[j, k]
+            L[i, j] = e / L[j, j]
+    y = np.empty(m)
+    for i in range(m):  # L y = v
+        y[i] = v[i]
+        for k in range(i):
+            y[i] -= L[i, k] * y[k]
+        y[i] /= L[i, i]
+    for i in range(m - 1, -1, -1):  # L^T x = y
+        for k in range(i + 1, m):
+            y[i] -= L[k, i] * y[k]
+        y[i] /= L[i, i]
+    return y
+
+
+@compiled
+def _optimal_rrl(J, v, weights, damping, singular_condition):
+    m, n = J.shape
+    A_inv_JT = np.empty((n, m))
+    for i in range(n):
+        A_inv_JT[i] = J[:, i] / weights[i]
+    M = np.zeros((m, m))  # J A^-1 J^T, as loops: numba's @ calls BLAS, slow at this size
+    for r in range(m):
+        for c in range(r + 1):
+            for i in range(n):
+                M[r, c] += J[r, i] * A_inv_JT[i, c]
+            M[c, r] = M[r, c]
+    lowest, highest = extreme_eigenvalues(M)
+    condition = highest / lowest if lowest > 0.0 else np.inf
+    singular = not condition <= singular_condition
+    if damping > 0.0:
+        M += damping * damping * np.eye(m)
+    elif singular:
+        return np.zeros(n), condition, True
+    y = _cholesky_solve(M, v)
+    rates = np.zeros(n)
+    for i in range(n):
+        for r in range(m):
+            rates[i] += A_inv_JT[i, r] * y[r]
+    return rates, condition, singular
+
+
+def optimal_rrl(J, v, weights=None, damping=0.0, singular_condition=SINGULAR_CONDITION):
+    """The optimal resolved rate law, eq. 8: w = A^-1 J^T (J A^-1 J^T)^-1 v.
+
+    Of all joint rates w with J w = v (eq. 3) it returns the one of least
+    Z = 1/2 w^T A w (eqs. 6-7), for the positive diagonal A = diag(weights).
+    weights None (A = I) gives the Moore-Penrose pseudo-inverse solution of
+    eq. 9.  The m x m system is solved, no inverse is formed; eq. 13 applies
+    the same law to a step, Delta theta = [RRL] Delta x / s.
+
+    damping: lambda >= 0 of damped least squares, (J A^-1 J^T + lambda^2 I);
+        an extension of the paper (off by default) that trades the accuracy
+        of J w = v for bounded rates near a singularity.
+    singular_condition: the condition number of J A^-1 J^T above which the
+        step is singular; undamped, the rates are then zero instead of huge.
+    """
+    J, v = as_floats(J, v)
+    weights = np.ones(J.shape[1]) if weights is None else as_floats(weights)[0]
+    return RateSolution(*_optimal_rrl(J, v, weights, float(damping), float(singular_condition)))
+
+
+@compiled
+def _rrl_step(origins, axes, tip, rows, lower, upper, kernel, params, q, direction, v, damping,
+              singular_condition):
+    _, _, J = _pose_and_jacobian(origins, axes, tip, rows, q)
+    weights = algorithm_weights(kernel, params, q, direction, lower, upper)
+    rates, condition, singular = _optimal_rrl(J, v, weights, damping, singular_condition)
+    return rates, weights, condition, singular
+
+
+def rrl_step(arm, weighting, q, direction, v, damping=0.0, singular_condition=SINGULAR_CONDITION):
+    """One resolved-rate step at joint angles q: J (eq. 2), the weights A of `weighting` for q and
+    the last motion `direction`, and eq. 8 for the task velocity v.  Returns (RateSolution, weights)."""
+    floats = np.ascontiguousarray  # (not as_floats: this call is the servo's hot path)
+    rates, weights, condition, singular = _rrl_step(
+        arm.origins, arm.axes, arm.tip, arm.rows, arm.lower, arm.upper, weighting.kernel, weighting.params,
+        floats(q, dtype=float), floats(direction, dtype=float), floats(v, dtype=float), float(damping),
+        float(singular_condition))
+    return RateSolution(rates, condition, singular), weights

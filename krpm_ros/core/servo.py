@@ -1,0 +1,146 @@
+"""One control period of the servo: hand command in, safe joint rates out.
+
+The calculation behind rrl_node, with no ROS in it (as MoveIt Servo splits
+its servo calculation from its node): weights of the selected algorithm for
+the latest joint angles, the RRL (eq. 8) for a hand velocity, for the error
+to a hand target, or joint-space tracking of a planned trajectory, then one
+uniform scale (direction kept) that brings every rate within its limit, and
+a slow-down while the rates drive the arm toward a singular configuration.
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from krpm_ros.core.goal_move import limit_margins
+from krpm_ros.core.kinematics import clamp_parts, forward_kinematics, part_norms, task_error
+from krpm_ros.core.rrl import SINGULAR_CONDITION, rrl_step
+from krpm_ros.core.singularity import STOP_AT, approach
+from krpm_ros.core.status import Code
+from krpm_ros.core.weighting import FixedWeights
+
+
+@dataclass(frozen=True)
+class ServoSettings:
+    """The tuning of a servo; rrl_node builds one from its parameters.
+
+    weighting: the reach-avoidance algorithm (krpm_ros.core.weighting).
+    velocity_limits: (n,) largest joint rates, rad/s.
+    max_linear_speed, max_angular_speed: largest hand speeds, m/s and rad/s.
+    pose_gain: 1/s, hand velocity per unit of error when servoing to a pose.
+    damping, singular_condition: passed to the RRL (krpm_ros.rrl.optimal_rrl).
+    tracking_gain: 1/s, joint-space feedback when following a trajectory.
+    """
+
+    velocity_limits: np.ndarray
+    weighting: object = field(default_factory=FixedWeights)
+    max_linear_speed: float = 0.5
+    max_angular_speed: float = 1.0
+    pose_gain: float = 2.0
+    damping: float = 0.0
+    singular_condition: float = SINGULAR_CONDITION
+    tracking_gain: float = 10.0
+
+
+@dataclass
+class ServoOutput:
+    """Joint rates to command and what the servo knows about them."""
+
+    rates: np.ndarray
+    weights: np.ndarray
+    limit_margins: np.ndarray
+    condition: float = 1.0
+    scale: float = 1.0
+    code: Code = Code.OK
+    message: str = ''
+
+
+def scale_to_limits(rates, limits):
+    """Rates scaled by one factor (direction kept) so that |w_i| <= limit_i; returns (rates, factor)."""
+    ratio = np.max(np.abs(rates) / limits)
+    if ratio <= 1.0:
+        return rates, 1.0
+    return rates / ratio, 1.0 / ratio
+
+
+class Servo:
+    """Joint rates for one control period, remembering the direction each joint last moved."""
+
+    def __init__(self, arm, settings):
+        self.arm = arm
+        self.settings = settings
+        self.direction = np.zeros(arm.n)
+
+    def stop(self, q, code, message):
+        """Zero rates (e.g. stale input), reported with a code."""
+        self.direction[:] = 0.0
+        return ServoOutput(np.zeros(self.arm.n), np.ones(self.arm.n), limit_margins(self.arm, q),
+                           code=code, message=message)
+
+    def twist(self, q, v):
+        """Rates for the task velocity v (m/s, rad/s; planar: dX, dZ, dP): eq. 8 with the current weights."""
+        s = self.settings
+        return self._resolve(q, clamp_parts(self.arm, v, s.max_linear_speed, s.max_angular_speed))
+
+    def pose(self, q, target, position_tolerance=1e-6, orientation_tolerance=1e-6):
+        """Rates that servo the hand toward the pose `target`: v = gain * error, limited by the hand speeds."""
+        s = self.settings
+        error = task_error(self.arm, forward_kinematics(self.arm, q), target)
+        linear, angular = part_norms(self.arm, error)
+        if linear <= position_tolerance and angular <= orientation_tolerance:
+            return self.stop(q, Code.OK, 'at the pose target')
+        v = clamp_parts(self.arm, s.pose_gain * error, s.max_linear_speed, s.max_angular_speed)
+        return self._resolve(q, v)
+
+    def track(self, q, q_ref, w_ref):
+        """Rates that follow a joint trajectory: w = w_ref + gain (q_ref - q), within the limits."""
+        rates = np.asarray(w_ref, dtype=float) + self.settings.tracking_gain * (np.asarray(q_ref) - q)
+        return self._limited(q, rates, np.ones(self.arm.n), 1.0)
+
+    def _resolve(self, q, v):
+        s = self.settings
+        solution, weights = rrl_step(self.arm, s.weighting, q, self.direction, v, s.damping, s.singular_condition)
+        if solution.singular and s.damping == 0.0:
+            out = self.stop(q, Code.SINGULAR, f'singular: condition of J A^-1 J^T {solution.condition:.3g} '
+                                              f'> {s.singular_condition:.3g}; stopped')
+            out.weights, out.condition = weights, solution.condition
+            return out
+        out = self._limited(q, solution.rates, weights, solution.condition)
+        if solution.singular:
+            out.code, out.message = Code.SINGULAR, 'singular: damped least squares in use'
+            return out
+        return self._near_singular(q, out)
+
+    def _near_singular(self, q, out):
+        """Undamped: slow the rates while they take the arm toward a singular configuration.
+
+        See krpm_ros.core.singularity: without it the velocity-limited rates jump past the singular
+        configuration and the arm chatters about it at its velocity limits.  With damping > 0
+        damped least squares bounds the rates; the approach is only reported.
+        """
+        s = self.settings
+        if out.code not in (Code.OK, Code.VELOCITY_LIMITED):
+            return out
+        near = approach(self.arm, q, out.rates, out.weights, out.condition, s.singular_condition)
+        if near.scale >= 1.0:
+            return out
+        if s.damping > 0.0:
+            out.code, out.message = Code.NEAR_SINGULAR, (
+                f'near a singular configuration (condition {out.condition:.3g}): damped least squares '
+                f'(damping {s.damping:g}) in use, the hand lags the command')
+            return out
+        out.rates, out.scale = out.rates * near.scale, out.scale * near.scale
+        out.code, out.message = Code.NEAR_SINGULAR, (
+            f'near a singular configuration (condition {out.condition:.3g}, stops at '
+            f'{STOP_AT * s.singular_condition:.3g}): slowed to {near.scale:.1%}; damping > 0 passes it with '
+            f'damped least squares')
+        return out
+
+    def _limited(self, q, rates, weights, condition):
+        rates, scale = scale_to_limits(rates, self.settings.velocity_limits)
+        if not np.all(np.isfinite(rates)):  # cannot happen with finite inputs; never command it
+            return self.stop(q, Code.INVALID_REQUEST, 'non-finite rates computed; stopped')
+        self.direction = np.sign(rates)
+        code, message = (Code.OK, '') if scale == 1.0 else (
+            Code.VELOCITY_LIMITED, f'rates scaled by {scale:.3g} to the joint velocity limits')
+        return ServoOutput(rates, weights, limit_margins(self.arm, q), condition, scale, code, message)

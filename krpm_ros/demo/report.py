@@ -1,0 +1,181 @@
+"""Figures and a table from a bag recorded from krpm_ros nodes (the library behind plot_bag).
+
+Any bag with joint_states gives joint traces, the hand path and (with
+rrl_node's ~/status) the weights A over time.  A bag of the demo (maneuvers
+labelled on /krpm_demo/maneuver) also gives the paper's Figures 2 to 6, the
+step-size study and table.md, judged from the recorded data.
+"""
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from krpm_ros.demo import figures
+from krpm_ros.core.arm_file import find_arm_file, load_arm
+from krpm_ros.bag.reader import read_bag
+from krpm_ros.core.kinematics import forward_kinematics, task_vector
+from krpm_ros.demo.maneuvers import BY_NAME, Trace
+
+LABEL_TOPIC = '/krpm_demo/maneuver'
+RESPONSE_SENT = 2  # service_msgs/msg/ServiceEventInfo
+
+
+@dataclass
+class Segment:
+    """Messages recorded while one labelled maneuver ran."""
+
+    name: str
+    joints: list = field(default_factory=list)  # (names, positions)
+    response: object = None
+
+
+@dataclass
+class Run:
+    """What a bag holds, gathered for plotting."""
+
+    times: list = field(default_factory=list)  # joint_states: log time, s
+    joint_names: tuple = ()
+    positions: list = field(default_factory=list)
+    status_times: list = field(default_factory=list)
+    weights: list = field(default_factory=list)
+    segments: dict = field(default_factory=dict)
+
+
+def load_run(path):
+    """Gather joint_states, status and labelled maneuvers (with their move_to responses) of a bag."""
+    run, segment, t0 = Run(), None, None
+    for topic, msgtype, stamp, msg in read_bag(path):
+        t0 = stamp if t0 is None else t0
+        t = (stamp - t0) * 1e-9
+        if topic == LABEL_TOPIC:
+            segment = run.segments.setdefault(msg.data, Segment(msg.data))
+        elif msgtype == 'sensor_msgs/msg/JointState' and topic.endswith('joint_states'):
+            run.times.append(t)
+            run.joint_names = tuple(msg.name)
+            run.positions.append(np.asarray(msg.position, dtype=float))
+            if segment is not None and segment.response is None:  # from the label to the answer
+                segment.joints.append((tuple(msg.name), np.asarray(msg.position, dtype=float)))
+        elif msgtype == 'krpm_interfaces/msg/Status':
+            run.status_times.append(t)
+            run.weights.append(np.asarray(msg.weights, dtype=float))
+        elif msgtype == 'krpm_interfaces/srv/MoveTo_Event' and segment is not None:
+            if msg.info.event_type == RESPONSE_SENT and len(msg.response):
+                segment.response = msg.response[0]
+    return run
+
+
+def _arm(name):
+    return load_arm(find_arm_file(name))
+
+
+def trace_of(segment, arm):
+    """The Trace of a maneuver: the arm's recorded motion when executed, else the planned trajectory."""
+    response = segment.response
+    if response is None:
+        return None
+    maneuver = BY_NAME[segment.name]
+    if maneuver.execute and response.success and segment.joints:
+        names = segment.joints[0][0]
+        index = [names.index(j) for j in arm.joint_names]
+        rows = np.array([p[index] for _, p in segment.joints])
+        moving = np.flatnonzero(np.abs(rows - rows[0]).max(axis=1) > 1e-9)
+        rows = rows[: moving[-1] + 2] if len(moving) else rows[:1]
+    else:
+        rows = np.array([np.asarray(p.positions, dtype=float) for p in response.trajectory.points])
+    hand = np.array([task_vector(arm, forward_kinematics(arm, q)) for q in rows])
+    hand[:, 2] = np.degrees(hand[:, 2])
+    return Trace(np.degrees(rows), hand, response.position_error, response.orientation_error,
+                 response.max_path_deviation, bool(response.success))
+
+
+def paper_figures(run, out):
+    """Figures 2-6, the step-size study and table.md from the labelled maneuvers; returns the files."""
+    traces, arms = {}, {}
+    for name, segment in run.segments.items():
+        if name not in BY_NAME:
+            continue
+        arm = arms.setdefault(BY_NAME[name].arm_file, _arm(BY_NAME[name].arm_file))
+        trace = trace_of(segment, arm)
+        if trace is not None:
+            traces[name] = trace
+    files = []
+
+    def panels(names, title_of):
+        return [(traces[n].joints, title_of(BY_NAME[n]), BY_NAME[n].target[:2],
+                 f'{"executed" if BY_NAME[n].execute else "planned (passes a limit)"}') for n in names if n in traces]
+
+    krpm4 = arms.get('krpm4.yaml') or _arm('krpm4.yaml')
+    groups = [
+        ('figure2.png', 'Figure 2: the same hand state (3, 0, 0) from four starts', 'figure2_',
+         lambda m: f'start {m.start}'),
+        ('figure3.png', 'Figure 3: weight A(2,2) on joint 2, (90,-90,0,0) to (2,0,0)', 'figure3_',
+         lambda m: f'A(2,2) = {m.fixed_weights[1]:g}'),
+        ('figure5.png', 'Figure 5: joints 3 and 4 near their +-160 limits', 'figure5_',
+         lambda m: f'{m.algorithm}'),
+        ('figure6.png', 'Figure 6: joint 3 past -180 without avoidance', 'figure6_',
+         lambda m: f'{m.algorithm}'),
+    ]
+    for filename, title, prefix, title_of in groups:
+        chosen = panels([n for n in traces if n.startswith(prefix)], title_of)
+        if chosen:
+            figures.stick_figures(out / filename, krpm4, chosen, title)
+            files.append(out / filename)
+    fig4 = [(BY_NAME[n].algorithm + ('' if BY_NAME[n].execute else ' (planned)'), traces[n].joints)
+            for n in traces if n.startswith('figure4_')]
+    if fig4:
+        figures.joint_traces(out / 'figure4.png', fig4, 3, limit=-100.0, zone=10.0,
+                             title='Figure 4: joint 3, (90, 0, -90, 0) to (3, 0, 0)')
+        files.append(out / 'figure4.png')
+    steps = [(f's = {BY_NAME[n].steps}', traces[n].hand) for n in traces if n.startswith('steps_')]
+    if steps:
+        figures.hand_paths(out / 'step_size.png', steps, steps[0][1][0], (3.0, 0.0),
+                           title='Step size: hand path for s = 1, 10, 80')
+        files.append(out / 'step_size.png')
+    if traces:
+        (out / 'table.md').write_text(table(traces, run))
+        files.append(out / 'table.md')
+    return files
+
+
+def table(traces, run):
+    """The markdown table of the maneuvers, with the paper's statement judged on the data."""
+    lines = ['| maneuver | figure | algorithm | steps | executed | NR iterations | final hand error (m, rad) '
+             '| smallest limit margin (deg) | largest path deviation (m) | the paper says | holds |',
+             '| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |']
+    for name, trace in traces.items():
+        m = BY_NAME[name]
+        response = run.segments[name].response
+        margin = np.degrees(min(response.limit_margins)) if len(response.limit_margins) else float('nan')
+        held = m.holds(trace, traces)
+        lines.append(f'| {name} | {m.figure} | {m.algorithm} | {m.steps} | {"yes" if m.execute else "plan"} '
+                     f'| {response.nr_iterations} | {trace.position_error:.2e}, {trace.orientation_error:.2e} '
+                     f'| {margin:.2f} | {trace.path_deviation:.4f} | {m.claim} | {"yes" if held else "NO"} |')
+    return '\n'.join(lines) + '\n'
+
+
+def run_figures(run, out, arm):
+    """Joint traces, hand path and weights over time, for any bag."""
+    files = []
+    if run.positions:
+        index = [run.joint_names.index(j) for j in arm.joint_names]
+        q = np.array(run.positions)[:, index]
+        figures.time_series(out / 'joints.png', run.times, np.degrees(q), arm.joint_names, 'joint angle (deg)',
+                            'joint_states')
+        hand = np.array([task_vector(arm, forward_kinematics(arm, row)) for row in q[:: max(1, len(q) // 2000)]])
+        figures.hand_paths(out / 'hand_path.png', [('hand', hand[:, :2])], hand[0, :2], hand[-1, :2],
+                           title='hand path (X, Z)')
+        files += [out / 'joints.png', out / 'hand_path.png']
+    if run.weights:
+        figures.time_series(out / 'weights.png', run.status_times, np.array(run.weights), arm.joint_names,
+                            'weight A_ii', 'weights of the reach-avoidance algorithm (~/status)')
+        files.append(out / 'weights.png')
+    return files
+
+
+def plot(bag, out, arm_file='krpm4.yaml'):
+    """Make every figure the bag allows into `out`; returns the files written."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    run = load_run(bag)
+    return run_figures(run, out, _arm(arm_file)) + paper_figures(run, out)

@@ -1,0 +1,158 @@
+"""demo: the paper's maneuvers on the running nodes, recorded to a bag, then plotted.
+
+    demo [-o OUT] [--quick] [--only figure4]
+
+Starts mock_arm_node and rrl_node as separate processes (the paper's 4-joint
+arm of config/, then its Figure 4 variant), drives them through Figures 2 to 6
+and the step-size study with the ~/move_to service as a user's node would,
+records everything with bag_record, and makes the figures and table.md from
+that bag with krpm_ros.demo.report (what plot_bag runs).  Runs without avoidance that pass a reach limit are
+planned only: the mock arm's hard stops would not let them happen.
+"""
+
+import argparse
+import os
+import sys
+import time
+from datetime import datetime
+from pathlib import Path
+
+import numpy as np
+
+from krpm_ros.demo.maneuvers import MANEUVERS
+
+# What the bag records, and which node publishes it.
+PUBLISHERS = {'/joint_states': 'mock_arm_node', '/velocity_controller/commands': 'rrl_node',
+              '/rrl_node/status': 'rrl_node', '/rrl_node/joint_command': 'rrl_node',
+              '/rrl_node/move_to/_service_event': 'rrl_node', '/krpm_demo/maneuver': 'krpm_demo'}
+TOPICS = list(PUBLISHERS)
+
+
+def _environment():
+    # A domain of its own and localhost only: the demo must not drive, or hear, anybody's robot.
+    os.environ.setdefault('ROS_DOMAIN_ID', str(150 + os.getpid() % 80))
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+
+
+def run_maneuvers(client, maneuvers, log_dir, speed_scale):
+    """Drive the nodes through the maneuvers, one node pair per arm file; returns (name, response) pairs."""
+    from krpm_interfaces.msg import Status
+    from krpm_interfaces.srv import MoveTo, ResetJoints
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import String
+
+    from krpm_ros.nodes.conversions import pose_to_msg
+    from krpm_ros.core.kinematics import planar_pose
+    from krpm_ros.nodes.processes import NodeProcess, published, subscribed, wait_for
+    from krpm_ros.core.status import Code
+
+    label = client.node.create_publisher(String, '/krpm_demo/maneuver', 10)
+    joint_states = client.record_sensor(JointState, '/joint_states')
+    status = client.record(Status, '/rrl_node/status')
+    results = []
+    for arm_file in dict.fromkeys(m.arm_file for m in maneuvers):
+        mock = NodeProcess('mock_arm_node', log_dir, arm_file=arm_file)
+        # fallback none: the paper's straight line, also where it passes a limit (planned only then)
+        rrl = NodeProcess('rrl_node', log_dir, arm_file=arm_file, trajectory_speed_scale=speed_scale,
+                          fallback='none')
+        try:
+            for topic in TOPICS:  # nothing moves before the recorder hears every topic...
+                wait_for(lambda: subscribed(client.node, topic, 'bag_record'), 30,
+                         f'bag_record did not subscribe to {topic}')
+            for topic, node in PUBLISHERS.items():  # ...of these nodes: from the second arm on, the
+                wait_for(lambda: published(client.node, topic, node), 30,  # recorder's subscriptions exist
+                         f'{node} does not publish {topic}')
+            time.sleep(0.5)  # the recorder discovers them as this client did, give it as long again
+            status.clear()  # ...and before rrl_node has the mock arm's joint_states (discovery can take seconds)
+            wait_for(lambda: status.last() is not None and status.last().code != Code.NO_JOINT_STATE, 30,
+                     'rrl_node has no joint_states from mock_arm_node')
+            for m in (m for m in maneuvers if m.arm_file == arm_file):
+                print(f'[demo] {m.figure:9} {m.name:26} algorithm {m.algorithm:17} steps {m.steps:3} '
+                      f'{"execute" if m.execute else "plan only"}', flush=True)
+                weights = list(m.fixed_weights) or [1.0] * len(m.start)
+                param = Parameter(name='fixed_weights', value=ParameterValue(
+                    type=ParameterType.PARAMETER_DOUBLE_ARRAY, double_array_value=weights))
+                result = client.call(SetParameters, '/rrl_node/set_parameters',
+                                     SetParameters.Request(parameters=[param])).results[0]
+                if not result.successful:
+                    raise RuntimeError(f'fixed_weights refused: {result.reason}')
+                start = np.radians(m.start).tolist()
+                reset = client.call(ResetJoints, '/mock_arm_node/reset', ResetJoints.Request(positions=start))
+                if not reset.success:
+                    raise RuntimeError(f'reset refused: {reset.message}')
+                joint_states.clear()
+                wait_for(lambda: _at(joint_states.last(), start), 10, f'{m.name}: the arm did not reach its start')
+                time.sleep(0.2)  # the rrl_node must have this state too
+                label.publish(String(data=m.name))
+                time.sleep(0.05)
+                X, Z, P = m.target
+                request = MoveTo.Request(target=pose_to_msg(*planar_pose(X, Z, np.radians(P))), steps=m.steps,
+                                         algorithm=m.algorithm, abig=m.abig, tolerance=float(np.radians(m.tolerance)),
+                                         execute=m.execute)
+                response = client.call(MoveTo, '/rrl_node/move_to', request, timeout=120)
+                print(f'[demo]           -> {"ok" if response.success else "FAILED"}: {response.message}', flush=True)
+                results.append((m.name, response))
+                time.sleep(0.1)
+        finally:
+            rrl.stop()
+            mock.stop()
+    return results
+
+
+def _at(msg, positions):
+    return msg is not None and len(msg.position) == len(positions) and np.allclose(msg.position, positions, atol=1e-9)
+
+
+def main(argv=None):
+    """Entry point of `ros2 run krpm_ros demo`."""
+    parser = argparse.ArgumentParser(prog='demo', description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('-o', '--output', default=None, help='output folder (default out/demo-DATE-TIME)')
+    parser.add_argument('--quick', action='store_true', help='arm driven at full speed, for a short run')
+    parser.add_argument('--only', default='', help='run only maneuvers whose name contains this (e.g. figure4)')
+    args = parser.parse_args(argv)
+    _environment()
+    from krpm_ros.demo.report import plot
+    from krpm_ros.nodes.processes import NodeProcess, RosClient
+
+    out = Path(args.output or Path('out') / datetime.now().strftime('demo-%Y%m%d-%H%M%S'))
+    out.mkdir(parents=True, exist_ok=True)
+    maneuvers = [m for m in MANEUVERS if args.only in m.name]
+    if not maneuvers:
+        parser.error(f'no maneuver name contains {args.only!r}')
+    logs = out / 'logs'
+    logs.mkdir(exist_ok=True)
+    t0 = time.monotonic()
+    print(f'[demo] {len(maneuvers)} maneuvers; output in {out}', flush=True)
+    client = RosClient('krpm_demo')
+    recorder = NodeProcess('bag_record', logs, cli=['-o', str(out / 'bag'), *TOPICS])
+    try:
+        time.sleep(1.0)  # let the recorder subscribe before anything moves
+        results = run_maneuvers(client, maneuvers, logs, 1.0 if args.quick else 0.5)
+    except KeyboardInterrupt:
+        print('[demo] interrupted: stopping the nodes', file=sys.stderr)
+        return 130
+    finally:
+        if recorder.stop() != 0:
+            print(f'[demo] bag_record did not stop cleanly: see {recorder.log_path}', file=sys.stderr)
+        client.close()
+    print(f'[demo] recorded {out / "bag"}; plotting...', flush=True)
+    files = plot(out / 'bag', out)
+    failed = [name for name, r in results if not r.success and dict((m.name, m) for m in maneuvers)[name].execute]
+    table = out / 'table.md'
+    tabled = {line.split('|')[1].strip() for line in table.read_text().splitlines()[2:]} if table.exists() else set()
+    missing = [m.name for m in maneuvers if m.name not in tabled]
+    if missing:
+        print(f'[demo] not in the bag (the recorder missed their move_to events): {missing}', file=sys.stderr)
+    print(f'[demo] done in {time.monotonic() - t0:.0f} s. Outputs:')
+    for f in files:
+        print(f'  {f}')
+    if failed:
+        print(f'[demo] executed maneuvers that failed: {failed}', file=sys.stderr)
+    return 1 if failed or missing else 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,120 @@
+"""ROS messages <-> numpy arrays of the core, with the checks incoming messages need.
+
+Readers return (value, None) or (None, reason): a bad message is a fact to
+count and report, not an exception in a callback.
+"""
+
+import numpy as np
+from geometry_msgs.msg import Point, Pose as PoseMsg, Quaternion
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from builtin_interfaces.msg import Duration
+
+from krpm_ros.core.arm import PLANAR
+from krpm_ros.core.kinematics import Pose
+from krpm_ros.core.rotations import matrix_quaternion, matrix_quaternions, quaternion_matrix
+
+# Components of a TwistStamped that a planar arm can follow: linear.x, linear.z, angular.y.
+PLANAR_TWIST = (0, 2, 4)
+
+
+class JointStateReader:
+    """Picks the arm's joints, by name, out of sensor_msgs/JointState messages."""
+
+    def __init__(self, joint_names):
+        self.joint_names = tuple(joint_names)
+        self._index = {}  # names of a message -> indices of our joints in it
+
+    def _indices(self, names):
+        names = tuple(names)
+        if names not in self._index:
+            if len(set(names)) != len(names):
+                return None, f'duplicated joint names {sorted({n for n in names if names.count(n) > 1})}'
+            missing = [j for j in self.joint_names if j not in names]
+            if missing:
+                return None, f'missing joints {missing}'
+            if len(self._index) > 16:  # a publisher that reorders names every message: do not grow
+                self._index.clear()
+            self._index[names] = np.array([names.index(j) for j in self.joint_names])
+        return self._index[names], None
+
+    def read(self, msg):
+        """The arm's joint positions (n,) from a JointState, or None and why it was refused."""
+        if len(msg.position) != len(msg.name):
+            return None, f'{len(msg.name)} names but {len(msg.position)} positions'
+        index, problem = self._indices(msg.name)
+        if problem:
+            return None, problem
+        q = np.asarray(msg.position, dtype=float)[index]
+        if not np.all(np.isfinite(q)):
+            return None, 'NaN or infinite position'
+        return q, None
+
+
+def check_frame(header, arm):
+    """None when the header's frame is the arm's base frame (or empty), else why not."""
+    if header.frame_id not in ('', arm.base_frame):
+        return f"frame '{header.frame_id}' is not the base frame '{arm.base_frame}' (no tf here)"
+    return None
+
+
+def twist_to_task(arm, msg):
+    """The task velocity of a geometry_msgs/TwistStamped (planar: linear.x, linear.z, angular.y)."""
+    problem = check_frame(msg.header, arm)
+    if problem:
+        return None, problem
+    t = msg.twist
+    v = np.array([t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z])
+    if not np.all(np.isfinite(v)):
+        return None, 'NaN or infinite twist component'
+    if arm.kind == PLANAR:
+        off_plane = np.delete(v, PLANAR_TWIST)
+        if np.any(off_plane != 0.0):
+            return None, 'a planar arm follows only linear.x, linear.z and angular.y (others must be 0)'
+        return v[list(PLANAR_TWIST)], None
+    return v, None
+
+
+def pose_from_msg(msg):
+    """The core Pose of a geometry_msgs/Pose, or None and why it is not a pose."""
+    p = np.array([msg.position.x, msg.position.y, msg.position.z])
+    q = np.array([msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w])
+    if not (np.all(np.isfinite(p)) and np.all(np.isfinite(q))):
+        return None, 'NaN or infinite pose component'
+    norm = np.linalg.norm(q)
+    if not 1e-3 < norm < 1e3:
+        return None, f'orientation quaternion of norm {norm:.3g} is not a rotation'
+    return Pose(p, quaternion_matrix(q)), None
+
+
+def pose_to_msg(position, rotation):
+    """A geometry_msgs/Pose from a position and a rotation matrix."""
+    x, y, z, w = matrix_quaternion(rotation)
+    return PoseMsg(position=Point(x=float(position[0]), y=float(position[1]), z=float(position[2])),
+                   orientation=Quaternion(x=float(x), y=float(y), z=float(z), w=float(w)))
+
+
+def pose_msgs(positions, rotations):
+    """geometry_msgs/Pose messages of k positions (k, 3) and rotation matrices (k, 3, 3), as pose_to_msg each."""
+    quaternions = matrix_quaternions(rotations).tolist()
+    return [PoseMsg(position=Point(x=x, y=y, z=z), orientation=Quaternion(x=qx, y=qy, z=qz, w=qw))
+            for (x, y, z), (qx, qy, qz, qw) in zip(np.asarray(positions, dtype=float).tolist(), quaternions)]
+
+
+def duration(seconds):
+    """A builtin_interfaces/Duration of `seconds`."""
+    sec = int(np.floor(seconds))
+    return Duration(sec=sec, nanosec=int(round((seconds - sec) * 1e9)) % 1000000000)
+
+
+def trajectory_msg(joint_names, timed_path):
+    """A trajectory_msgs/JointTrajectory of a TimedPath (positions and the rates between points)."""
+    msg = JointTrajectory(joint_names=list(joint_names))
+    positions, times = timed_path
+    rates = np.zeros_like(positions)
+    rates[:-1] = np.diff(positions, axis=0) / np.diff(times)[:, None]
+    # as duration() for each time, in one go: a move_to response has s + 1 points
+    sec = np.floor(times)
+    nanosec = (np.round((times - sec) * 1e9).astype(np.int64) % 1000000000).tolist()
+    msg.points = [JointTrajectoryPoint(positions=p, velocities=w, time_from_start=Duration(sec=t, nanosec=ns))
+                  for p, w, t, ns in zip(positions.tolist(), rates.tolist(), sec.astype(np.int64).tolist(), nanosec)]
+    return msg

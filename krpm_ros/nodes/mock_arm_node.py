@@ -1,0 +1,144 @@
+"""mock_arm_node: a simulated arm that integrates joint velocity commands.
+
+Subscribes  velocity_controller/commands (std_msgs/Float64MultiArray, one rate per joint)
+Publishes   joint_states (sensor_msgs/JointState: position and velocity)
+Services    ~/reset (krpm_interfaces/ResetJoints)
+It clamps at the reach limits like hard stops and holds still when the
+commands stop coming (command_timeout), as a ros2_control velocity
+interface with a watchdog would.
+
+The integration runs in a thread of its own (krpm_ros.nodes.message_loop), off the
+executor: it sleeps until the next step, takes the commands that came
+meanwhile (the newest counts) and publishes joint_states, so it holds 1 kHz.
+The reset service and parameters run in the executor of the main thread.
+"""
+
+import sys
+import threading
+import time
+
+import numpy as np
+from krpm_interfaces.srv import ResetJoints
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from krpm_ros.nodes.message_loop import MessageLoop, take_all
+from krpm_ros.nodes.support import declare, declare_arm, spin
+
+
+class MockArmNode(Node):
+    """Integrates velocity commands into joint_states at a fixed rate."""
+
+    def __init__(self):
+        super().__init__('mock_arm_node')
+        self.arm = declare_arm(self)
+        self.clock_handle = self.get_clock().handle
+        rate = declare(self, 'rate', 500.0, 'Integration and joint_states rate, Hz.', 1.0, 5000.0, read_only=True)
+        self.timeout = declare(self, 'command_timeout', 0.1,
+                               'Commands older than this, s, are dropped and the arm holds still.', 0.001, 60.0)
+        initial = declare(self, 'initial_positions', self.arm.default_positions.tolist(),
+                          'Start joint angles, rad, one per joint; default from the arm file.')
+        self.initial = self._checked(initial)
+        self.q = self.initial.copy()
+        self.w = np.zeros(self.arm.n)
+        self.w_stamp = -np.inf
+        self.dt = 1.0 / rate
+        self.step_stamp = None
+        self.lock = threading.Lock()  # a reset (executor thread) between the reading and writing of a step
+        self.loop = MessageLoop(self, 'integration loop')
+        self.command_sub = self.loop.subscribe(Float64MultiArray, 'velocity_controller/commands', 10, wake=False)
+        self.pub = self.create_publisher(JointState, 'joint_states', qos_profile_sensor_data)
+        self.msg = JointState(name=list(self.arm.joint_names))
+        self.create_service(ResetJoints, '~/reset', self._on_reset)
+        self.add_on_set_parameters_callback(self._on_parameters)
+        self.loop.start(self._integration_loop)
+        self.get_logger().info(f'{self.arm.name}: {self.arm.n} joints at {rate:g} Hz from '
+                               f'{np.degrees(self.q).round(3).tolist()} deg')
+
+    def _checked(self, positions):
+        q = np.asarray(positions, dtype=float)
+        if q.shape != (self.arm.n,) or not np.all(np.isfinite(q)):
+            raise ValueError(f'initial_positions must be {self.arm.n} finite angles (got {list(positions)})')
+        if np.any(q < self.arm.lower) or np.any(q > self.arm.upper):
+            raise ValueError(f'positions {list(positions)} are outside the joint limits')
+        return q
+
+    def _on_parameters(self, changes):
+        for change in changes:
+            try:
+                if change.name == 'initial_positions':
+                    self._checked(change.value)
+            except ValueError as e:
+                return SetParametersResult(successful=False, reason=str(e))
+            if change.name == 'command_timeout':
+                self.timeout = change.value
+        return SetParametersResult(successful=True)
+
+    def _now(self):
+        return self.clock_handle.get_now().nanoseconds * 1e-9
+
+    def _on_command(self, msg):
+        w = np.asarray(msg.data, dtype=float)
+        if w.shape != (self.arm.n,) or not np.all(np.isfinite(w)):
+            self.get_logger().warning(f'command ignored: need {self.arm.n} finite rates, got {list(msg.data)}',
+                                      throttle_duration_sec=2.0)
+            return
+        self.w, self.w_stamp = w, self._now()
+
+    def _integration_loop(self, loop):
+        """The body of the integration thread: a step every dt, on a fixed schedule."""
+        due = time.monotonic()
+        while not loop.closing:
+            loop.wait(due - time.monotonic())
+            if loop.closing:
+                break
+            for msg, _ in take_all(self.command_sub):
+                self._on_command(msg)
+            with self.lock:
+                self._step()
+            due = max(due + self.dt, time.monotonic() - self.dt)  # after a pause: on again, no burst
+
+    def _step(self):
+        now_ns = self.clock_handle.get_now().nanoseconds  # one clock read a step, without an rclpy Time
+        now = now_ns * 1e-9
+        # Integrate over the time that really passed: a late step must not slow the arm down
+        # (a real arm keeps moving); no longer than a command stays fresh, so a stall is no leap.
+        dt = self.dt if self.step_stamp is None else min(now - self.step_stamp, self.timeout)
+        self.step_stamp = now
+        w = self.w if now - self.w_stamp <= self.timeout else np.zeros(self.arm.n)
+        q = np.clip(self.q + w * dt, self.arm.lower, self.arm.upper)  # hard stops
+        velocity = (q - self.q) / dt if dt > 0 else np.zeros(self.arm.n)
+        self.q = q
+        msg = self.msg
+        msg.position, msg.velocity = q.tolist(), velocity.tolist()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(now_ns, 1_000_000_000)
+        self.pub.publish(msg)
+
+    def _on_reset(self, request, response):
+        try:
+            q = self._checked(request.positions) if len(request.positions) else self._checked(
+                self.get_parameter('initial_positions').value)
+        except ValueError as e:
+            response.success, response.message = False, str(e)
+            return response
+        with self.lock:
+            self.q, self.w, self.w_stamp = q, np.zeros(self.arm.n), -np.inf
+        response.success = True
+        response.message = f'joints set to {np.degrees(q).round(6).tolist()} deg'
+        return response
+
+    def alive(self):
+        """False once the integration loop has failed (node_support.spin then stops the node)."""
+        return not self.loop.failed
+
+    def halt(self):
+        """Stop the integration loop (a mock arm stops with its node)."""
+        self.loop.stop()
+
+
+def main(args=None):
+    """Entry point of `ros2 run krpm_ros mock_arm_node`."""
+    sys.exit(spin(MockArmNode, args=args))

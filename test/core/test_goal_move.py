@@ -1,0 +1,153 @@
+"""The goal move's contract: statuses, checks before moving, the figures it reports."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from conftest import deg
+from krpm_ros.core.goal_move import MAX_STEPS, goal_move, path_deviation
+from krpm_ros.core.kinematics import Pose, forward_kinematics, planar_pose, task_vector
+from krpm_ros.core.status import Code
+from krpm_ros.core.weighting import make_weighting
+
+
+def test_result_carries_trajectory_path_and_figures(krpm4):
+    result = goal_move(krpm4, deg(90, 0, -90, 0), planar_pose(3, 0, 0), 10)
+    assert result.code == Code.OK and result.steps == 10
+    assert len(result.positions) == 1 + 10 + result.nr_iterations
+    assert len(result.hand_path) == len(result.positions) and len(result.weights) == len(result.positions) - 1
+    for q, p in zip(result.positions, result.hand_path):
+        np.testing.assert_allclose(forward_kinematics(krpm4, q).position, p, atol=1e-12)
+    np.testing.assert_allclose(result.hand_path[-1], [3, 0, 0], atol=1e-9)
+    assert 0 < result.nr_iterations <= 50
+    assert result.position_error < 1e-9 and result.orientation_error < 1e-9
+    margins = np.minimum(result.positions - krpm4.lower, krpm4.upper - result.positions).min(axis=0)
+    np.testing.assert_allclose(result.limit_margins, margins)
+
+
+def test_each_step_keeps_the_same_length(krpm4):
+    result = goal_move(krpm4, deg(90, 0, -90, 0), planar_pose(3, 0, np.radians(30)), 80)
+    x = np.array([task_vector(krpm4, forward_kinematics(krpm4, q)) for q in result.positions[:81]])
+    lengths = np.linalg.norm(np.diff(x[:, :2], axis=0), axis=1)
+    rotations = np.abs(np.diff(x[:, 2]))
+    # the RRL step is linear: the realised lengths agree with |dx|/s to first order
+    np.testing.assert_allclose(lengths, np.sqrt(5) / 80, rtol=0.01)
+    np.testing.assert_allclose(rotations, np.radians(30) / 80, rtol=0.01)
+
+
+def test_out_of_reach_is_refused_before_moving(krpm4):
+    start = deg(90, 0, -90, 0)
+    for target, words in ((planar_pose(4.5, 0, 0), 'outside the reach'),
+                          (planar_pose(3.5, 0, np.pi), 'outside the reach'),  # hand in reach, wrist 4.5 m out
+                          (Pose(np.array([1.0, 0.5, 0.0]), np.eye(3)), 'X-Z plane')):
+        result = goal_move(krpm4, start, target, 80)
+        assert result.code == Code.OUT_OF_REACH and words in result.message
+        assert len(result.positions) == 1 and np.all(result.positions[0] == start)  # nothing moved
+
+
+def test_spatial_out_of_reach(panda):
+    result = goal_move(panda, panda.default_positions, Pose(np.array([1.5, 0, 0.3]), np.eye(3)), 80)
+    assert result.code == Code.OUT_OF_REACH and 'beyond the arm reach' in result.message
+
+
+def test_nan_target_is_out_of_reach_with_a_reason(krpm4):
+    result = goal_move(krpm4, deg(90, 0, -90, 0), planar_pose(np.nan, 0, 0), 80)
+    assert result.code == Code.OUT_OF_REACH and 'NaN' in result.message
+
+
+@pytest.mark.parametrize('kwargs, message', [
+    (dict(steps=0), 'steps must be an integer in 1..'),
+    (dict(steps=MAX_STEPS + 1), 'steps must be an integer in 1..'),
+    (dict(steps=2.5), 'steps must be an integer'),
+    (dict(q_start=[0.0, 0.0, 0.0]), 'start must be 4 finite joint angles'),
+    (dict(q_start=[0.0, np.nan, 0.0, 0.0]), 'start must be 4 finite joint angles'),
+    (dict(tolerance=0.0), 'tolerance must be > 0'),
+    (dict(fallback='rrt'), "unknown fallback 'rrt': use one of none, joint_space"),
+])
+def test_bad_arguments_raise_with_a_message(krpm4, kwargs, message):
+    args = dict(q_start=deg(90, 0, -90, 0), target=planar_pose(3, 0, 0), steps=10)
+    args.update(kwargs)
+    with pytest.raises(ValueError, match=message.replace('.', r'\.')):
+        goal_move(krpm4, **args)
+
+
+def test_not_converged_when_the_trim_has_too_few_iterations(krpm4):
+    result = goal_move(krpm4, deg(90, 0, -90, 0), planar_pose(3, 0, 0), 1, max_nr_iterations=1)
+    assert result.code == Code.NOT_CONVERGED and not result.reached
+    assert 'did not converge in 1 iterations' in result.message
+    assert result.position_error > 1e-9
+
+
+def test_hard_limits_report_the_violated_joint(krpm4):
+    # Figure 5 without avoidance takes joint 3 past -160 deg
+    target = planar_pose(-0.1, -2, np.radians(90))
+    result = goal_move(krpm4, deg(90, 0, -135, 90), target, 80, hard_limits=True)
+    assert result.code == Code.LIMIT_VIOLATED and 'joint3 passes its reach limit' in result.message
+    assert result.limit_margins[2] < 0
+    assert goal_move(krpm4, deg(90, 0, -135, 90), target, 80, make_weighting('graded'), hard_limits=True).reached
+
+
+def test_joint_space_fallback_reaches_what_the_straight_line_cannot(krpm4):
+    # The straight line to this target forces joint 1 past +160 deg even with graded avoidance.
+    start, target = deg(90, 0, -90, 0), forward_kinematics(krpm4, deg(90, 90, 0, -60))
+    line = goal_move(krpm4, start, target, 80, make_weighting('graded'), hard_limits=True)
+    assert line.code == Code.LIMIT_VIOLATED and 'joint1 passes its reach limit' in line.message
+    moved = goal_move(krpm4, start, target, 80, make_weighting('graded'), hard_limits=True, fallback='joint_space')
+    assert moved.reached and moved.strategy == 'joint_space' and len(moved.positions) == 81
+    assert 'passes its reach limit' in moved.message and 'moved in joint space' in moved.message
+    assert np.all(moved.limit_margins >= 0.0)  # every row inside the limits, not only the end
+    final = forward_kinematics(krpm4, moved.final_positions)
+    assert np.abs(task_vector(krpm4, final) - task_vector(krpm4, target)).max() <= 1e-9
+    # a straight line that works is kept: the fallback changes nothing then
+    easy = goal_move(krpm4, start, planar_pose(3, 0, 0), 80, make_weighting('graded'), fallback='joint_space')
+    assert easy.strategy == 'straight_line' and easy.reached
+
+
+def test_fallback_gives_up_with_the_reason_when_no_joint_angles_fit(krpm4):
+    # Hand turned back on itself: within the links' reach, not with every joint within +-10 deg.
+    tight = dataclasses.replace(krpm4, lower=deg(-10, -10, -10, -10), upper=deg(10, 10, 10, 10))
+    moved = goal_move(tight, np.zeros(4) + 0.01, planar_pose(0.5, 0.0, np.pi), 20, make_weighting('graded'),
+                      hard_limits=True, fallback='joint_space')
+    assert not moved.reached and 'no joint angles inside the limits found' in moved.message
+
+
+def test_singular_start_is_reported(krpm4):
+    result = goal_move(krpm4, np.zeros(4), planar_pose(3.5, 0.5, 0), 10)
+    assert result.code == Code.SINGULAR and 'singular at step 1' in result.message
+    # damped least squares moves out of it
+    assert goal_move(krpm4, np.zeros(4), planar_pose(3.5, 0.5, 0), 10, damping=0.01).reached
+
+
+def test_path_deviation_of_points_off_a_line():
+    path = np.array([[0, 0, 0], [1, 0.2, 0], [2, 0, -0.1], [3, 0, 0]], dtype=float)
+    assert path_deviation(path, path[0], path[-1]) == pytest.approx(0.2)
+    assert path_deviation(np.array([[-1.0, 0, 0]]), np.zeros(3), np.array([1.0, 0, 0])) == pytest.approx(1.0)
+
+
+def test_spatial_arm_reaches_random_targets(panda, capsys):
+    """Issue: 200 random reachable targets from the default pose with graded avoidance."""
+    rng = np.random.default_rng(2026)
+    weighting = make_weighting('graded', 100.0)
+    reached = kept = 0
+    codes = {}
+    for _ in range(200):
+        target = forward_kinematics(panda, rng.uniform(panda.lower, panda.upper))
+        for fallback in ('none', 'joint_space'):
+            result = goal_move(panda, panda.default_positions, target, 80, weighting, hard_limits=True,
+                               fallback=fallback)
+            assert np.all(np.isfinite(result.positions))
+            final = forward_kinematics(panda, result.final_positions)
+            if result.reached:  # a success claim must be true: at the target, every row inside the limits
+                assert np.linalg.norm(final.position - target.position) <= 1e-9
+                assert result.position_error <= 1e-9 and result.orientation_error <= 1e-9
+                assert np.all(result.limit_margins >= 0)
+            if fallback == 'none':
+                reached += result.reached
+                codes[result.code.name] = codes.get(result.code.name, 0) + 1
+            else:
+                kept += result.reached
+    with capsys.disabled():
+        print(f'\n[panda, 200 random targets, graded, hard limits] straight line: {reached} reached inside the '
+              f'limits, codes {codes}; with the joint-space fallback: {kept}')
+    assert reached >= 100 and kept >= 195

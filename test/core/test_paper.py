@@ -1,0 +1,137 @@
+"""The paper's Figures 2 to 6 and its step-size study, reproduced on config/krpm4.yaml.
+
+Angles in degrees as the paper quotes them; s = 80 steps ("very good results").
+"""
+
+import itertools
+
+import numpy as np
+import pytest
+
+from conftest import CONFIG, deg
+from krpm_ros.core.arm_file import load_arm
+from krpm_ros.core.goal_move import goal_move
+from krpm_ros.core.kinematics import planar_pose
+from krpm_ros.core.weighting import make_weighting
+
+AVOIDANCE = ('tolerance', 'tolerance_release', 'graded')
+ABIG, TOLERANCE = 100.0, np.radians(10)
+
+
+def trace(result, joint):
+    """Joint `joint` (1-based, as the paper counts) over the maneuver, in degrees."""
+    return np.degrees(result.positions[:, joint - 1])
+
+
+FIGURE2_STARTS = [(90, -90, 0, 0), (90, 0, -90, 0), (45, 45, -45, -45), (-30, 60, 30, -60)]
+
+
+def test_figure2_same_hand_state_from_four_starts(krpm4):
+    target = planar_pose(3, 0, 0)
+    finals = []
+    for start in FIGURE2_STARTS:
+        result = goal_move(krpm4, deg(*start), target, 80)
+        assert result.reached, result.message
+        assert result.position_error < 1e-9 and result.orientation_error < 1e-9
+        finals.append(np.degrees(result.final_positions))
+    for a, b in itertools.combinations(finals, 2):
+        assert np.abs(a - b).max() > 10.0  # the final joints depend on the start
+
+
+def test_figure3_heavier_weight_on_joint2_moves_it_less(krpm4):
+    start, target = deg(90, -90, 0, 0), planar_pose(2, 0, 0)
+    moved = []
+    for a22 in (1, 2, 10, 100):
+        result = goal_move(krpm4, start, target, 80, make_weighting('none', fixed_weights=[1, a22, 1, 1]))
+        assert result.reached, result.message
+        moved.append(abs(trace(result, 2)[-1] - trace(result, 2)[0]))
+    assert all(a > b for a, b in zip(moved, moved[1:])), moved
+    assert moved[-1] < 5.0
+
+
+@pytest.fixture(scope='module')
+def figure4_arm():
+    return load_arm(CONFIG / 'krpm4_fig4.yaml')  # joint 3 limited at -100 deg
+
+
+def figure4(arm, algorithm):
+    return goal_move(arm, deg(90, 0, -90, 0), planar_pose(3, 0, 0), 80,
+                     make_weighting(algorithm, ABIG, TOLERANCE))
+
+
+def test_figure4_without_avoidance_joint3_dips_past_minus_100(figure4_arm):
+    j3 = trace(figure4(figure4_arm, 'none'), 3)
+    assert j3[0] == pytest.approx(-90)
+    assert -108 < j3.min() < -103  # the paper: -106
+    assert j3[-1] == pytest.approx(-87, abs=1.0)  # the paper: -87
+
+
+@pytest.mark.parametrize('algorithm', AVOIDANCE)
+def test_figure4_each_algorithm_keeps_the_minus_100_limit(figure4_arm, algorithm):
+    result = figure4(figure4_arm, algorithm)
+    assert result.reached and result.position_error < 1e-9, result.message
+    j3 = trace(result, 3)
+    assert j3.min() >= -100.0
+    in_zone = j3[-1] < -100.0 + 10.0
+    # method 1 does not move back out of the 10 degree zone; methods 2 and 3 do
+    assert in_zone == (algorithm == 'tolerance'), j3[-1]
+
+
+def figure5(krpm4, algorithm):
+    return goal_move(krpm4, deg(90, 0, -135, 90), planar_pose(-0.1, -2, np.radians(90)), 80,
+                     make_weighting(algorithm, ABIG, TOLERANCE))
+
+
+def test_figure5_without_avoidance_joints_3_and_4_reach_their_limits(krpm4):
+    result = figure5(krpm4, 'none')
+    assert result.reached, result.message
+    assert trace(result, 3).min() < -160.0
+    assert trace(result, 4).max() > 150.0  # nears +160
+
+
+@pytest.mark.parametrize('algorithm', AVOIDANCE)
+def test_figure5_avoidance_keeps_both_limits(krpm4, algorithm):
+    result = figure5(krpm4, algorithm)
+    assert result.reached and result.position_error < 1e-9, result.message
+    assert np.all(np.abs(np.degrees(result.positions)) <= 160.0)
+
+
+# Figure 6 gives no numbers; this maneuver matches its words.
+FIGURE6_START, FIGURE6_TARGET = (30, 90, -150, -60), (0.0, -0.2, np.radians(115))
+
+
+def figure6(krpm4, algorithm):
+    return goal_move(krpm4, deg(*FIGURE6_START), planar_pose(*FIGURE6_TARGET), 80,
+                     make_weighting(algorithm, ABIG, TOLERANCE))
+
+
+def test_figure6_without_avoidance_joint3_goes_past_minus_180(krpm4):
+    result = figure6(krpm4, 'none')
+    assert result.reached, result.message
+    j3 = trace(result, 3)
+    assert j3.min() < -180.0
+    others = np.degrees(np.delete(result.positions, 2, axis=1))
+    assert np.all(np.abs(others) <= 160.0)  # joint 3 alone is the problem
+
+
+@pytest.mark.parametrize('algorithm', AVOIDANCE)
+def test_figure6_with_avoidance_joint2_swings_out(krpm4, algorithm):
+    plain = figure6(krpm4, 'none')
+    result = figure6(krpm4, algorithm)
+    assert result.reached, result.message
+    assert trace(result, 3).min() >= -160.0
+    assert np.all(np.abs(np.degrees(result.positions)) <= 160.0)
+    swing = np.abs(trace(result, 2) - trace(result, 2)[0]).max()
+    assert swing > 100.0 and swing > 3 * np.abs(trace(plain, 2) - trace(plain, 2)[0]).max()
+
+
+def test_step_size_study_more_steps_straighter_path(krpm4):
+    start, target = deg(90, 0, -90, 0), planar_pose(3, 0, 0)
+    distance = np.linalg.norm([3 - 2, 0 - (-2)])
+    deviation = {}
+    for steps in (1, 10, 80):
+        result = goal_move(krpm4, start, target, steps)
+        assert result.reached, result.message
+        deviation[steps] = result.max_path_deviation
+    assert deviation[1] > deviation[10] > deviation[80]
+    assert deviation[80] < 0.01 * distance

@@ -1,0 +1,68 @@
+"""Property tests of the core (hypothesis): random planar arms, configurations and hand velocities.
+
+Whatever the arm, the RRL either satisfies J w = v or says it is singular, the weights
+are finite and >= 1, nothing is NaN, and a goal move reaches its target or says why not.
+"""
+
+import numpy as np
+from hypothesis import HealthCheck, given, settings, strategies as st
+
+from krpm_ros.core.arm import planar_arm
+from krpm_ros.core.goal_move import goal_move
+from krpm_ros.core.kinematics import forward_kinematics, jacobian
+from krpm_ros.core.rrl import optimal_rrl
+from krpm_ros.core.status import Code
+from krpm_ros.core.weighting import ALGORITHMS, make_weighting
+
+FAST = settings(max_examples=6000, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+SLOW = settings(max_examples=4000, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+
+@st.composite
+def arms(draw):
+    """A planar arm of 3..10 joints with random links and limits, and a configuration inside them."""
+    n = draw(st.integers(3, 10))
+    lengths = draw(st.lists(st.floats(0.05, 3.0), min_size=n, max_size=n))
+    lower = np.array(draw(st.lists(st.floats(-3.1, -0.05), min_size=n, max_size=n)))
+    upper = np.array(draw(st.lists(st.floats(0.05, 3.1), min_size=n, max_size=n)))
+    fractions = np.array(draw(st.lists(st.floats(0.0, 1.0), min_size=n, max_size=n)))
+    q = lower + fractions * (upper - lower)
+    return planar_arm(lengths, lower, upper, [1.0] * n, q), q
+
+
+finite = st.floats(-10.0, 10.0, allow_nan=False)
+
+
+@FAST
+@given(arms(), st.lists(finite, min_size=3, max_size=3), st.sampled_from(sorted(ALGORITHMS)),
+       st.floats(1.0, 1e4), st.floats(0.0, 1.0), st.lists(st.sampled_from([-1.0, 0.0, 1.0]), min_size=10,
+                                                              max_size=10))
+def test_rrl_solves_or_says_singular(arm_q, v, algorithm, abig, tolerance, direction):
+    arm, q = arm_q
+    A = make_weighting(algorithm, abig, tolerance).weights(q, np.array(direction[:arm.n]), arm.lower, arm.upper)
+    assert np.all(np.isfinite(A)) and np.all(A >= 1.0)
+    J = jacobian(arm, q)
+    solution = optimal_rrl(J, np.array(v), A)
+    assert np.all(np.isfinite(solution.rates))
+    if not solution.singular:
+        scale = max(1.0, np.abs(v).max())
+        np.testing.assert_allclose(J @ solution.rates, v, atol=1e-8 * scale)
+    else:
+        assert np.all(solution.rates == 0.0)
+
+
+@SLOW
+@given(arms(), st.lists(st.floats(0.0, 1.0), min_size=10, max_size=10), st.integers(1, 20),
+       st.sampled_from(sorted(ALGORITHMS)))
+def test_goal_move_reaches_or_says_why_not(arm_q, fractions, steps, algorithm):
+    arm, q = arm_q
+    goal = arm.lower + np.array(fractions[:arm.n]) * (arm.upper - arm.lower)
+    target = forward_kinematics(arm, goal)  # reachable by construction
+    result = goal_move(arm, q, target, steps, make_weighting(algorithm), max_nr_iterations=30)
+    assert np.all(np.isfinite(result.positions)) and np.all(np.isfinite(result.hand_path))
+    if result.reached:
+        assert result.position_error <= 1e-9 and result.orientation_error <= 1e-9
+        np.testing.assert_allclose(forward_kinematics(arm, result.final_positions).position, target.position,
+                                   atol=1e-8)
+    else:
+        assert result.code in (Code.NOT_CONVERGED, Code.SINGULAR, Code.OUT_OF_REACH) and result.message

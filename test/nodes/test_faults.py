@@ -1,0 +1,138 @@
+"""Faults: the mock arm or rrl_node killed (SIGKILL) in the middle of the executed Figure 4 move, then restarted.
+
+Each test starts its own pair of processes.  Timeouts wider than the defaults (a loaded 2-core
+machine pauses a process 0.2-0.7 s): rrl_node joint_state_timeout 1.0 s, the mock's
+command_timeout 0.3 s.  The times printed are measured from the kill, in this process.
+"""
+
+import signal
+import time
+
+import numpy as np
+import pytest
+
+from conftest import CONFIG, deg
+from ros_support import NodeProcess, RosClient, move_to, positions, start_move_to, wait_for
+
+from krpm_interfaces.msg import Status  # noqa: E402 (ros_support sets the environment)
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from krpm_ros.core.arm_file import load_arm
+from krpm_ros.core.kinematics import forward_kinematics, planar_pose, task_vector
+from krpm_ros.core.status import Code
+
+ARM_FILE = str(CONFIG / 'krpm4_fig4.yaml')
+ARM = load_arm(ARM_FILE)
+START = deg(90, 0, -90, 0)
+TARGET = planar_pose(3, 0, 0)
+JOINT_STATE_TIMEOUT = 1.0  # wider than test_nodes: a move must survive the 0.7 s pauses seen here
+COMMAND_TIMEOUT = 0.3
+LOAD_PAUSE = 1.0  # s: the slack for a loaded machine's scheduling pauses (0.5-0.7 s seen with others busy)
+
+
+def start_mock(logs):
+    return NodeProcess('mock_arm_node', logs, arm_file=ARM_FILE, command_timeout=COMMAND_TIMEOUT)
+
+
+def start_rrl(logs):
+    return NodeProcess('rrl_node', logs, arm_file=ARM_FILE, joint_state_timeout=JOINT_STATE_TIMEOUT)
+
+
+@pytest.fixture
+def pair(tmp_path):
+    """A mock arm and an rrl_node (replaceable: pair['mock'], pair['rrl']), and a client recording them."""
+    procs = {'mock': start_mock(tmp_path), 'rrl': start_rrl(tmp_path), 'logs': tmp_path}
+    client = RosClient()
+    client.joint_states = client.record_sensor(JointState, '/joint_states')
+    client.commands = client.record(Float64MultiArray, '/velocity_controller/commands')
+    client.status = client.record(Status, '/rrl_node/status')
+    procs['ros'] = client
+    try:
+        wait_up(procs)
+        yield procs
+    finally:
+        client.close()
+        for name in ('rrl', 'mock'):
+            procs[name].stop()
+
+
+def wait_up(procs):
+    ros = procs['ros']
+    wait_for(lambda: ros.status.last() is not None and ros.status.last().code == Code.OK
+             and ros.joint_states.last() is not None, 30,
+             f"nodes did not come up:\n{procs['rrl'].output()}\n{procs['mock'].output()}")
+
+
+def hand(q):
+    return task_vector(ARM, forward_kinematics(ARM, q))
+
+
+def test_mock_arm_killed_mid_move_then_restarted(pair):
+    ros = pair['ros']
+    client, future = start_move_to(ros, TARGET)
+    time.sleep(0.5)  # well into the move (about 2 s long)
+    assert np.abs(ros.commands.last().data).max() > 0.05  # it is moving
+    pair['mock'].process.send_signal(signal.SIGKILL)
+    killed = time.monotonic()
+    wait_for(future.done, JOINT_STATE_TIMEOUT + 5, 'the running move_to did not answer when the arm was lost')
+    answered = time.monotonic() - killed
+    response = future.result()
+    ros.node.destroy_client(client)
+    time.sleep(0.3)
+    commands, times = ros.commands.timed()
+    after = [np.asarray(m.data) for m, t in zip(commands, times) if t > killed]
+    first_zero = next(t for m, t in zip(commands, times) if t > killed and not np.any(m.data)) - killed
+    stale = [s for s in ros.status.snapshot() if s.code == Code.STALE_JOINT_STATE]
+    print(f'\nmock killed: zero commands after {first_zero:.3f} s, move_to answered after {answered:.3f} s '
+          f'(joint_state_timeout {JOINT_STATE_TIMEOUT} s): {response.message}')
+    assert not response.success and response.code == Code.EXECUTION_FAILED and 'arm lost' in response.message
+    assert first_zero <= JOINT_STATE_TIMEOUT + LOAD_PAUSE
+    nonzero = [t - killed for m, t in zip(commands, times) if t > killed and np.any(m.data)]
+    assert not nonzero or max(nonzero) < first_zero  # ...and nothing but zero after that
+    assert len(after) > 10 and stale and 'stale' in stale[-1].message
+    # The arm comes back (at its initial joints): rrl_node, never restarted, controls it again.
+    rrl_pid = pair['rrl'].process.pid
+    pair['mock'].stop()
+    pair['mock'] = start_mock(pair['logs'])
+    restarted = time.monotonic()
+    wait_for(lambda: ros.status.last().code != Code.STALE_JOINT_STATE, 30, 'rrl_node did not see the new arm')
+    print(f'control back {time.monotonic() - restarted:.2f} s after the restart')
+    done = move_to(ros, TARGET)
+    assert done.success, done.message
+    assert pair['rrl'].process.poll() is None and pair['rrl'].process.pid == rrl_pid
+    np.testing.assert_allclose(hand(positions([ros.joint_states.last()], ARM.joint_names)[0]), [3, 0, 0], atol=1e-5)
+
+
+def test_rrl_node_killed_mid_move_the_arm_holds_and_a_new_one_takes_over(pair):
+    ros = pair['ros']
+    client, future = start_move_to(ros, TARGET)
+    time.sleep(0.5)
+    pair['rrl'].process.send_signal(signal.SIGKILL)  # no zero command on the way out
+    killed = time.monotonic()
+    time.sleep(COMMAND_TIMEOUT + LOAD_PAUSE + 1.0)
+    ros.node.destroy_client(client)
+    msgs, times = ros.joint_states.timed()
+    q = positions(msgs, ARM.joint_names)
+    times = np.array(times)
+    moving = np.flatnonzero(np.abs(np.diff(q, axis=0)).max(axis=1) > 1e-12)
+    held_after = times[moving[-1] + 1] - killed
+    late = times > killed + COMMAND_TIMEOUT + LOAD_PAUSE
+    drift = np.abs(q[moving[-1] + 1] - q[np.searchsorted(times, killed)]).max()
+    print(f'\nrrl_node killed: the arm held still {held_after:.3f} s later (command_timeout {COMMAND_TIMEOUT} s), '
+          f'having moved {np.degrees(drift):.2f} deg on the last command')
+    assert held_after <= COMMAND_TIMEOUT + LOAD_PAUSE
+    assert late.sum() > 100 and np.ptp(q[late], axis=0).max() == 0.0  # held exactly still
+    held = q[-1]
+    assert np.abs(held - START).max() > np.radians(1.0)  # mid-move, not back at the start
+    # A new rrl_node plans from where the arm is, and drives it to the target.
+    pair['rrl'].stop()
+    pair['rrl'] = start_rrl(pair['logs'])
+    ros.status.clear()
+    wait_up(pair)
+    plan = move_to(ros, TARGET, execute=False)
+    assert plan.success, plan.message
+    np.testing.assert_allclose(plan.trajectory.points[0].positions, held, atol=1e-9)
+    done = move_to(ros, TARGET)
+    assert done.success, done.message
+    np.testing.assert_allclose(hand(positions([ros.joint_states.last()], ARM.joint_names)[0]), [3, 0, 0], atol=1e-5)

@@ -1,0 +1,161 @@
+"""Load: 10 arms at once, each an rrl_node + mock_arm_node pair in its own namespace, all at 100 Hz.
+
+Each rrl_node servos a hand twist streamed by this test for WINDOW seconds.  Measured per
+pair: the control loop's achieved rate (~/status loop_rate, over each last second), the
+share of its 100 Hz periods missed (rclpy skips a timer period it could not serve), the
+worst 1-s rate, and whether the hand moved at the commanded speed.  20 node processes
+share this machine's 2 cores with this test (and, in CI, with whatever else runs).
+"""
+
+import os
+import time
+
+import numpy as np
+import pytest
+
+from conftest import CONFIG, deg
+from ros_support import NodeProcess, RosClient, twist, wait_for
+
+from geometry_msgs.msg import TwistStamped  # noqa: E402 (ros_support sets the environment)
+from krpm_interfaces.msg import Status
+from krpm_interfaces.srv import MoveTo
+
+from krpm_ros.core.arm_file import load_arm
+from krpm_ros.nodes.conversions import pose_to_msg
+from krpm_ros.core.kinematics import forward_kinematics, planar_pose, task_vector
+from krpm_ros.core.status import Code
+
+ARM_FILE = str(CONFIG / 'krpm4.yaml')
+ARM = load_arm(ARM_FILE)
+START = deg(90, 0, -90, 0)  # hand at (2, -2, 0)
+PAIRS = 10
+RATE = 100.0
+WINDOW = 10.0  # s of measurement
+SPEED = 0.04  # m/s along +X
+# The stated share: at most 10% of the periods missed on average, 25% for the worst pair, whenever
+# the machine has the CPU for 20 processes at 100 Hz: one pair takes about 0.13 of a core at 100 Hz
+# (rrl_node 0.085, mock 0.045, measured here), so 10 need about 1.3 of the 2 cores.  Where that is
+# more than the machine can spare, the test prints what it measured and checks only what must hold:
+# every hand follows the twist, never faster, slower only by the stalls that stop it (a process
+# paused past joint_state_timeout or the mock's command_timeout), no pair starves, and a slow
+# loop says SLOW_LOOP.
+MISSED_MEAN = 0.10
+MISSED_WORST = 0.25
+CPU_SHARE_FOR_US = 0.7  # the share of the cores the 20 processes may take (the rest: this test, CI, others)
+STARVED = 0.05  # no pair's loop may run below 5% of its rate
+
+
+def cpu_seconds(pid):
+    """CPU time (user + system) a process has used, s."""
+    with open(f'/proc/{pid}/stat') as f:
+        fields = f.read().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def machine_times():
+    """(busy, steal, total) jiffies of all cores from /proc/stat."""
+    with open('/proc/stat') as f:
+        values = [int(v) for v in f.readline().split()[1:]]
+    user, nice, system, idle, iowait, irq, softirq, steal = values[:8]
+    return user + nice + system + irq + softirq, steal, sum(values[:8])
+
+
+@pytest.fixture(scope='module')
+def arms(tmp_path_factory):
+    logs = tmp_path_factory.mktemp('load_logs')
+    procs = []
+    for k in range(PAIRS):
+        ns = f'/arm{k}'
+        procs.append(NodeProcess('mock_arm_node', logs, namespace=ns, arm_file=ARM_FILE, rate=RATE,
+                                 command_timeout=0.3))
+        procs.append(NodeProcess('rrl_node', logs, namespace=ns, arm_file=ARM_FILE, rate=RATE,
+                                 joint_state_timeout=0.5))
+    client = RosClient('krpm_load_test')
+    client.statuses = [client.record(Status, f'/arm{k}/rrl_node/status') for k in range(PAIRS)]
+    client.twists = [client.node.create_publisher(TwistStamped, f'/arm{k}/rrl_node/twist_cmd', 10)
+                     for k in range(PAIRS)]
+    try:
+        wait_for(lambda: all(s.last() is not None and s.last().code != Code.NO_JOINT_STATE
+                             for s in client.statuses), 120,
+                 'not all pairs came up: ' + ' '.join(f'arm{k}: {None if s.last() is None else s.last().message}'
+                                                      for k, s in enumerate(client.statuses)))
+        client.procs = procs
+        client.move_to = [client.node.create_client(MoveTo, f'/arm{k}/rrl_node/move_to') for k in range(PAIRS)]
+        assert all(c.wait_for_service(30) for c in client.move_to)
+        yield client
+    finally:
+        client.close()
+        for p in procs:  # all at once: one by one, 20 processes take half a minute to stop here
+            p.terminate()
+        codes = [p.stop() for p in procs]
+        # A node that takes over 5 s to stop under this load is killed (-9): reported, not failed
+        # (test_nodes checks the clean exit of one pair).  A node that crashed (a traceback in its log)
+        # fails the test.
+        odd = [(p.log_path.name, c) for p, c in zip(procs, codes) if c != 0]
+        if odd:
+            print(f'exit codes other than 0: {odd}')
+        crashed = [p.output() for p in procs if 'Traceback' in p.output()]
+        assert not crashed, crashed
+
+
+def hands_x(ros):
+    """Hand X of every arm now: the first point of a plan-only move_to starts at the current joints."""
+    request = MoveTo.Request(target=pose_to_msg(*planar_pose(3, 0, 0)), steps=80, execute=False)
+    futures = [client.call_async(request) for client in ros.move_to]
+    wait_for(lambda: all(f.done() for f in futures), 30, 'move_to not answered')
+    return [task_vector(ARM, forward_kinematics(ARM, np.array(f.result().trajectory.points[0].positions)))[0]
+            for f in futures]
+
+
+def test_ten_arms_at_100_hz(arms):
+    ros = arms
+    x0 = hands_x(ros)
+    for s in ros.statuses:
+        s.clear()
+    cpu0, machine0 = [cpu_seconds(p.process.pid) for p in ros.procs], machine_times()
+    start = time.monotonic()
+    end = start + WINDOW
+    while time.monotonic() < end:
+        for pub in ros.twists:
+            pub.publish(twist(x=SPEED))
+        time.sleep(0.05)
+    cpu1, machine1 = [cpu_seconds(p.process.pid) for p in ros.procs], machine_times()
+    elapsed = time.monotonic() - start
+    time.sleep(0.5)  # the twists go stale: the arms stop
+    x1 = hands_x(ros)
+    cores = np.subtract(cpu1, cpu0) / elapsed  # per process, mock then rrl_node per pair
+    busy, steal, total = np.subtract(machine1, machine0)
+    rows = []
+    for k, recorder in enumerate(ros.statuses):
+        statuses, times = recorder.timed()
+        inside = [s for s, t in zip(statuses, times) if start + 1.0 <= t <= end]  # whole seconds in the window
+        rates = np.array([s.loop_rate for s in inside])
+        slow_said = any(s.code == Code.SLOW_LOOP for s in inside)
+        rows.append((k, rates.mean(), rates.min(), 1.0 - rates.mean() / RATE, (x1[k] - x0[k]) / WINDOW,
+                     cores[2 * k], cores[2 * k + 1], slow_said))
+    missed = np.array([r[3] for r in rows])
+    used = cores.sum()
+    need = used / (1.0 - missed.mean())  # cores the 20 processes would take at the full rate
+    ncpu = os.cpu_count()
+    print(f'\n{PAIRS} pairs at {RATE:g} Hz for {WINDOW:g} s (rrl_node loop rate from ~/status):')
+    print('arm  mean Hz  worst 1-s Hz  missed  hand m/s  mock cores  rrl cores  SLOW_LOOP said')
+    for k, mean, worst, share, speed, mock_cores, rrl_cores, said in rows:
+        print(f'{k:3d}  {mean:7.1f}  {worst:12.1f}  {share:6.1%}  {speed:8.4f}  {mock_cores:10.3f}  {rrl_cores:9.3f}  '
+              f'{said}')
+    print(f'missed on average {missed.mean():.1%}, worst pair {missed.max():.1%}; the 20 processes used {used:.2f} '
+          f'cores, would need {need:.2f} at {RATE:g} Hz; machine ({ncpu} cores) busy {busy / total:.0%}, '
+          f'stolen by the hypervisor {steal / total:.0%}')
+    for k, mean, worst, share, speed, *_ in rows:
+        # Never faster than commanded; slower only where a stall longer than a timeout stopped it (safe).
+        assert speed <= 1.1 * SPEED, f'arm{k}: the hand went faster than the twist'
+        assert speed >= 0.5 * SPEED, f'arm{k}: the hand did not follow the twist'
+        assert mean >= STARVED * RATE, f'arm{k} starved'
+    for k, mean, worst, share, *_, said in rows:
+        if mean < 0.8 * RATE:  # a loop this slow for seconds must have said so
+            assert said, f'arm{k} ran at {mean:.1f} Hz without SLOW_LOOP in ~/status'
+    if need <= CPU_SHARE_FOR_US * ncpu * (1.0 - steal / total):
+        assert missed.mean() <= MISSED_MEAN and missed.max() <= MISSED_WORST
+    else:
+        print(f'rrl_node + mock at {RATE:g} Hz are too heavy for 10 pairs here: they need {need:.2f} cores, '
+              f'{CPU_SHARE_FOR_US:.0%} of the {ncpu} cores (less the stolen share) is '
+              f'{CPU_SHARE_FOR_US * ncpu * (1.0 - steal / total):.2f}: the missed share target is not checked')

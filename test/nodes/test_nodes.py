@@ -1,0 +1,235 @@
+"""rrl_node and mock_arm_node as separate processes, driven through their ROS interface."""
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+from conftest import CONFIG, deg
+from ros_support import (arm_and_rrl_node, move_to, positions, set_parameter, stamps, start_move_to, twist,
+                          wait_for)
+
+from geometry_msgs.msg import PoseStamped, TwistStamped  # noqa: E402 (ros_support sets the environment)
+from krpm_interfaces.msg import Status
+from krpm_interfaces.srv import MoveTo, ResetJoints
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import Trigger
+
+from krpm_ros.core.arm_file import load_arm
+from krpm_ros.nodes.conversions import pose_to_msg
+from krpm_ros.core.kinematics import forward_kinematics, planar_pose, task_vector
+from krpm_ros.core.status import Code
+
+ARM_FILE = str(CONFIG / 'krpm4_fig4.yaml')  # joint 3 limited at -100 deg (Figure 4)
+ARM = load_arm(ARM_FILE)
+START = deg(90, 0, -90, 0)
+
+
+@pytest.fixture(scope='module')
+def ros(tmp_path_factory):
+    with arm_and_rrl_node(tmp_path_factory.mktemp('node_logs'), ARM_FILE,
+                          rrl_params={'rate': 100.0, 'algorithm': 'graded', 'pose_gain': 5.0}) as client:
+        client.every_command = client.record(Float64MultiArray, '/velocity_controller/commands')  # never cleared
+        client.twist_pub = client.node.create_publisher(TwistStamped, '/rrl_node/twist_cmd', 10)
+        client.pose_pub = client.node.create_publisher(PoseStamped, '/rrl_node/pose_cmd', 10)
+        client.js_pub = client.node.create_publisher(JointState, '/joint_states', 10)
+        yield client
+        every = np.array([m.data for m in client.every_command.snapshot()])
+        assert len(every) > 100
+        assert np.all(np.isfinite(every)), 'a command was NaN or inf'
+        assert np.all(np.abs(every) <= ARM.velocity_limits * (1 + 1e-9)), 'a command exceeded a velocity limit'
+
+
+@pytest.fixture
+def fresh(ros):
+    """Stop rrl_node, put the mock arm back at the Figure 4 start, forget old messages."""
+    ros.call(Trigger, '/rrl_node/stop', Trigger.Request())
+    assert ros.call(ResetJoints, '/mock_arm_node/reset', ResetJoints.Request(positions=START.tolist())).success
+    time.sleep(0.1)
+    for recorder in (ros.joint_states, ros.commands, ros.status):
+        recorder.clear()
+    wait_for(lambda: len(ros.joint_states.snapshot()) > 5 and ros.status.last() is not None
+             and ros.commands.last() is not None, 5, 'no joint_states, status or commands after reset')
+    return ros
+
+
+def hand(msg):
+    """Task vector (X, Z, P) of a JointState of the mock arm."""
+    return task_vector(ARM, forward_kinematics(ARM, positions([msg], ARM.joint_names)[0]))
+
+
+def test_figure4_move_to_keeps_the_limit_and_reaches_the_target(fresh):
+    response = move_to(fresh, planar_pose(3, 0, 0))
+    assert response.success, response.message
+    assert response.code == Code.OK and response.nr_iterations > 0
+    assert len(response.trajectory.points) == len(response.hand_path) >= 81
+    assert response.limit_margins[2] > 0 and response.max_path_deviation < 0.02
+    q = positions(fresh.joint_states.snapshot(), ARM.joint_names)
+    assert np.degrees(q[:, 2]).min() >= -100.0  # the mock arm's joint 3 never passed the limit
+    assert np.degrees(q[:, 2]).min() < -90.0  # ...and it did work inside the tolerance zone
+    time.sleep(0.05)
+    x = hand(fresh.joint_states.last())
+    assert np.linalg.norm(x[:2] - [3, 0]) < 1e-6 and abs(x[2]) < 1e-6
+    assert response.position_error < 1e-6 and response.orientation_error < 1e-6
+
+
+def test_constant_twist_moves_the_hand_at_that_speed(fresh):
+    t_end = time.monotonic() + 2.0
+    while time.monotonic() < t_end:
+        fresh.twist_pub.publish(twist(x=0.1))
+        time.sleep(0.02)
+    msgs = fresh.joint_states.snapshot()
+    t = stamps(msgs)
+    x = np.array([hand(m) for m in msgs])
+    steady = t > t[0] + 0.5
+    vx, vz, vp = (np.polyfit(t[steady], x[steady, i], 1)[0] for i in range(3))
+    assert vx == pytest.approx(0.1, rel=0.02)
+    assert abs(vz) < 0.002 and abs(vp) < 0.002
+
+
+def test_twist_stops_within_the_command_timeout(fresh):
+    fresh.twist_pub.publish(twist(x=0.1))
+    time.sleep(0.6)  # command_timeout is 0.25 s
+    status = fresh.status.last()
+    assert status.code == Code.STALE_COMMAND and 'stale' in status.message
+    assert np.all(np.array(fresh.commands.last().data) == 0.0)
+    moving = positions(fresh.joint_states.snapshot()[-20:], ARM.joint_names)
+    assert np.ptp(moving, axis=0).max() < 1e-9  # the arm holds still
+
+
+def test_pose_target_is_reached(fresh):
+    target = planar_pose(2.5, -1.5, 0.3)
+    msg = PoseStamped(pose=pose_to_msg(*target))
+    msg.header.frame_id = 'base_link'
+    t_end = time.monotonic() + 6.0
+    while time.monotonic() < t_end:
+        fresh.pose_pub.publish(msg)
+        time.sleep(0.05)
+        status = fresh.status.last()
+        if status is not None and status.message == 'at the pose target':
+            break
+    x = hand(fresh.joint_states.last())
+    np.testing.assert_allclose(x, [2.5, -1.5, 0.3], atol=1e-5)
+
+
+def test_bad_twists_are_refused_and_counted(fresh):
+    before = fresh.status.last().bad_messages
+    for bad in (twist(x=math.nan), twist(x=0.1, frame='world'), twist(x=math.inf)):
+        fresh.twist_pub.publish(bad)
+    off_plane = twist(x=0.1)
+    off_plane.twist.linear.y = 0.1
+    fresh.twist_pub.publish(off_plane)
+    wait_for(lambda: fresh.status.last().bad_messages >= before + 4, 3, 'bad twists not counted')
+    assert fresh.status.last().mode == Status.MODE_IDLE
+    assert np.all(np.array(fresh.commands.last().data) == 0.0)
+
+
+def test_bad_joint_states_are_ignored(fresh):
+    before = fresh.status.last().bad_messages
+    names = list(ARM.joint_names)
+    bad = [JointState(name=names[:3], position=[0.0] * 3),  # a joint missing
+           JointState(name=names, position=[0.0, math.nan, 0.0, 0.0]),
+           JointState(name=names, position=[0.0] * 3),  # lengths disagree
+           JointState(name=names + [names[0]], position=[0.0] * 5)]  # duplicated
+    for msg in bad:
+        fresh.js_pub.publish(msg)
+        time.sleep(0.05)  # joint_states has sensor-data QoS (keep last 5): do not flood it
+    wait_for(lambda: fresh.status.last().bad_messages >= before + 4, 3, 'bad joint states not counted')
+    response = move_to(fresh, planar_pose(3, 0, 0), execute=False)  # it plans from the real state
+    assert response.success
+    np.testing.assert_allclose(response.trajectory.points[0].positions, START, atol=1e-6)
+
+
+@pytest.mark.parametrize('fields, code, words', [
+    (dict(target=planar_pose(5, 0, 0)), Code.OUT_OF_REACH, 'out of reach'),
+    (dict(steps=0), Code.INVALID_REQUEST, 'steps must be 1..'),
+    (dict(steps=10 ** 9), Code.INVALID_REQUEST, 'steps must be 1..'),
+    (dict(algorithm='fastest'), Code.INVALID_REQUEST, "unknown weighting algorithm 'fastest'"),
+    (dict(abig=math.nan), Code.INVALID_REQUEST, 'abig must be'),
+    (dict(abig=0.5), Code.INVALID_REQUEST, 'abig must be a finite number >= 1'),
+    (dict(tolerance=-1.0), Code.INVALID_REQUEST, 'tolerance must be'),
+])
+def test_bad_move_to_is_refused_and_nothing_moves(fresh, fields, code, words):
+    args = dict(target=planar_pose(3, 0, 0), steps=80, algorithm='graded', execute=True)
+    args.update(fields)
+    response = move_to(fresh, **args)
+    assert not response.success and response.code == code and words in response.message, response.message
+    time.sleep(0.2)
+    q = positions(fresh.joint_states.snapshot(), ARM.joint_names)
+    assert np.abs(q - START).max() < 1e-9
+
+
+def test_plan_past_a_limit_falls_back_to_joint_space_or_is_refused(fresh):
+    # Figure 4 without avoidance takes joint 3 past its -100 deg limit.
+    response = move_to(fresh, planar_pose(3, 0, 0), algorithm='none', execute=False)
+    assert response.success and 'joint3 passes its reach limit' in response.message, response.message
+    assert 'moved in joint space' in response.message
+    planned = np.array([point.positions for point in response.trajectory.points])
+    assert np.all(planned >= ARM.lower) and np.all(planned <= ARM.upper)
+    assert set_parameter(fresh, 'fallback', 'none').successful
+    try:
+        response = move_to(fresh, planar_pose(3, 0, 0), algorithm='none', execute=True)
+    finally:
+        assert set_parameter(fresh, 'fallback', 'joint_space').successful
+    assert not response.success and response.code == Code.LIMIT_VIOLATED
+    assert 'joint3 passes its reach limit' in response.message
+    time.sleep(0.2)
+    assert np.abs(positions(fresh.joint_states.snapshot(), ARM.joint_names) - START).max() < 1e-9
+    assert 'fallback must be one of none, joint_space' in set_parameter(fresh, 'fallback', 'rrt').reason
+
+
+def test_nan_pose_in_move_to(fresh):
+    bad = MoveTo.Request(steps=80, execute=True)
+    bad.target.position.x = math.nan
+    bad.target.orientation.w = 1.0
+    response = fresh.call(MoveTo, '/rrl_node/move_to', bad)
+    assert not response.success and response.code == Code.INVALID_REQUEST and 'NaN' in response.message
+
+
+def start_figure4_move(ros):
+    """Call move_to (Figure 4, executed) without waiting; returns the client and the future once it runs."""
+    return start_move_to(ros, planar_pose(3, 0, 0))
+
+
+def test_second_move_to_while_executing_is_busy(fresh):
+    first, future = start_figure4_move(fresh)
+    second = move_to(fresh, planar_pose(2.5, -1, 0))
+    assert not second.success and second.code == Code.BUSY and 'busy' in second.message
+    wait_for(future.done, 30, 'first move did not finish')
+    assert future.result().success  # the first was not disturbed
+    fresh.node.destroy_client(first)
+
+
+def test_stop_aborts_an_executing_move(fresh):
+    client, future = start_figure4_move(fresh)
+    assert fresh.call(Trigger, '/rrl_node/stop', Trigger.Request()).success
+    wait_for(future.done, 5, 'aborted move did not answer')
+    assert not future.result().success and future.result().code == Code.ABORTED
+    time.sleep(0.1)
+    assert np.all(np.array(fresh.commands.last().data) == 0.0)
+    fresh.node.destroy_client(client)
+
+
+def test_parameters_are_checked_and_changeable_at_run_time(fresh):
+    refused = set_parameter(fresh, 'algorithm', 'fastest')
+    assert not refused.successful and "unknown weighting algorithm 'fastest'" in refused.reason
+    assert not set_parameter(fresh, 'rate', 1e6).successful  # outside its range
+    assert not set_parameter(fresh, 'abig', 'big').successful  # wrong type
+    assert fresh.status.last().algorithm == 'graded'  # the old value kept
+    assert set_parameter(fresh, 'algorithm', 'tolerance_release').successful
+    wait_for(lambda: fresh.status.last().algorithm == 'tolerance_release', 2, 'algorithm not changed')
+    assert set_parameter(fresh, 'rate', 200.0).successful
+    wait_for(lambda: fresh.status.last().loop_rate > 150, 4, 'rate not changed')
+    assert set_parameter(fresh, 'algorithm', 'graded').successful and set_parameter(fresh, 'rate', 100.0).successful
+
+
+def test_stale_joint_states_stop_the_arm(fresh):
+    fresh.mock.process.send_signal(19)  # SIGSTOP: the arm goes silent
+    try:
+        wait_for(lambda: fresh.status.last().code == Code.STALE_JOINT_STATE, 2, 'stale joint states not reported')
+        assert np.all(np.array(fresh.commands.last().data) == 0.0)
+    finally:
+        fresh.mock.process.send_signal(18)  # SIGCONT
+    wait_for(lambda: fresh.status.last().code != Code.STALE_JOINT_STATE, 3, 'did not resume')
