@@ -9,7 +9,7 @@ from krpm_ros.core.arm import PLANAR
 from krpm_ros.core.kernels import as_floats, compiled
 from krpm_ros.core.ik import limited_ik
 from krpm_ros.core.kinematics import (Pose, _clamp_parts, _part_norms, _pose_and_jacobian, _task_error,
-                                 forward_kinematics, part_norms, task_error)
+                                 forward_kinematics, hand_errors)
 from krpm_ros.core.rrl import SINGULAR_CONDITION, _optimal_rrl
 from krpm_ros.core.status import Code
 from krpm_ros.core.weighting import FixedWeights, algorithm_weights
@@ -207,13 +207,13 @@ def goal_move(arm, q_start, target, steps=80, weighting=FixedWeights(), toleranc
                            f'straight', rows=rows, weights=np.ones((steps, arm.n)),
                   hand=np.array([pose.position for pose in poses]),
                   rotations=np.array([pose.rotation for pose in poses]),
-                  errors=part_norms(arm, task_error(arm, poses[-1], target)), strategy='joint_space')
+                  errors=hand_errors(arm, poses[-1], target), strategy='joint_space')
 
 
 def _straight_line(arm, q, target, steps, weighting, tolerance, max_nr_iterations, hard_limits, damping,
                    singular_condition, start_pose, result):
     """The paper's goal move: eqs. 12-13 and the NR trim, with its failure codes."""
-    step_lengths = np.array(part_norms(arm, task_error(arm, start_pose, target))) / steps
+    step_lengths = np.array(hand_errors(arm, start_pose, target)) / steps
     rows, weights, hand, rotations, singular, condition, iteration, errors = _straight_line_and_trim(
         arm.origins, arm.axes, arm.tip, arm.rows, arm.translation_dim, arm.lower, arm.upper,
         weighting.kernel, weighting.params, q, *as_floats(*target), steps, step_lengths, float(tolerance),

@@ -143,6 +143,12 @@ def _clamp_parts(dx, k, linear, angular):
     return out
 
 
+def hand_errors(arm, current, target):
+    """The distance (m) and rotation angle (rad) from pose `current` to pose `target`:
+    the lengths of the parts of their task error (eq. 12)."""
+    return part_norms(arm, task_error(arm, current, target))
+
+
 def part_norms(arm, dx):
     """The lengths (m, rad) of the translational and rotational parts of a task vector
     (the first 2 planar / 3 spatial components, then the rest)."""

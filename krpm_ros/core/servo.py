@@ -86,7 +86,7 @@ class Servo:
         """Rates that servo the hand toward the pose `target`: v = gain * error, limited by the hand speeds."""
         s = self.settings
         error = task_error(self.arm, forward_kinematics(self.arm, q), target)
-        linear, angular = part_norms(self.arm, error)
+        linear, angular = part_norms(self.arm, error)  # (hand_errors, with the error kept for the gain)
         if linear <= position_tolerance and angular <= orientation_tolerance:
             return self.stop(q, Code.OK, 'at the pose target')
         v = clamp_parts(self.arm, s.pose_gain * error, s.max_linear_speed, s.max_angular_speed)

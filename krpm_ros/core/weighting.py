@@ -16,6 +16,10 @@ import numpy as np
 
 from krpm_ros.core.kernels import as_floats, compiled
 
+# The paper's values (Figure 4): ABIG = 100 and a tolerance zone of 10 degrees.
+ABIG = 100.0
+TOLERANCE = float(np.radians(10.0))
+
 
 @compiled
 def fixed_weights(q, values):
@@ -96,8 +100,8 @@ class FixedWeights(_Weighting):
 class ToleranceWeights(_Weighting):
     """Algorithm 1: A_ii = ABIG when joint i is within `tolerance` of a reach limit, else 1."""
 
-    abig: float = 100.0
-    tolerance: float = np.radians(10.0)
+    abig: float = ABIG
+    tolerance: float = TOLERANCE
 
     name = 'tolerance'
     kernel = TOLERANCE
@@ -121,7 +125,7 @@ class GradedWeights(_Weighting):
     """Algorithm 3: A_ii graded linearly from 1 at mid-range to ABIG at either limit,
     and 1 while joint i moves toward mid-range.  No tolerance zone."""
 
-    abig: float = 100.0
+    abig: float = ABIG
 
     name = 'graded'
     kernel = GRADED
@@ -135,7 +139,7 @@ class GradedWeights(_Weighting):
 ALGORITHMS = {cls.name: cls for cls in (FixedWeights, ToleranceWeights, ToleranceReleaseWeights, GradedWeights)}
 
 
-def make_weighting(name, abig=100.0, tolerance=np.radians(10.0), fixed_weights=None):
+def make_weighting(name, abig=ABIG, tolerance=TOLERANCE, fixed_weights=None):
     """The weighting algorithm `name` with its parameters, checked.
 
     Raises ValueError with a message naming the bad value.

@@ -43,13 +43,14 @@ from krpm_ros.core.warm_up import warm_up
 from krpm_ros.nodes.conversions import (JointStateReader, check_frame, pose_from_msg, pose_msgs, trajectory_msg,
                                   twist_to_task)
 from krpm_ros.core.goal_move import FALLBACKS, MAX_STEPS, goal_move, reach_problem
-from krpm_ros.core.kinematics import forward_kinematics, part_norms, task_error
+from krpm_ros.core.kinematics import forward_kinematics, hand_errors
 from krpm_ros.nodes.message_loop import MessageLoop, take_all
 from krpm_ros.nodes.support import declare, declare_arm, spin
 from krpm_ros.core.servo import Servo, ServoSettings
 from krpm_ros.core.status import Code
 from krpm_ros.core.trajectory import time_waypoints
-from krpm_ros.core.weighting import ALGORITHMS, make_weighting
+from krpm_ros.core.rrl import SINGULAR_CONDITION
+from krpm_ros.core.weighting import ABIG, ALGORITHMS, TOLERANCE, make_weighting
 
 
 LATENCY_TICKS = 100_000  # ticks whose in-node latency the node keeps (100 s at 1 kHz; 1.6 MB)
@@ -155,9 +156,9 @@ class RRLNode(Node):
           1.0, 2000.0)
         d('status_rate', 10.0, 'Rate of ~/status, Hz.', 0.1, 100.0)
         d('algorithm', 'graded', f"Reach-avoidance weighting: {', '.join(ALGORITHMS)}.")
-        d('abig', 100.0, 'ABIG: weight of a joint at (tolerance, tolerance_release) or graded toward '
+        d('abig', ABIG, 'ABIG: weight of a joint at (tolerance, tolerance_release) or graded toward '
                          '(graded) its reach limit.', 1.0, 1e6)
-        d('tolerance', float(np.radians(10.0)), 'Width of the zone near a reach limit, rad (algorithms '
+        d('tolerance', TOLERANCE, 'Width of the zone near a reach limit, rad (algorithms '
                                                'tolerance and tolerance_release).', 0.0, np.pi)
         d('fixed_weights', [1.0] * n, 'Diagonal of A for algorithm none (Figure 3), one per joint, > 0.')
         d('velocity_limits', self.arm.velocity_limits.tolist(),
@@ -171,7 +172,7 @@ class RRLNode(Node):
         d('nr_tolerance', 1e-9, 'Newton-Raphson trim tolerance, m and rad.', 1e-15, 1.0)
         d('nr_max_iterations', 50, 'Newton-Raphson iteration cap.', 0, 10000)
         d('damping', 0.0, 'Damped least squares lambda (0: the paper\'s undamped RRL).', 0.0, 10.0)
-        d('singular_condition', 1e8, 'Condition number of J A^-1 J^T above which a step is singular.',
+        d('singular_condition', SINGULAR_CONDITION, 'Condition number of J A^-1 J^T above which a step is singular.',
           10.0, 1e16)
         d('hard_limits', True, 'A move_to plan that passes a reach limit fails (LIMIT_VIOLATED) and is not executed.')
         d('fallback', 'joint_space', "When the paper's straight line fails (passes a limit, singular, not converged): "
@@ -396,8 +397,7 @@ class RRLNode(Node):
         return out
 
     def _hand_errors(self, q, target):
-        error = task_error(self.arm, forward_kinematics(self.arm, q), target)
-        return part_norms(self.arm, error)
+        return hand_errors(self.arm, forward_kinematics(self.arm, q), target)
 
     def _finish_execution(self, code, message, ex=None):
         """End the executing move_to (only `ex`, when given) and wake the coroutine waiting for it."""
