@@ -9,8 +9,11 @@ only selects which rows of the 6-D Jacobian form the task space.
 """
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
+
+from krpm_ros.core.kernels import ARM_LAYOUT
 
 PLANAR = 'planar'
 SPATIAL = 'spatial'
@@ -80,6 +83,11 @@ class Arm:
     def translation_dim(self):
         """Components of a task vector that are translation (m); the rest are rotation (rad)."""
         return 2 if self.kind == PLANAR else 3
+
+    @cached_property
+    def layout(self):
+        """The arm as the compiled kernels take it: one tuple of the fields kernels.ARM_LAYOUT names."""
+        return tuple(getattr(self, name) for name in ARM_LAYOUT)
 
     def __post_init__(self):
         # The compiled kinematics take contiguous float arrays; fix the layout once here.

@@ -2,15 +2,16 @@
 
 from dataclasses import dataclass
 from functools import partial
+from typing import NamedTuple
 
 import numpy as np
 
 from krpm_ros.core.arm import PLANAR
-from krpm_ros.core.kernels import as_floats, compiled
 from krpm_ros.core.ik import limited_ik
-from krpm_ros.core.kinematics import (Pose, _clamp_parts, _part_norms, _pose_and_jacobian, _task_error,
-                                 forward_kinematics, hand_errors)
-from krpm_ros.core.rrl import SINGULAR_CONDITION, _optimal_rrl
+from krpm_ros.core.kernels import LOWER, UPPER, as_floats, compiled
+from krpm_ros.core.kinematics import (Pose, clamp_parts_kernel, forward_kinematics, hand_errors, part_norms_kernel,
+                                      pose_and_jacobian_kernel, task_error_kernel)
+from krpm_ros.core.rrl import SINGULAR_CONDITION, optimal_rrl_kernel
 from krpm_ros.core.status import Code
 from krpm_ros.core.weighting import FixedWeights, algorithm_weights
 
@@ -105,41 +106,55 @@ def reach_problem(arm, target):
 
 
 @compiled
-def _straight_line_and_trim(origins, axes, tip, rows, k, lower, upper, kernel, params, q_start,
-                            target_position, target_rotation, steps, step_lengths, tolerance,
-                            max_nr_iterations, damping, singular_condition):
+def _straight_line_and_trim(arm, weighting, q_start, target_position, target_rotation, steps, step_lengths,
+                            tolerance, max_nr_iterations, damping, singular_condition):
     """The loop of goal_move, compiled: every row's joints, weights, hand position and rotation;
     then whether it stopped singular, the last condition number, NR iterations and final errors."""
+    lower, upper = arm[LOWER], arm[UPPER]
     n, cap = len(q_start), steps + max_nr_iterations + 1
     positions, weights = np.empty((cap, n)), np.empty((cap - 1, n))
     hand, rotations = np.empty((cap, 3)), np.empty((cap, 3, 3))
     q, direction = q_start.copy(), np.zeros(n)
-    position, rotation, J = _pose_and_jacobian(origins, axes, tip, rows, q)
+    position, rotation, J = pose_and_jacobian_kernel(arm, q)
     positions[0], hand[0], rotations[0] = q, position, rotation
     rows_done, iteration, condition, singular = 1, 0, 1.0, False
     errors = (np.inf, np.inf)
     for step in range(cap):
-        dx = _task_error(position, rotation, target_position, target_rotation, rows)
+        dx = task_error_kernel(arm, position, rotation, target_position, target_rotation)
         trimming = step >= steps
         if trimming:  # Newton-Raphson: the whole remaining error
-            errors = _part_norms(dx, k)
+            errors = part_norms_kernel(arm, dx)
             if max(errors) <= tolerance or iteration == max_nr_iterations:
                 break
         else:  # eq. 13: one straight-line step of the fixed lengths, re-aimed
-            dx = _clamp_parts(dx, k, step_lengths[0], step_lengths[1])
-        A = algorithm_weights(kernel, params, q, direction, lower, upper)
-        rates, condition, singular = _optimal_rrl(J, dx, A, damping, singular_condition)
+            dx = clamp_parts_kernel(arm, dx, step_lengths[0], step_lengths[1])
+        A = algorithm_weights(weighting, q, direction, lower, upper)
+        rates, condition, singular = optimal_rrl_kernel(J, dx, A, damping, singular_condition)
         if singular and damping == 0.0:
             break
         q += rates
         direction = np.sign(rates)
-        position, rotation, J = _pose_and_jacobian(origins, axes, tip, rows, q)
+        position, rotation, J = pose_and_jacobian_kernel(arm, q)
         positions[rows_done], weights[rows_done - 1] = q, A
         hand[rows_done], rotations[rows_done] = position, rotation
         rows_done += 1
         iteration += trimming
     return (positions[:rows_done], weights[:rows_done - 1], hand[:rows_done], rotations[:rows_done],
             singular and damping == 0.0, condition, iteration, errors)
+
+
+class _Path(NamedTuple):
+    """The rows of a move and how it ended (the fields of GoalMoveResult that differ by path)."""
+
+    code: Code
+    message: str
+    positions: np.ndarray
+    weights: np.ndarray
+    hand_path: np.ndarray
+    hand_rotations: np.ndarray
+    nr_iterations: int = 0
+    errors: tuple = (np.inf, np.inf)
+    strategy: str = 'straight_line'
 
 
 def goal_move(arm, q_start, target, steps=80, weighting=FixedWeights(), tolerance=1e-9,
@@ -176,50 +191,33 @@ def goal_move(arm, q_start, target, steps=80, weighting=FixedWeights(), toleranc
     target = Pose(np.asarray(target[0], dtype=float), np.asarray(target[1], dtype=float))
 
     start_pose = forward_kinematics(arm, q)
-
-    def result(code, message, rows=q[None], weights=np.empty((0, arm.n)), hand=start_pose.position[None],
-               rotations=start_pose.rotation[None], nr_iterations=0, errors=(np.inf, np.inf),
-               strategy='straight_line'):
-        return GoalMoveResult(
-            code=code, message=message, positions=rows, weights=weights, hand_path=hand, hand_rotations=rotations,
-            steps=min(len(rows) - 1 - nr_iterations, steps), nr_iterations=nr_iterations,
-            position_error=errors[0], orientation_error=errors[1],
-            max_path_deviation=path_deviation(hand, start_pose.position, target.position),
-            limit_margins=limit_margins(arm, rows), strategy=strategy)
-
     problem = reach_problem(arm, target)
     if problem:
-        return result(Code.OUT_OF_REACH, f'target out of reach: {problem}')
-
-    line = _straight_line(arm, q, target, steps, weighting, tolerance, max_nr_iterations, hard_limits, damping,
-                          singular_condition, start_pose, result)
-    if line.reached or fallback == 'none':
-        return line
-    q_goal, searches, iterations = limited_ik(arm, target, [line.final_positions, q], weighting, tolerance)
-    if q_goal is None:
-        line.message += f'; joint-space fallback: no joint angles inside the limits found ({searches} searches)'
-        return line
-    t = np.linspace(0.0, 1.0, steps + 1)[:, None]
-    rows = (1.0 - t) * q + t * q_goal  # convex combinations: inside the limits when both ends are
-    poses = [forward_kinematics(arm, row) for row in rows]
-    return result(Code.OK, f'{line.message}; moved in joint space instead, to joint angles inside the limits '
-                           f'(search {searches}, {iterations} Newton-Raphson iterations): the hand path is not '
-                           f'straight', rows=rows, weights=np.ones((steps, arm.n)),
-                  hand=np.array([pose.position for pose in poses]),
-                  rotations=np.array([pose.rotation for pose in poses]),
-                  errors=hand_errors(arm, poses[-1], target), strategy='joint_space')
+        path = _Path(Code.OUT_OF_REACH, f'target out of reach: {problem}', q[None], np.empty((0, arm.n)),
+                     start_pose.position[None], start_pose.rotation[None])
+    else:
+        path = _straight_line(arm, q, target, steps, weighting, tolerance, max_nr_iterations, hard_limits,
+                              damping, singular_condition, start_pose)
+        if path.code != Code.OK and fallback == 'joint_space':
+            path = _joint_space(arm, q, target, steps, weighting, tolerance, path)
+    return GoalMoveResult(
+        code=path.code, message=path.message, positions=path.positions, weights=path.weights,
+        hand_path=path.hand_path, hand_rotations=path.hand_rotations,
+        steps=min(len(path.positions) - 1 - path.nr_iterations, steps), nr_iterations=path.nr_iterations,
+        position_error=path.errors[0], orientation_error=path.errors[1],
+        max_path_deviation=path_deviation(path.hand_path, start_pose.position, target.position),
+        limit_margins=limit_margins(arm, path.positions), strategy=path.strategy)
 
 
 def _straight_line(arm, q, target, steps, weighting, tolerance, max_nr_iterations, hard_limits, damping,
-                   singular_condition, start_pose, result):
+                   singular_condition, start_pose):
     """The paper's goal move: eqs. 12-13 and the NR trim, with its failure codes."""
     step_lengths = np.array(hand_errors(arm, start_pose, target)) / steps
     rows, weights, hand, rotations, singular, condition, iteration, errors = _straight_line_and_trim(
-        arm.origins, arm.axes, arm.tip, arm.rows, arm.translation_dim, arm.lower, arm.upper,
-        weighting.kernel, weighting.params, q, *as_floats(*target), steps, step_lengths, float(tolerance),
+        arm.layout, weighting.kernel, q, *as_floats(*target), steps, step_lengths, float(tolerance),
         int(max_nr_iterations), float(damping), float(singular_condition))
-    done = partial(result, rows=rows, weights=weights, hand=hand, rotations=rotations, nr_iterations=iteration,
-                   errors=errors)
+    done = partial(_Path, positions=rows, weights=weights, hand_path=hand, hand_rotations=rotations,
+                   nr_iterations=iteration, errors=errors)
     if singular:
         where = (f'in the Newton-Raphson trim (iteration {iteration + 1})' if len(rows) - 1 >= steps
                  else f'at step {len(rows)} of {steps}')
@@ -229,10 +227,27 @@ def _straight_line(arm, q, target, steps, weighting, tolerance, max_nr_iteration
         return done(Code.NOT_CONVERGED,
                     f'Newton-Raphson trim did not converge in {max_nr_iterations} iterations: '
                     f'errors {errors[0]:.3g} m, {errors[1]:.3g} rad > {tolerance:.3g}')
-    moved = done(Code.OK, f'reached in {steps} steps and {iteration} Newton-Raphson iterations')
-    if hard_limits and np.any(moved.limit_margins < 0.0):
-        worst = int(np.argmin(moved.limit_margins))
-        moved.code = Code.LIMIT_VIOLATED
-        moved.message = (f'joint {arm.joint_names[worst]} passes its reach limit by '
-                         f'{np.degrees(-moved.limit_margins[worst]):.2f} deg')
-    return moved
+    if hard_limits:
+        margins = limit_margins(arm, rows)
+        if np.any(margins < 0.0):
+            worst = int(np.argmin(margins))
+            return done(Code.LIMIT_VIOLATED, f'joint {arm.joint_names[worst]} passes its reach limit by '
+                                             f'{np.degrees(-margins[worst]):.2f} deg')
+    return done(Code.OK, f'reached in {steps} steps and {iteration} Newton-Raphson iterations')
+
+
+def _joint_space(arm, q, target, steps, weighting, tolerance, line):
+    """The fallback: a straight line in joint space to joint angles inside the limits, or `line`
+    with the reason when no such joint angles are found."""
+    q_goal, searches, iterations = limited_ik(arm, target, [line.positions[-1], q], weighting, tolerance)
+    if q_goal is None:
+        return line._replace(message=f'{line.message}; joint-space fallback: no joint angles inside the '
+                                     f'limits found ({searches} searches)')
+    t = np.linspace(0.0, 1.0, steps + 1)[:, None]
+    rows = (1.0 - t) * q + t * q_goal  # convex combinations: inside the limits when both ends are
+    poses = [forward_kinematics(arm, row) for row in rows]
+    return _Path(Code.OK, f'{line.message}; moved in joint space instead, to joint angles inside the limits '
+                          f'(search {searches}, {iterations} Newton-Raphson iterations): the hand path is not '
+                          f'straight', rows, np.ones((steps, arm.n)), np.array([pose.position for pose in poses]),
+                 np.array([pose.rotation for pose in poses]), errors=hand_errors(arm, poses[-1], target),
+                 strategy='joint_space')

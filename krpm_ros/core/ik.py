@@ -14,9 +14,9 @@ line's last joint angles, the start, then seeded random joint vectors.
 
 import numpy as np
 
-from krpm_ros.core.kernels import compiled
-from krpm_ros.core.kinematics import _clamp_parts, _part_norms, _pose_and_jacobian, _task_error
-from krpm_ros.core.rrl import SINGULAR_CONDITION, _optimal_rrl
+from krpm_ros.core.kernels import LOWER, UPPER, as_floats, compiled
+from krpm_ros.core.kinematics import clamp_parts_kernel, part_norms_kernel, pose_and_jacobian_kernel, task_error_kernel
+from krpm_ros.core.rrl import SINGULAR_CONDITION, optimal_rrl_kernel
 from krpm_ros.core.weighting import algorithm_weights
 
 # Damping of the search: bounded steps through the singular configurations a
@@ -26,22 +26,23 @@ SEARCH_DAMPING = 1e-3
 
 
 @compiled
-def _projected_newton(origins, axes, tip, rows, k, lower, upper, kernel, params, q_seed, target_position,
-                      target_rotation, max_step, tolerance, max_iterations):
+def _projected_newton(arm, weighting, q_seed, target_position, target_rotation, max_step, tolerance,
+                      max_iterations):
     """Newton-Raphson from q_seed with every iterate clipped into the limits.
     Returns the joint angles, whether they reach the target, and the iterations."""
+    lower, upper = arm[LOWER], arm[UPPER]
     q, direction = np.minimum(np.maximum(q_seed, lower), upper), np.zeros(len(q_seed))
     for iteration in range(max_iterations + 1):
-        position, rotation, J = _pose_and_jacobian(origins, axes, tip, rows, q)
-        dx = _task_error(position, rotation, target_position, target_rotation, rows)
-        errors = _part_norms(dx, k)
+        position, rotation, J = pose_and_jacobian_kernel(arm, q)
+        dx = task_error_kernel(arm, position, rotation, target_position, target_rotation)
+        errors = part_norms_kernel(arm, dx)
         if max(errors) <= tolerance:
             return q, True, iteration
         if iteration == max_iterations:
             break
-        dx = _clamp_parts(dx, k, max_step[0], max_step[1])  # far from the target the linearisation is poor
-        A = algorithm_weights(kernel, params, q, direction, lower, upper)
-        rates, _, _ = _optimal_rrl(J, dx, A, SEARCH_DAMPING, SINGULAR_CONDITION)  # damped: never zeroed
+        dx = clamp_parts_kernel(arm, dx, max_step[0], max_step[1])  # far from the target the linearisation is poor
+        A = algorithm_weights(weighting, q, direction, lower, upper)
+        rates, _, _ = optimal_rrl_kernel(J, dx, A, SEARCH_DAMPING, SINGULAR_CONDITION)  # damped: never zeroed
         moved = np.minimum(np.maximum(q + rates, lower), upper)
         direction = np.sign(moved - q)
         q = moved
@@ -64,9 +65,8 @@ def limited_ik(arm, target, seeds, weighting, tolerance=1e-9, restarts=40, max_i
     total = 0
     for attempt, q_seed in enumerate(candidates, start=1):
         q, reached, iterations = _projected_newton(
-            arm.origins, arm.axes, arm.tip, arm.rows, arm.translation_dim, arm.lower, arm.upper,
-            weighting.kernel, weighting.params, np.ascontiguousarray(q_seed, dtype=float),
-            target.position, target.rotation, max_step, float(tolerance), int(max_iterations))
+            arm.layout, weighting.kernel, *as_floats(q_seed, *target), max_step, float(tolerance),
+            int(max_iterations))
         total += iterations
         if reached:
             return q, attempt, total

@@ -1,11 +1,20 @@
-"""The compiled core: numba settings and the array layout its functions take.
+"""The compiled core: numba settings and the layout its kernels take.
 
 The per-step kernels (kinematics, RRL, weights, the goal-move loop) are
 compiled by numba to machine code at first use and cached next to the
-sources (__pycache__; NUMBA_CACHE_DIR moves it), so a step costs
-microseconds instead of the tens of microseconds of separate numpy calls
-on 3x3..6x7 arrays.  krpm_ros.core.warm_up compiles them all at once
-(scripts/setup.sh runs it; rrl_node calls it before its loop starts).
+sources (__pycache__; NUMBA_CACHE_DIR moves it), so a step runs as one
+machine-code call instead of many numpy calls on 3x3..6x7 arrays.
+krpm_ros.core.warm_up compiles them all at once (scripts/setup.sh runs it;
+rrl_node calls it before its loop starts).
+
+The kernel API: a compiled function named `*_kernel` (or `algorithm_weights`)
+is what another module of the core calls inside its own kernels.  An arm
+reaches them as one value, `Arm.layout`, a plain tuple read by the indices
+below; a weighting as `weighting.kernel`, the pair (kernel number, params).
+Plain tuples and not NamedTuples: numba's dispatcher types a namedtuple
+argument field by field, by name, on every call, which made the servo's RRL
+step slower than the positional arguments it replaces (bench/core_bench.py
+measures the step); a plain tuple of arrays costs about what the arrays do.
 """
 
 import numpy as np
@@ -14,6 +23,11 @@ from numba import njit
 # error_model='numpy': a division by zero gives inf or nan (caught by the callers' checks) as in
 # numpy, never an exception from inside a control step.
 compiled = njit(cache=True, error_model='numpy')
+
+# The fields of Arm.layout, in order: (n, 4, 4) origins, (n, 3) axes, (4, 4) tip, the task rows
+# of the 6-D Jacobian (int), the number of translational task components, (n,) lower, (n,) upper.
+ARM_LAYOUT = ('origins', 'axes', 'tip', 'rows', 'translation_dim', 'lower', 'upper')
+ORIGINS, AXES, TIP, ROWS, TRANSLATION_DIM, LOWER, UPPER = range(len(ARM_LAYOUT))
 
 
 def as_floats(*arrays):

@@ -11,7 +11,7 @@ from typing import NamedTuple
 import numpy as np
 
 from krpm_ros.core.arm import PLANAR
-from krpm_ros.core.kernels import as_floats, compiled
+from krpm_ros.core.kernels import AXES, ORIGINS, ROWS, TIP, TRANSLATION_DIM, as_floats, compiled
 from krpm_ros.core.rotations import axis_angle_matrix, rotation_vector
 
 
@@ -48,9 +48,11 @@ def _joint_frames(origins, axes, q):
 
 
 @compiled
-def _pose_and_jacobian(origins, axes, tip, rows, q):
-    """Hand position, rotation and the task rows of [z_i x (p_hand - p_i); z_i] (eqs. 1-2)."""
-    rotations, points = _joint_frames(origins, axes, q)
+def pose_and_jacobian_kernel(arm, q):
+    """Hand position, rotation and the task rows of [z_i x (p_hand - p_i); z_i] (eqs. 1-2) of the
+    arm layout `arm` (Arm.layout) at q."""
+    axes, tip, rows = arm[AXES], arm[TIP], arm[ROWS]
+    rotations, points = _joint_frames(arm[ORIGINS], axes, q)
     R = rotations[-1]
     position = points[-1] + R[:, 0] * tip[0, 3] + R[:, 1] * tip[1, 3] + R[:, 2] * tip[2, 3]
     rotation = np.empty((3, 3))
@@ -90,7 +92,7 @@ def jacobian(arm, q):
 
 def pose_and_jacobian(arm, q):
     """Hand pose and task Jacobian at q, from one pass down the chain (eqs. 1-2)."""
-    position, rotation, J = _pose_and_jacobian(arm.origins, arm.axes, arm.tip, arm.rows, *as_floats(q))
+    position, rotation, J = pose_and_jacobian_kernel(arm.layout, *as_floats(q))
     return Pose(position, rotation), J
 
 
@@ -103,13 +105,14 @@ def task_vector(arm, pose):
 
 
 @compiled
-def _task_error(position, rotation, target_position, target_rotation, rows):
+def task_error_kernel(arm, position, rotation, target_position, target_rotation):
+    """The task error of task_error from hand (position, rotation) to the target, for the arm layout `arm`."""
     dx = np.empty(6)
     dx[:3] = target_position - position
     difference = np.empty((3, 3))
     _mul3(target_rotation, rotation.T, difference)
     dx[3:] = rotation_vector(difference)
-    return dx[rows]
+    return dx[arm[ROWS]]
 
 
 def task_error(arm, current, target):
@@ -120,7 +123,7 @@ def task_error(arm, current, target):
     angular rows), which for a planar arm is the pitch difference wrapped to
     (-pi, pi].
     """
-    return _task_error(*as_floats(*current, *target), arm.rows)
+    return task_error_kernel(arm.layout, *as_floats(*current, *target))
 
 
 @compiled
@@ -129,12 +132,16 @@ def _norm(x):
 
 
 @compiled
-def _part_norms(dx, k):
+def part_norms_kernel(arm, dx):
+    """part_norms for the arm layout `arm`."""
+    k = arm[TRANSLATION_DIM]
     return _norm(dx[:k]), _norm(dx[k:])
 
 
 @compiled
-def _clamp_parts(dx, k, linear, angular):
+def clamp_parts_kernel(arm, dx, linear, angular):
+    """clamp_parts for the arm layout `arm`."""
+    k = arm[TRANSLATION_DIM]
     out = dx.copy()
     for part, limit in ((out[:k], linear), (out[k:], angular)):
         norm = _norm(part)
@@ -152,13 +159,13 @@ def hand_errors(arm, current, target):
 def part_norms(arm, dx):
     """The lengths (m, rad) of the translational and rotational parts of a task vector
     (the first 2 planar / 3 spatial components, then the rest)."""
-    return _part_norms(*as_floats(dx), arm.translation_dim)
+    return part_norms_kernel(arm.layout, *as_floats(dx))
 
 
 def clamp_parts(arm, dx, linear, angular):
     """The task vector dx with its translational part cut to norm `linear` and its rotational
     part to norm `angular`, each keeping its direction (step lengths, hand speed limits)."""
-    return _clamp_parts(*as_floats(dx), arm.translation_dim, float(linear), float(angular))
+    return clamp_parts_kernel(arm.layout, *as_floats(dx), float(linear), float(angular))
 
 
 def planar_pose(X, Z, P):

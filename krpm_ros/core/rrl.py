@@ -4,8 +4,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from krpm_ros.core.kernels import as_floats, compiled
-from krpm_ros.core.kinematics import _pose_and_jacobian
+from krpm_ros.core.kernels import LOWER, UPPER, as_floats, compiled
+from krpm_ros.core.kinematics import pose_and_jacobian_kernel
 from krpm_ros.core.weighting import algorithm_weights
 
 
@@ -104,7 +104,8 @@ def _cholesky_solve(M, v):
 
 
 @compiled
-def _optimal_rrl(J, v, weights, damping, singular_condition):
+def optimal_rrl_kernel(J, v, weights, damping, singular_condition):
+    """optimal_rrl on float arrays: (rates, condition, singular)."""
     m, n = J.shape
     A_inv_JT = np.empty((n, m))
     for i in range(n):
@@ -147,15 +148,14 @@ def optimal_rrl(J, v, weights=None, damping=0.0, singular_condition=SINGULAR_CON
     """
     J, v = as_floats(J, v)
     weights = np.ones(J.shape[1]) if weights is None else as_floats(weights)[0]
-    return RateSolution(*_optimal_rrl(J, v, weights, float(damping), float(singular_condition)))
+    return RateSolution(*optimal_rrl_kernel(J, v, weights, float(damping), float(singular_condition)))
 
 
 @compiled
-def _rrl_step(origins, axes, tip, rows, lower, upper, kernel, params, q, direction, v, damping,
-              singular_condition):
-    _, _, J = _pose_and_jacobian(origins, axes, tip, rows, q)
-    weights = algorithm_weights(kernel, params, q, direction, lower, upper)
-    rates, condition, singular = _optimal_rrl(J, v, weights, damping, singular_condition)
+def _rrl_step(arm, weighting, q, direction, v, damping, singular_condition):
+    _, _, J = pose_and_jacobian_kernel(arm, q)
+    weights = algorithm_weights(weighting, q, direction, arm[LOWER], arm[UPPER])
+    rates, condition, singular = optimal_rrl_kernel(J, v, weights, damping, singular_condition)
     return rates, weights, condition, singular
 
 
@@ -164,7 +164,6 @@ def rrl_step(arm, weighting, q, direction, v, damping=0.0, singular_condition=SI
     the last motion `direction`, and eq. 8 for the task velocity v.  Returns (RateSolution, weights)."""
     floats = np.ascontiguousarray  # (not as_floats: this call is the servo's hot path)
     rates, weights, condition, singular = _rrl_step(
-        arm.origins, arm.axes, arm.tip, arm.rows, arm.lower, arm.upper, weighting.kernel, weighting.params,
-        floats(q, dtype=float), floats(direction, dtype=float), floats(v, dtype=float), float(damping),
-        float(singular_condition))
+        arm.layout, weighting.kernel, floats(q, dtype=float), floats(direction, dtype=float), floats(v, dtype=float),
+        float(damping), float(singular_condition))
     return RateSolution(rates, condition, singular), weights

@@ -59,16 +59,18 @@ def graded_weights(q, direction, lower, upper, abig):
     return A
 
 
-# Kernel numbers of the algorithms, for the compiled goal-move loop.
-FIXED, TOLERANCE, TOLERANCE_RELEASE, GRADED = range(4)
+# Kernel numbers of the algorithms, the first of a weighting's `kernel` pair.
+FIXED_KERNEL, TOLERANCE_KERNEL, TOLERANCE_RELEASE_KERNEL, GRADED_KERNEL = range(4)
 
 
 @compiled
-def algorithm_weights(kernel, params, q, direction, lower, upper):
-    """The diagonal of A from algorithm number `kernel` with its parameters `params`."""
-    if kernel == TOLERANCE or kernel == TOLERANCE_RELEASE:
-        return tolerance_weights(q, direction, lower, upper, params[0], params[1], kernel == TOLERANCE_RELEASE)
-    if kernel == GRADED:
+def algorithm_weights(weighting, q, direction, lower, upper):
+    """The diagonal of A from `weighting`, the pair (kernel number, params) of a weighting's `kernel`."""
+    number, params = weighting
+    if number == TOLERANCE_KERNEL or number == TOLERANCE_RELEASE_KERNEL:
+        return tolerance_weights(q, direction, lower, upper, params[0], params[1],
+                                 number == TOLERANCE_RELEASE_KERNEL)
+    if number == GRADED_KERNEL:
         return graded_weights(q, direction, lower, upper, params[0])
     return fixed_weights(q, params)
 
@@ -78,7 +80,7 @@ class _Weighting:
 
     def weights(self, q, direction, lower, upper):
         """The diagonal of A (n,) for joint angles q, last motion directions, and reach limits."""
-        return algorithm_weights(self.kernel, self.params, *as_floats(q, direction, lower, upper))
+        return algorithm_weights(self.kernel, *as_floats(q, direction, lower, upper))
 
 
 @dataclass(frozen=True)
@@ -88,12 +90,11 @@ class FixedWeights(_Weighting):
     values: tuple = None
 
     name = 'none'
-    kernel = FIXED
 
     @cached_property
-    def params(self):
-        """The kernel's parameters: the fixed weights (none: empty)."""
-        return np.array(self.values or (), dtype=float)
+    def kernel(self):
+        """(kernel number, params) for algorithm_weights: the fixed weights (none: empty)."""
+        return FIXED_KERNEL, np.array(self.values or (), dtype=float)
 
 
 @dataclass(frozen=True)
@@ -104,12 +105,12 @@ class ToleranceWeights(_Weighting):
     tolerance: float = TOLERANCE
 
     name = 'tolerance'
-    kernel = TOLERANCE
+    number = TOLERANCE_KERNEL
 
     @cached_property
-    def params(self):
-        """The kernel's parameters: ABIG, tolerance."""
-        return np.array([self.abig, self.tolerance])
+    def kernel(self):
+        """(kernel number, params) for algorithm_weights: ABIG, tolerance."""
+        return self.number, np.array([self.abig, self.tolerance], dtype=float)
 
 
 @dataclass(frozen=True)
@@ -117,7 +118,7 @@ class ToleranceReleaseWeights(ToleranceWeights):
     """Algorithm 2: as algorithm 1, but A_ii = 1 while joint i moves away from the limit it is near."""
 
     name = 'tolerance_release'
-    kernel = TOLERANCE_RELEASE
+    number = TOLERANCE_RELEASE_KERNEL
 
 
 @dataclass(frozen=True)
@@ -128,12 +129,11 @@ class GradedWeights(_Weighting):
     abig: float = ABIG
 
     name = 'graded'
-    kernel = GRADED
 
     @cached_property
-    def params(self):
-        """The kernel's parameters: ABIG."""
-        return np.array([self.abig])
+    def kernel(self):
+        """(kernel number, params) for algorithm_weights: ABIG."""
+        return GRADED_KERNEL, np.array([self.abig], dtype=float)
 
 
 ALGORITHMS = {cls.name: cls for cls in (FixedWeights, ToleranceWeights, ToleranceReleaseWeights, GradedWeights)}
