@@ -1,8 +1,9 @@
 """Rotation helpers: URDF rpy, axis-angle, rotation vectors, quaternions.
 
 Quaternions are (x, y, z, w), the order of geometry_msgs/Quaternion.  The two
-used on every RRL step (axis-angle, rotation vector) are compiled with numba;
-they take and return float arrays.
+used on every RRL step (axis-angle, rotation vector) and the quaternion of a
+matrix (every pose a node publishes) are compiled with numba; the compiled
+ones take and return float arrays.
 """
 
 import numpy as np
@@ -62,42 +63,41 @@ def quaternion_matrix(q):
     ])
 
 
+@compiled
+def _shepperd_quaternion(R):
+    """The unit quaternion (x, y, z, w), w >= 0, of R (3, 3) by Shepperd's method: from the largest of
+    4 w^2 and 4 q_i^2 (= 1 + trace, 1 + 2 R_ii - trace), so never a division by a small number."""
+    trace = R[0, 0] + R[1, 1] + R[2, 2]
+    q = np.empty(4)
+    if trace >= R[0, 0] and trace >= R[1, 1] and trace >= R[2, 2]:
+        s = 2.0 * np.sqrt(1.0 + trace)  # 4 w
+        q[3] = 0.25 * s
+        q[0], q[1], q[2] = (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s
+    else:
+        i = 0 if R[0, 0] >= R[1, 1] and R[0, 0] >= R[2, 2] else (1 if R[1, 1] >= R[2, 2] else 2)
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * np.sqrt(max(1.0 + 2.0 * R[i, i] - trace, 1e-300))  # 4 |q_i|
+        q[i] = 0.25 * s
+        q[3] = (R[k, j] - R[j, k]) / s
+        q[j], q[k] = (R[i, j] + R[j, i]) / s, (R[i, k] + R[k, i]) / s
+    q /= np.sqrt((q * q).sum())
+    return -q if q[3] < 0.0 else q
+
+
+@compiled
+def _shepperd_quaternions(R):
+    quaternions = np.empty((len(R), 4))
+    for i in range(len(R)):
+        quaternions[i] = _shepperd_quaternion(R[i])
+    return quaternions
+
+
 def matrix_quaternion(R):
-    """Unit quaternion (x, y, z, w), w >= 0, of the rotation matrix R."""
-    rv = rotation_vector(*as_floats(R))
-    angle = np.linalg.norm(rv)
-    if angle < 1e-12:
-        return np.array([0.0, 0.0, 0.0, 1.0])
-    xyz = np.sin(angle / 2.0) * rv / angle
-    return np.array([xyz[0], xyz[1], xyz[2], np.cos(angle / 2.0)])
+    """Unit quaternion (x, y, z, w), w >= 0, of the rotation matrix R (Shepperd's method)."""
+    return _shepperd_quaternion(*as_floats(R))
 
 
 def matrix_quaternions(R):
-    """Unit quaternions (k, 4) as (x, y, z, w), w >= 0, of k rotation matrices (k, 3, 3) at once.
-
-    Shepperd's method, vectorised: each row from the largest of the trace and the diagonal,
-    so never a division by a small number.  Equal to matrix_quaternion row by row (a move_to
-    response's hand path has s + 1 rotations: a few numpy calls instead of s + 1 of them).
-    """
-    R = np.asarray(R, dtype=float).reshape(-1, 3, 3)
-    d = np.stack([R[:, 0, 0], R[:, 1, 1], R[:, 2, 2]], axis=1)
-    anti = np.stack([R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]], axis=1)  # 4 w (x, y, z)
-    sym = {(0, 1): R[:, 0, 1] + R[:, 1, 0], (0, 2): R[:, 0, 2] + R[:, 2, 0], (1, 2): R[:, 1, 2] + R[:, 2, 1]}
-    trace = d.sum(axis=1)
-    pick = np.argmax(np.column_stack([trace, d]), axis=1)  # 0: w largest, 1..3: x, y, z largest
-    q = np.empty((len(R), 4))
-    k = pick == 0
-    s = 2.0 * np.sqrt(1.0 + trace[k])  # 4 w
-    q[k, 3] = 0.25 * s
-    q[k, :3] = anti[k] / s[:, None]
-    for i in range(3):
-        k = pick == i + 1
-        s = 2.0 * np.sqrt(np.maximum(1.0 + 2.0 * d[k, i] - trace[k], 1e-300))  # 4 |q_i|
-        q[k, i] = 0.25 * s
-        q[k, 3] = anti[k, i] / s
-        for j in range(3):
-            if j != i:
-                q[k, j] = sym[(min(i, j), max(i, j))][k] / s
-    q /= np.linalg.norm(q, axis=1, keepdims=True)
-    q[q[:, 3] < 0] *= -1.0
-    return q
+    """Unit quaternions (k, 4) as (x, y, z, w), w >= 0, of k rotation matrices (k, 3, 3) at once:
+    matrix_quaternion row by row, in one compiled call (a move_to response's hand path has s + 1)."""
+    return _shepperd_quaternions(as_floats(R)[0].reshape(-1, 3, 3))
