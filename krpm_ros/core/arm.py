@@ -10,6 +10,7 @@ only selects which rows of the 6-D Jacobian form the task space.
 
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Optional, Sequence
 
 import numpy as np
 
@@ -24,8 +25,16 @@ TASK_ROWS = {PLANAR: (0, 2, 4), SPATIAL: (0, 1, 2, 3, 4, 5)}
 PLANAR_JOINTS = range(3, 11)  # the paper's KRPM has 3 to 10 pitch joints
 
 
-def transform(rotation=None, translation=None):
-    """A 4x4 homogeneous transform."""
+def transform(rotation: Optional[np.ndarray] = None, translation: Optional[Sequence[float]] = None) -> np.ndarray:
+    """A 4x4 homogeneous transform.
+
+    Args:
+        rotation: (3, 3) rotation matrix; None for the identity.
+        translation: (3,) translation, m; None for zero.
+
+    Returns:
+        (4, 4) [[R, t], [0, 1]].
+    """
     T = np.eye(4)
     if rotation is not None:
         T[:3, :3] = rotation
@@ -65,27 +74,27 @@ class Arm:
     tip_frame: str = 'hand'
 
     @property
-    def n(self):
+    def n(self) -> int:
         """Number of joints."""
         return len(self.joint_names)
 
     @property
-    def m(self):
+    def m(self) -> int:
         """Dimension of the task space."""
         return len(TASK_ROWS[self.kind])
 
     @property
-    def rows(self):
+    def rows(self) -> np.ndarray:
         """Rows (int array) of the 6-D Jacobian and twist that make the task space."""
         return self._rows
 
     @property
-    def translation_dim(self):
+    def translation_dim(self) -> int:
         """Components of a task vector that are translation (m); the rest are rotation (rad)."""
         return 2 if self.kind == PLANAR else 3
 
     @cached_property
-    def layout(self):
+    def layout(self) -> tuple:
         """The arm as the compiled kernels take it: one tuple of the fields kernels.ARM_LAYOUT names."""
         return tuple(getattr(self, name) for name in ARM_LAYOUT)
 
@@ -95,18 +104,31 @@ class Arm:
             object.__setattr__(self, name, np.ascontiguousarray(getattr(self, name), dtype=float))
         object.__setattr__(self, '_rows', np.array(TASK_ROWS[self.kind]))
 
-    def reach(self):
-        """An upper bound of the distance from the first joint to the hand: the sum of the link offsets."""
+    def reach(self) -> float:
+        """An upper bound of the distance from the first joint to the hand: the sum of the link offsets, m."""
         offsets = [np.linalg.norm(T[:3, 3]) for T in self.origins[1:]]
         return float(sum(offsets) + np.linalg.norm(self.tip[:3, 3]))
 
 
-def planar_arm(link_lengths, lower, upper, velocity_limits, default_positions,
-               joint_names=None, name='krpm', base_frame='base_link', tip_frame='hand'):
+def planar_arm(link_lengths: Sequence[float], lower: Sequence[float], upper: Sequence[float],
+               velocity_limits: Sequence[float], default_positions: Sequence[float],
+               joint_names: Optional[Sequence[str]] = None, name: str = 'krpm', base_frame: str = 'base_link',
+               tip_frame: str = 'hand') -> Arm:
     """A planar KRPM arm: pitch joints about +Y, link k of length l_k along its x-axis.
 
     With phi_k = q_1 + ... + q_k the hand is at X = sum l_k cos phi_k,
-    Z = -sum l_k sin phi_k, with pitch P = phi_n (DESIGN.md conventions).
+    Z = -sum l_k sin phi_k, with pitch P = phi_n (eq. 1; DESIGN.md conventions).
+
+    Args:
+        link_lengths: (n,) l_k, m.
+        lower, upper: (n,) joint reach limits, rad.
+        velocity_limits: (n,) largest joint rates, rad/s.
+        default_positions: (n,) a start configuration, rad.
+        joint_names: n names; None for joint1..joint<n>.
+        name, base_frame, tip_frame: the arm's label and frame names.
+
+    Returns:
+        The Arm (kind PLANAR).
     """
     lengths = np.asarray(link_lengths, dtype=float)
     n = len(lengths)

@@ -17,6 +17,7 @@ import dataclasses
 import math
 import xml.etree.ElementTree as ET
 from pathlib import Path
+from typing import Union
 
 import numpy as np
 import yaml
@@ -101,8 +102,19 @@ def _unit_axis(fields, value, field):
     return axis / norm
 
 
-def arm_from_dict(data, source='<arm data>'):
-    """An Arm from the parsed contents of an arm data file."""
+def arm_from_dict(data: dict, source: str = '<arm data>') -> Arm:
+    """An Arm from the parsed contents of an arm data file.
+
+    Args:
+        data: the parsed YAML (schema in config/README.md).
+        source: the file's name, for the error messages.
+
+    Returns:
+        The Arm.
+
+    Raises:
+        ArmFileError: naming the source, the field and what is wrong.
+    """
     fields = _Fields(source)
     if not isinstance(data, dict):
         fields.fail('(top level)', 'must be a mapping of fields')
@@ -167,8 +179,18 @@ def _unit(fields, data):
     return ANGLE_UNITS[unit]
 
 
-def load_arm(path):
-    """The Arm described by the YAML data file at `path`."""
+def load_arm(path: Union[str, Path]) -> Arm:
+    """The Arm described by the YAML data file at `path`.
+
+    Args:
+        path: the arm file.
+
+    Returns:
+        The Arm.
+
+    Raises:
+        ArmFileError: unreadable file, bad YAML, or a bad field (named).
+    """
     path = Path(path)
     try:
         text = path.read_text()
@@ -188,13 +210,24 @@ def _floats(fields, text, field):
         fields.fail(field, f'must be numbers (got {text!r})')
 
 
-def arm_from_urdf(xml, base_link, tip_link, source='robot_description'):
+def arm_from_urdf(xml: str, base_link: str, tip_link: str, source: str = 'robot_description') -> Arm:
     """The revolute chain of a URDF (e.g. a robot_description string) from base_link to tip_link.
 
     Fixed joints are folded into the origins; revolute joints keep their URDF
     limits, continuous joints get infinite ones.  The planar task is not
     inferred: a URDF arm is spatial.  Default angles are the mid-range (0 for
     continuous joints).
+
+    Args:
+        xml: the URDF text.
+        base_link, tip_link: the links at the ends of the chain.
+        source: the URDF's name, for the error messages.
+
+    Returns:
+        The Arm (kind SPATIAL).
+
+    Raises:
+        ArmFileError: bad XML, missing links, or a chain that is not a revolute serial chain.
     """
     try:
         robot = ET.fromstring(xml)
@@ -258,8 +291,15 @@ def arm_from_urdf(xml, base_link, tip_link, source='robot_description'):
                velocity_limits=velocity, default_positions=mid, base_frame=base_link, tip_frame=tip_link)
 
 
-def package_config(name):
-    """A file of the installed share/krpm_ros/config, or of the source tree when not installed."""
+def package_config(name: str) -> Path:
+    """A file of the installed share/krpm_ros/config, or of the source tree when not installed.
+
+    Args:
+        name: the file's name in config/.
+
+    Returns:
+        Its path (which may not exist).
+    """
     try:
         from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
         try:
@@ -271,9 +311,16 @@ def package_config(name):
     return Path(__file__).resolve().parents[2] / 'config' / name
 
 
-def find_arm_file(name=''):
-    """The path of the arm file `name`: as given when it exists, else in the package's config
-    folder (a bare file name such as 'panda.yaml'); empty: DEFAULT_ARM."""
+def find_arm_file(name: str = '') -> Path:
+    """The path of the arm file `name`.
+
+    Args:
+        name: a path, used as given when it exists; else a file of the package's config
+            folder (a bare file name such as 'panda.yaml'); empty: DEFAULT_ARM.
+
+    Returns:
+        The path.
+    """
     path = Path(name or DEFAULT_ARM)
     if not path.is_absolute() and not path.exists():
         path = package_config(str(path))

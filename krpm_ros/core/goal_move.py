@@ -2,18 +2,18 @@
 
 from dataclasses import dataclass
 from functools import partial
-from typing import NamedTuple
+from typing import NamedTuple, Optional, Sequence
 
 import numpy as np
 
-from krpm_ros.core.arm import PLANAR
+from krpm_ros.core.arm import PLANAR, Arm
 from krpm_ros.core.ik import limited_ik
 from krpm_ros.core.kernels import LOWER, UPPER, as_floats, compiled
 from krpm_ros.core.kinematics import (Pose, clamp_parts_kernel, forward_kinematics, hand_errors, part_norms_kernel,
                                       pose_and_jacobian_kernel, task_error_kernel)
 from krpm_ros.core.rrl import SINGULAR_CONDITION, optimal_rrl_kernel
 from krpm_ros.core.status import Code
-from krpm_ros.core.weighting import FixedWeights, algorithm_weights
+from krpm_ros.core.weighting import FixedWeights, Weighting, algorithm_weights
 
 MAX_STEPS = 100000  # more steps than this is a mistake, not a finer path
 FALLBACKS = ('none', 'joint_space')
@@ -52,37 +52,60 @@ class GoalMoveResult:
     strategy: str = 'straight_line'
 
     @property
-    def reached(self):
+    def reached(self) -> bool:
         """True when the hand ended at the target within the tolerance."""
         return self.code == Code.OK
 
     @property
-    def final_positions(self):
-        """The joint angles at the end of the move."""
+    def final_positions(self) -> np.ndarray:
+        """The joint angles (n,) at the end of the move."""
         return self.positions[-1]
 
 
-def limit_margins(arm, positions):
-    """Smallest distance of each joint to its nearer reach limit over rows of joint angles."""
+def limit_margins(arm: Arm, positions: np.ndarray) -> np.ndarray:
+    """Smallest distance of each joint to its nearer reach limit over rows of joint angles.
+
+    Args:
+        arm: the arm (its reach limits).
+        positions: (k, n) or (n,) joint angles, rad.
+
+    Returns:
+        (n,) min over the rows of min(q_i - lower_i, upper_i - q_i), rad; < 0 where a joint passed a limit.
+    """
     positions = np.atleast_2d(positions)
     return np.minimum(positions - arm.lower, arm.upper - positions).min(axis=0)
 
 
-def path_deviation(path, start, end):
-    """Largest distance of the points `path` from the segment start-end (m)."""
+def path_deviation(path: np.ndarray, start: np.ndarray, end: np.ndarray) -> float:
+    """Largest distance of the points `path` from the segment start-end: how straight a hand path is.
+
+    Args:
+        path: (k, 3) hand positions, m.
+        start, end: (3,) the segment's ends.
+
+    Returns:
+        The largest distance, m.
+    """
     d = end - start
     length2 = d @ d
     t = np.zeros(len(path)) if length2 == 0.0 else np.clip((path - start) @ d / length2, 0.0, 1.0)
     return float(np.max(np.linalg.norm(path - (start + t[:, None] * d), axis=1)))
 
 
-def reach_problem(arm, target):
+def reach_problem(arm: Arm, target: Pose) -> Optional[str]:
     """Why the hand cannot be at `target` whatever the joint angles, or None if it may be.
 
     Planar arms: the target must lie in the X-Z plane with its rotation about
     +Y, and the wrist (the target less the last link) within the annulus the
     other links reach.  Spatial arms: within the sum of the link offsets of
     the first joint.  Joint limits are not considered here.
+
+    Args:
+        arm: the arm.
+        target: the hand pose asked for.
+
+    Returns:
+        The reason, for a user, or None.
     """
     p, R = target
     if not (np.all(np.isfinite(p)) and np.all(np.isfinite(R))):
@@ -157,27 +180,43 @@ class _Path(NamedTuple):
     strategy: str = 'straight_line'
 
 
-def goal_move(arm, q_start, target, steps=80, weighting=FixedWeights(), tolerance=1e-9,
-              max_nr_iterations=50, hard_limits=False, damping=0.0,
-              singular_condition=SINGULAR_CONDITION, fallback='none'):
+def goal_move(arm: Arm, q_start: Sequence[float], target: Pose, steps: int = 80,
+              weighting: Weighting = FixedWeights(), tolerance: float = 1e-9, max_nr_iterations: int = 50,
+              hard_limits: bool = False, damping: float = 0.0, singular_condition: float = SINGULAR_CONDITION,
+              fallback: str = 'none') -> GoalMoveResult:
     """Move the hand from its pose at q_start to `target` (eqs. 12-13).
 
-    Delta x = x_final - x_initial (eq. 12) fixes one step length in distance
-    and one in rotation, |Delta x| / s each.  Every step re-aims the
-    remaining displacement, keeps those lengths, and takes
-    Delta theta = [RRL] Delta x_k (eq. 13) with the weights of `weighting`
-    for the current joint angles and the direction each joint last moved.
-    After step s a Newton-Raphson trim, with the same weighted RRL, brings
-    the hand within `tolerance` (m and rad) of the target.
+    Eq. 12: Delta x = x_final - x_initial fixes one step length in distance
+    and one in rotation, |Delta x_lin| / s and |Delta x_rot| / s.  Eq. 13, at
+    every step k < s: Delta x_k = the remaining displacement to the target,
+    each part cut to its step length, and Delta theta_k = [RRL] Delta x_k
+    with the weights of `weighting` for the current joint angles and the
+    direction each joint last moved.  After step s, a Newton-Raphson trim:
+    Delta theta = [RRL] Delta x with the whole remaining error, until both
+    parts are within `tolerance` (m and rad).
 
-    hard_limits: report Code.LIMIT_VIOLATED when any joint passes a limit
-        on the way (the path is still returned, to be inspected).
-    fallback: 'none' (the paper), or 'joint_space': when the straight line
-        ends SINGULAR, NOT_CONVERGED or LIMIT_VIOLATED, search joint angles
-        inside the limits that reach the target (krpm_ros.core.ik) and move to
-        them along a straight line in joint space; `strategy` of the result
-        says which path it is, its message why.
-    Returns a GoalMoveResult; bad arguments raise ValueError.
+    Args:
+        arm: the arm.
+        q_start: (n,) start joint angles, rad.
+        target: the hand pose to reach, in the base frame.
+        steps: s, the straight-line steps (1..MAX_STEPS); the paper: 10 "reasonably straight", 80 "very good".
+        weighting: the reach-avoidance algorithm of A.
+        tolerance: the trim's end, m and rad.
+        max_nr_iterations: the trim's most iterations.
+        hard_limits: report Code.LIMIT_VIOLATED when any joint passes a limit
+            on the way (the path is still returned, to be inspected).
+        damping, singular_condition: as in krpm_ros.core.rrl.optimal_rrl.
+        fallback: 'none' (the paper), or 'joint_space': when the straight line
+            ends SINGULAR, NOT_CONVERGED or LIMIT_VIOLATED, search joint angles
+            inside the limits that reach the target (krpm_ros.core.ik) and move to
+            them along a straight line in joint space; `strategy` of the result
+            says which path it is, its message why.
+
+    Returns:
+        GoalMoveResult: code, message, every row of joint angles and hand poses, errors.
+
+    Raises:
+        ValueError: bad arguments.
     """
     q = np.array(q_start, dtype=float)
     if q.shape != (arm.n,) or not np.all(np.isfinite(q)):

@@ -12,12 +12,15 @@ each iterate projected back into the limits, from a few seeds: the straight
 line's last joint angles, the start, then seeded random joint vectors.
 """
 
+from typing import Sequence
+
 import numpy as np
 
+from krpm_ros.core.arm import Arm
 from krpm_ros.core.kernels import LOWER, UPPER, as_floats, compiled
-from krpm_ros.core.kinematics import clamp_parts_kernel, part_norms_kernel, pose_and_jacobian_kernel, task_error_kernel
+from krpm_ros.core.kinematics import Pose, clamp_parts_kernel, part_norms_kernel, pose_and_jacobian_kernel, task_error_kernel
 from krpm_ros.core.rrl import SINGULAR_CONDITION, optimal_rrl_kernel
-from krpm_ros.core.weighting import algorithm_weights
+from krpm_ros.core.weighting import Weighting, algorithm_weights
 
 # Damping of the search: bounded steps through the singular configurations a
 # random seed may start near; at the solution the damped step is still zero,
@@ -49,13 +52,29 @@ def _projected_newton(arm, weighting, q_seed, target_position, target_rotation, 
     return q, False, max_iterations
 
 
-def limited_ik(arm, target, seeds, weighting, tolerance=1e-9, restarts=40, max_iterations=60, seed=0):
+def limited_ik(arm: Arm, target: Pose, seeds: Sequence[np.ndarray], weighting: Weighting, tolerance: float = 1e-9,
+               restarts: int = 40, max_iterations: int = 60, seed: int = 0) -> tuple:
     """Joint angles inside the reach limits that put the hand at `target` within `tolerance`.
 
-    seeds: joint vectors to start from, in order; then `restarts` random ones
-        (uniform in the limits, from numpy's generator seeded with `seed`, so
-        a plan is reproducible).
-    Returns (q, attempts, iterations), q None when no seed converged.
+    From each seed, projected Newton-Raphson with the weighted RRL (eq. 13 with the whole error):
+    q <- clip(q + [RRL] clamp(Delta x), lower, upper), Delta x = task_error(f(q), target) with each
+    part cut to a quarter of the arm's reach and 0.5 rad, and damping SEARCH_DAMPING.
+
+    Args:
+        arm: the arm.
+        target: the hand pose to reach.
+        seeds: joint vectors (n,) to start from, in order; then `restarts` random ones
+            (uniform in the limits, from numpy's generator seeded with `seed`, so
+            a plan is reproducible).
+        weighting: the algorithm of A in the search.
+        tolerance: m and rad, as goal_move's.
+        restarts: the random seeds after `seeds`.
+        max_iterations: Newton-Raphson iterations per seed.
+        seed: of the random seeds.
+
+    Returns:
+        (q, attempts, iterations): q (n,) or None when no seed converged, the seeds tried,
+        the iterations of all of them.
     """
     finite = np.isfinite(arm.lower) & np.isfinite(arm.upper)
     low, high = np.where(finite, arm.lower, -np.pi), np.where(finite, arm.upper, np.pi)

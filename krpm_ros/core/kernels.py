@@ -30,6 +30,13 @@ ARM_LAYOUT = ('origins', 'axes', 'tip', 'rows', 'translation_dim', 'lower', 'upp
 ORIGINS, AXES, TIP, ROWS, TRANSLATION_DIM, LOWER, UPPER = range(len(ARM_LAYOUT))
 
 
-def as_floats(*arrays):
-    """Contiguous float64 arrays, the one layout the compiled functions are built for."""
+def as_floats(*arrays) -> list:
+    """Contiguous float64 arrays, the one layout the compiled functions are built for.
+
+    Args:
+        arrays: array-likes.
+
+    Returns:
+        A list of the same number of C-contiguous float64 arrays (no copy when already so).
+    """
     return [np.ascontiguousarray(a, dtype=float) for a in arrays]

@@ -10,7 +10,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from krpm_ros.core.arm import PLANAR
+from krpm_ros.core.arm import PLANAR, Arm
 from krpm_ros.core.kernels import AXES, ORIGINS, ROWS, TIP, TRANSLATION_DIM, as_floats, compiled
 from krpm_ros.core.rotations import axis_angle_matrix, rotation_vector
 
@@ -48,9 +48,16 @@ def _joint_frames(origins, axes, q):
 
 
 @compiled
-def pose_and_jacobian_kernel(arm, q):
-    """Hand position, rotation and the task rows of [z_i x (p_hand - p_i); z_i] (eqs. 1-2) of the
-    arm layout `arm` (Arm.layout) at q."""
+def pose_and_jacobian_kernel(arm: tuple, q: np.ndarray) -> tuple:
+    """pose_and_jacobian (eqs. 1-2) for other kernels.
+
+    Args:
+        arm: the arm's layout (Arm.layout).
+        q: (n,) joint angles, rad.
+
+    Returns:
+        (position (3,), rotation (3, 3), J (m, n)).
+    """
     axes, tip, rows = arm[AXES], arm[TIP], arm[ROWS]
     rotations, points = _joint_frames(arm[ORIGINS], axes, q)
     R = rotations[-1]
@@ -69,35 +76,93 @@ def pose_and_jacobian_kernel(arm, q):
     return position, rotation, J
 
 
-def joint_positions(arm, q):
-    """The points (n + 1, 3) of the chain: each joint axis point, then the hand (for drawing the arm)."""
+def joint_positions(arm: Arm, q: np.ndarray) -> np.ndarray:
+    """The points of the chain, for drawing the arm.
+
+    Args:
+        arm: the arm.
+        q: (n,) joint angles, rad.
+
+    Returns:
+        (n + 1, 3): the point on each joint axis, then the hand, in the base frame (m).
+    """
     rotations, points = _joint_frames(arm.origins, arm.axes, *as_floats(q))
     return np.vstack([points, points[-1] + rotations[-1] @ arm.tip[:3, 3]])
 
 
-def forward_kinematics(arm, q):
-    """The hand pose for joint angles q (eq. 1, x = f(theta))."""
+def forward_kinematics(arm: Arm, q: np.ndarray) -> Pose:
+    """The hand pose for joint angles q (eq. 1, x = f(theta)).
+
+    Args:
+        arm: the arm.
+        q: (n,) joint angles, rad.
+
+    Returns:
+        The hand Pose in the base frame.
+
+    Example: Figure 4's start (90, 0, -90, 0) deg of the paper's arm (unit links)
+    puts the hand at X = 2, Z = -2 with pitch P = 0.
+
+    >>> from krpm_ros.core.arm import planar_arm
+    >>> arm = planar_arm([1.0] * 4, [-np.pi] * 4, [np.pi] * 4, [1.0] * 4, [0.0] * 4)
+    >>> hand = forward_kinematics(arm, np.radians([90.0, 0.0, -90.0, 0.0]))
+    >>> print(np.round(task_vector(arm, hand), 12) + 0.0)
+    [ 2. -2.  0.]
+    """
     return pose_and_jacobian(arm, q)[0]
 
 
-def jacobian(arm, q):
-    """The task Jacobian J (m x n) of eq. 2, by the recursive vector form.
+def jacobian(arm: Arm, q: np.ndarray) -> np.ndarray:
+    """The task Jacobian J (m x n) of eq. 2, dx = J dtheta, by the recursive vector form.
 
     For revolute joint i with unit axis z_i through the point p_i (world
     frame), column i is [z_i x (p_hand - p_i); z_i]; the rows of the task
     space are kept (planar: X, Z and pitch).
+
+    Args:
+        arm: the arm.
+        q: (n,) joint angles, rad.
+
+    Returns:
+        J, (m, n).
+
+    Example: the paper's arm stretched out along X; joint k moves the hand in -Z by
+    its distance 4 - (k - 1) to the hand, and every joint turns the pitch.
+
+    >>> from krpm_ros.core.arm import planar_arm
+    >>> arm = planar_arm([1.0] * 4, [-np.pi] * 4, [np.pi] * 4, [1.0] * 4, [0.0] * 4)
+    >>> print(jacobian(arm, np.zeros(4)) + 0.0)
+    [[ 0.  0.  0.  0.]
+     [-4. -3. -2. -1.]
+     [ 1.  1.  1.  1.]]
     """
     return pose_and_jacobian(arm, q)[1]
 
 
-def pose_and_jacobian(arm, q):
-    """Hand pose and task Jacobian at q, from one pass down the chain (eqs. 1-2)."""
+def pose_and_jacobian(arm: Arm, q: np.ndarray) -> tuple:
+    """Hand pose and task Jacobian at q, from one pass down the chain (eqs. 1-2).
+
+    Args:
+        arm: the arm.
+        q: (n,) joint angles, rad.
+
+    Returns:
+        (Pose, J): as forward_kinematics and jacobian.
+    """
     position, rotation, J = pose_and_jacobian_kernel(arm.layout, *as_floats(q))
     return Pose(position, rotation), J
 
 
-def task_vector(arm, pose):
-    """The task coordinates of a pose: planar (X, Z, P); spatial (x, y, z, rotation vector)."""
+def task_vector(arm: Arm, pose: Pose) -> np.ndarray:
+    """The task coordinates x of a pose (eq. 1).
+
+    Args:
+        arm: the arm (its kind selects the coordinates).
+        pose: a hand pose in the base frame.
+
+    Returns:
+        (m,): planar (X, Z, P); spatial (x, y, z, rotation vector).
+    """
     if arm.kind == PLANAR:
         R = pose.rotation
         return np.array([pose.position[0], pose.position[2], np.arctan2(-R[2, 0], R[0, 0])])
@@ -105,8 +170,9 @@ def task_vector(arm, pose):
 
 
 @compiled
-def task_error_kernel(arm, position, rotation, target_position, target_rotation):
-    """The task error of task_error from hand (position, rotation) to the target, for the arm layout `arm`."""
+def task_error_kernel(arm: tuple, position: np.ndarray, rotation: np.ndarray, target_position: np.ndarray,
+                      target_rotation: np.ndarray) -> np.ndarray:
+    """task_error for other kernels: from hand (position, rotation) to the target, for the layout `arm`."""
     dx = np.empty(6)
     dx[:3] = target_position - position
     difference = np.empty((3, 3))
@@ -115,13 +181,20 @@ def task_error_kernel(arm, position, rotation, target_position, target_rotation)
     return dx[arm[ROWS]]
 
 
-def task_error(arm, current, target):
+def task_error(arm: Arm, current: Pose, target: Pose) -> np.ndarray:
     """The task displacement from pose `current` to pose `target` (Delta x of eq. 12).
 
     Translation is the position difference; rotation is the rotation vector of
     R_target R_current^T (in the base frame, the frame of the Jacobian's
     angular rows), which for a planar arm is the pitch difference wrapped to
     (-pi, pi].
+
+    Args:
+        arm: the arm (its task rows).
+        current, target: hand poses in the base frame.
+
+    Returns:
+        Delta x, (m,), in the components of the Jacobian's rows.
     """
     return task_error_kernel(arm.layout, *as_floats(*current, *target))
 
@@ -132,15 +205,15 @@ def _norm(x):
 
 
 @compiled
-def part_norms_kernel(arm, dx):
-    """part_norms for the arm layout `arm`."""
+def part_norms_kernel(arm: tuple, dx: np.ndarray) -> tuple:
+    """part_norms for other kernels, for the layout `arm`."""
     k = arm[TRANSLATION_DIM]
     return _norm(dx[:k]), _norm(dx[k:])
 
 
 @compiled
-def clamp_parts_kernel(arm, dx, linear, angular):
-    """clamp_parts for the arm layout `arm`."""
+def clamp_parts_kernel(arm: tuple, dx: np.ndarray, linear: float, angular: float) -> np.ndarray:
+    """clamp_parts for other kernels, for the layout `arm`."""
     k = arm[TRANSLATION_DIM]
     out = dx.copy()
     for part, limit in ((out[:k], linear), (out[k:], angular)):
@@ -150,25 +223,58 @@ def clamp_parts_kernel(arm, dx, linear, angular):
     return out
 
 
-def hand_errors(arm, current, target):
-    """The distance (m) and rotation angle (rad) from pose `current` to pose `target`:
-    the lengths of the parts of their task error (eq. 12)."""
+def hand_errors(arm: Arm, current: Pose, target: Pose) -> tuple:
+    """The distance and rotation angle from pose `current` to pose `target`: the lengths of
+    the parts of their task error (eq. 12).
+
+    Args:
+        arm: the arm.
+        current, target: hand poses in the base frame.
+
+    Returns:
+        (distance m, angle rad).
+    """
     return part_norms(arm, task_error(arm, current, target))
 
 
-def part_norms(arm, dx):
-    """The lengths (m, rad) of the translational and rotational parts of a task vector
-    (the first 2 planar / 3 spatial components, then the rest)."""
+def part_norms(arm: Arm, dx: np.ndarray) -> tuple:
+    """The lengths of the translational and rotational parts of a task vector.
+
+    Args:
+        arm: the arm (planar: the first 2 components are translation, spatial: 3).
+        dx: (m,) task vector.
+
+    Returns:
+        (translation norm m, rotation norm rad).
+    """
     return part_norms_kernel(arm.layout, *as_floats(dx))
 
 
-def clamp_parts(arm, dx, linear, angular):
-    """The task vector dx with its translational part cut to norm `linear` and its rotational
-    part to norm `angular`, each keeping its direction (step lengths, hand speed limits)."""
+def clamp_parts(arm: Arm, dx: np.ndarray, linear: float, angular: float) -> np.ndarray:
+    """The task vector dx with each part cut to a length, keeping its direction (eq. 13's step
+    lengths, the hand speed limits).
+
+    Args:
+        arm: the arm.
+        dx: (m,) task vector.
+        linear: largest norm of the translational part (m, or m/s).
+        angular: largest norm of the rotational part (rad, or rad/s).
+
+    Returns:
+        (m,) the clamped copy of dx.
+    """
     return clamp_parts_kernel(arm.layout, *as_floats(dx), float(linear), float(angular))
 
 
-def planar_pose(X, Z, P):
-    """The pose of a planar hand state (X, Z, P): position (X, 0, Z), rotation P about +Y."""
+def planar_pose(X: float, Z: float, P: float) -> Pose:
+    """The pose of a planar hand state (X, Z, P).
+
+    Args:
+        X, Z: hand position in the X-Z plane, m.
+        P: pitch, rad (rotation about +Y).
+
+    Returns:
+        The Pose: position (X, 0, Z), rotation P about +Y.
+    """
     c, s = np.cos(P), np.sin(P)
     return Pose(np.array([X, 0.0, Z]), np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]]))

@@ -6,13 +6,22 @@ matrix (every pose a node publishes) are compiled with numba; the compiled
 ones take and return float arrays.
 """
 
+from typing import Sequence
+
 import numpy as np
 
 from krpm_ros.core.kernels import as_floats, compiled
 
 
-def rpy_matrix(rpy):
-    """Rotation of a URDF origin: fixed-axis roll, pitch, yaw, R = Rz(yaw) Ry(pitch) Rx(roll)."""
+def rpy_matrix(rpy: Sequence[float]) -> np.ndarray:
+    """Rotation of a URDF origin: fixed-axis roll, pitch, yaw, R = Rz(yaw) Ry(pitch) Rx(roll).
+
+    Args:
+        rpy: (roll, pitch, yaw), rad.
+
+    Returns:
+        (3, 3) rotation matrix.
+    """
     r, p, y = rpy
     cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
     return np.array([
@@ -23,8 +32,16 @@ def rpy_matrix(rpy):
 
 
 @compiled
-def axis_angle_matrix(axis, angle):
-    """Rotation by `angle` about the unit vector `axis` (3,) (Rodrigues)."""
+def axis_angle_matrix(axis: np.ndarray, angle: float) -> np.ndarray:
+    """Rotation by `angle` about a unit axis (Rodrigues): R = I + sin(a) K + (1 - cos(a)) K^2, K = [axis]x.
+
+    Args:
+        axis: (3,) unit vector, float.
+        angle: rad.
+
+    Returns:
+        (3, 3) rotation matrix.
+    """
     x, y, z = axis[0], axis[1], axis[2]
     c, s = np.cos(angle), np.sin(angle)
     t = 1.0 - c
@@ -36,8 +53,15 @@ def axis_angle_matrix(axis, angle):
 
 
 @compiled
-def rotation_vector(R):
-    """The rotation vector (axis * angle, angle in [0, pi]) of the rotation matrix R (3, 3)."""
+def rotation_vector(R: np.ndarray) -> np.ndarray:
+    """The rotation vector (the log map) of a rotation matrix.
+
+    Args:
+        R: (3, 3) rotation matrix, float.
+
+    Returns:
+        (3,) axis * angle, angle in [0, pi].
+    """
     cos_angle = min(max((R[0, 0] + R[1, 1] + R[2, 2] - 1.0) / 2.0, -1.0), 1.0)
     angle = np.arccos(cos_angle)
     skew = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
@@ -53,8 +77,15 @@ def rotation_vector(R):
     return angle * sign * axis
 
 
-def quaternion_matrix(q):
-    """Rotation matrix of the quaternion (x, y, z, w); it need not be unit length."""
+def quaternion_matrix(q: Sequence[float]) -> np.ndarray:
+    """Rotation matrix of a quaternion.
+
+    Args:
+        q: (x, y, z, w); it need not be unit length.
+
+    Returns:
+        (3, 3) rotation matrix.
+    """
     x, y, z, w = np.asarray(q, dtype=float) / np.linalg.norm(q)
     return np.array([
         [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
@@ -92,12 +123,31 @@ def _shepperd_quaternions(R):
     return quaternions
 
 
-def matrix_quaternion(R):
-    """Unit quaternion (x, y, z, w), w >= 0, of the rotation matrix R (Shepperd's method)."""
+def matrix_quaternion(R: np.ndarray) -> np.ndarray:
+    """Unit quaternion of a rotation matrix (Shepperd's method).
+
+    Args:
+        R: (3, 3) rotation matrix.
+
+    Returns:
+        (4,) (x, y, z, w), w >= 0.
+
+    Example: a quarter turn about +Y.
+
+    >>> print(np.round(matrix_quaternion(axis_angle_matrix(np.array([0.0, 1.0, 0.0]), np.pi / 2)), 6) + 0.0)
+    [0.       0.707107 0.       0.707107]
+    """
     return _shepperd_quaternion(*as_floats(R))
 
 
-def matrix_quaternions(R):
-    """Unit quaternions (k, 4) as (x, y, z, w), w >= 0, of k rotation matrices (k, 3, 3) at once:
-    matrix_quaternion row by row, in one compiled call (a move_to response's hand path has s + 1)."""
+def matrix_quaternions(R: np.ndarray) -> np.ndarray:
+    """matrix_quaternion of k rotation matrices at once, in one compiled call (a move_to
+    response's hand path has s + 1).
+
+    Args:
+        R: (k, 3, 3) rotation matrices.
+
+    Returns:
+        (k, 4) unit quaternions (x, y, z, w), w >= 0.
+    """
     return _shepperd_quaternions(as_floats(R)[0].reshape(-1, 3, 3))

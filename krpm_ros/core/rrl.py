@@ -1,12 +1,13 @@
 """The optimal resolved rate law (eq. 8): w = A^-1 J^T (J A^-1 J^T)^-1 v, and one step of it at q."""
 
-from typing import NamedTuple
+from typing import NamedTuple, Optional, Sequence
 
 import numpy as np
 
+from krpm_ros.core.arm import Arm
 from krpm_ros.core.kernels import LOWER, UPPER, as_floats, compiled
 from krpm_ros.core.kinematics import pose_and_jacobian_kernel
-from krpm_ros.core.weighting import algorithm_weights
+from krpm_ros.core.weighting import Weighting, algorithm_weights
 
 
 # Largest condition number of J A^-1 J^T accepted before a step is called
@@ -32,14 +33,20 @@ class RateSolution(NamedTuple):
 
 
 @compiled
-def extreme_eigenvalues(M):
+def extreme_eigenvalues(M: np.ndarray) -> tuple:
     """The smallest and largest eigenvalue of the small symmetric positive semi-definite M.
 
     Cyclic Jacobi rotations until every off-diagonal entry is below 1e-15 of the
     geometric mean of its diagonal pair, which for such matrices gives the
     eigenvalues, the smallest too, to high relative accuracy (Demmel & Veselic,
-    1992).  At m <= 6 it takes 0.6-5 us where np.linalg.eigvalsh's call
-    overhead alone is 2-5 us.
+    1992); as loops, because at m <= 6 np.linalg.eigvalsh's call overhead
+    exceeds the arithmetic (bench/core_bench.py times the step).
+
+    Args:
+        M: (m, m) float array, symmetric positive semi-definite (J A^-1 J^T).
+
+    Returns:
+        (lowest, highest): its smallest and largest eigenvalue.
     """
     A = M.copy()
     m = len(A)
@@ -104,8 +111,13 @@ def _cholesky_solve(M, v):
 
 
 @compiled
-def optimal_rrl_kernel(J, v, weights, damping, singular_condition):
-    """optimal_rrl on float arrays: (rates, condition, singular)."""
+def optimal_rrl_kernel(J: np.ndarray, v: np.ndarray, weights: np.ndarray, damping: float,
+                       singular_condition: float) -> tuple:
+    """optimal_rrl (eq. 8) on contiguous float arrays, for other kernels.
+
+    Returns:
+        (rates, condition, singular): the fields of a RateSolution.
+    """
     m, n = J.shape
     A_inv_JT = np.empty((n, m))
     for i in range(n):
@@ -131,20 +143,41 @@ def optimal_rrl_kernel(J, v, weights, damping, singular_condition):
     return rates, condition, singular
 
 
-def optimal_rrl(J, v, weights=None, damping=0.0, singular_condition=SINGULAR_CONDITION):
+def optimal_rrl(J: np.ndarray, v: np.ndarray, weights: Optional[Sequence[float]] = None, damping: float = 0.0,
+                singular_condition: float = SINGULAR_CONDITION) -> RateSolution:
     """The optimal resolved rate law, eq. 8: w = A^-1 J^T (J A^-1 J^T)^-1 v.
 
     Of all joint rates w with J w = v (eq. 3) it returns the one of least
     Z = 1/2 w^T A w (eqs. 6-7), for the positive diagonal A = diag(weights).
     weights None (A = I) gives the Moore-Penrose pseudo-inverse solution of
-    eq. 9.  The m x m system is solved, no inverse is formed; eq. 13 applies
-    the same law to a step, Delta theta = [RRL] Delta x / s.
+    eq. 9, w = J^T (J J^T)^-1 v.  The m x m system is solved by its Cholesky
+    factor, no inverse is formed; eq. 13 applies the same law to a step,
+    Delta theta = [RRL] Delta x / s.
 
-    damping: lambda >= 0 of damped least squares, (J A^-1 J^T + lambda^2 I);
-        an extension of the paper (off by default) that trades the accuracy
-        of J w = v for bounded rates near a singularity.
-    singular_condition: the condition number of J A^-1 J^T above which the
-        step is singular; undamped, the rates are then zero instead of huge.
+    Args:
+        J: (m, n) task Jacobian (eq. 2), m <= n.
+        v: (m,) task velocity (or task step).
+        weights: (n,) the positive diagonal of A; None for A = I (eq. 9).
+        damping: lambda >= 0 of damped least squares, (J A^-1 J^T + lambda^2 I);
+            an extension of the paper (off by default) that trades the accuracy
+            of J w = v for bounded rates near a singularity.
+        singular_condition: the condition number of J A^-1 J^T above which the
+            step is singular; undamped, the rates are then zero instead of huge.
+
+    Returns:
+        RateSolution: the rates w (n,), the condition number of J A^-1 J^T, and whether it is singular.
+
+    Example: three joints, two task rows; A = I spreads the motion over all
+    joints, a heavy third joint (A_33 = 100) hardly moves, and J w = v holds both times.
+
+    >>> J = np.array([[1.0, 1.0, 1.0], [0.0, 1.0, 2.0]])
+    >>> v = np.array([1.0, 0.0])
+    >>> solution = optimal_rrl(J, v)
+    >>> print(np.round(solution.rates, 4), np.round(J @ solution.rates, 12), round(solution.condition, 3))
+    [ 0.8333  0.3333 -0.1667] [1. 0.] 8.55
+    >>> heavy = optimal_rrl(J, v, weights=[1.0, 1.0, 100.0])
+    >>> print(np.round(heavy.rates, 4), np.round(J @ heavy.rates, 12) + 0.0, heavy.singular)
+    [ 0.9905  0.019  -0.0095] [1. 0.] False
     """
     J, v = as_floats(J, v)
     weights = np.ones(J.shape[1]) if weights is None else as_floats(weights)[0]
@@ -159,9 +192,21 @@ def _rrl_step(arm, weighting, q, direction, v, damping, singular_condition):
     return rates, weights, condition, singular
 
 
-def rrl_step(arm, weighting, q, direction, v, damping=0.0, singular_condition=SINGULAR_CONDITION):
-    """One resolved-rate step at joint angles q: J (eq. 2), the weights A of `weighting` for q and
-    the last motion `direction`, and eq. 8 for the task velocity v.  Returns (RateSolution, weights)."""
+def rrl_step(arm: Arm, weighting: Weighting, q: np.ndarray, direction: np.ndarray, v: np.ndarray,
+             damping: float = 0.0, singular_condition: float = SINGULAR_CONDITION) -> tuple:
+    """One resolved-rate step at joint angles q: J (eq. 2), the weights A of `weighting`, eq. 8 for v.
+
+    Args:
+        arm: the arm.
+        weighting: the reach-avoidance algorithm that gives the diagonal of A.
+        q: (n,) joint angles, rad.
+        direction: (n,) the sign of each joint's last motion (0 when unknown).
+        v: (m,) task velocity.
+        damping, singular_condition: as in optimal_rrl.
+
+    Returns:
+        (RateSolution, weights): the solution of eq. 8 and the diagonal of A (n,) it used.
+    """
     floats = np.ascontiguousarray  # (not as_floats: this call is the servo's hot path)
     rates, weights, condition, singular = _rrl_step(
         arm.layout, weighting.kernel, floats(q, dtype=float), floats(direction, dtype=float), floats(v, dtype=float),

@@ -23,12 +23,13 @@ from typing import NamedTuple
 
 import numpy as np
 
+from krpm_ros.core.arm import Arm
 from krpm_ros.core.kinematics import jacobian
 from krpm_ros.core.rrl import optimal_rrl
 
 HORIZON = 0.2  # s: the time constant of the approach to singular_condition
 PROBE = 1e-3   # s: the probe step along the rates
-# The probe (a second Jacobian and condition, ~10 us) runs only above this share of
+# The probe (a second Jacobian and condition) runs only above this share of
 # singular_condition: 1e-5 of 1e8 is about 0.3 rad from the paper arm's stretched-out
 # configuration, where a full-speed approach is still over a second away.
 PROBE_FROM = 1e-5
@@ -44,13 +45,40 @@ class Approach(NamedTuple):
     seconds: float
 
 
-def condition(arm, q, weights):
-    """Condition number of J A^-1 J^T at q (inf when it is not invertible), as the RRL finds it."""
+def condition(arm: Arm, q: np.ndarray, weights: np.ndarray) -> float:
+    """Condition number of J A^-1 J^T at q, as the RRL (eq. 8) finds it.
+
+    Args:
+        arm: the arm.
+        q: (n,) joint angles, rad.
+        weights: (n,) the diagonal of A.
+
+    Returns:
+        The condition number (inf when J A^-1 J^T is not invertible).
+    """
     return optimal_rrl(jacobian(arm, q), np.zeros(arm.m), weights).condition
 
 
-def approach(arm, q, rates, weights, condition_now, singular_condition, horizon=HORIZON):
-    """How much to slow `rates` (commanded at q, with weights A and J A^-1 J^T of condition_now)."""
+def approach(arm: Arm, q: np.ndarray, rates: np.ndarray, weights: np.ndarray, condition_now: float,
+             singular_condition: float, horizon: float = HORIZON) -> Approach:
+    """How much to slow `rates` so that g = condition^-1/2 nears the threshold no faster than `horizon`.
+
+    With g_stop = (STOP_AT singular_condition)^-1/2 and dg/dt from a probe step of PROBE s along
+    the rates: seconds = (g - g_stop) / (-dg/dt), scale = min(1, seconds / horizon); scale 1 when
+    the rates do not lower g or the condition is below PROBE_FROM singular_condition.
+
+    Args:
+        arm: the arm.
+        q: (n,) joint angles, rad.
+        rates: (n,) the commanded joint rates, rad/s.
+        weights: (n,) the diagonal of A they were resolved with.
+        condition_now: the condition number of J A^-1 J^T at q.
+        singular_condition: the RRL's threshold.
+        horizon: the time constant of the approach, s.
+
+    Returns:
+        Approach: the scale in [0, 1] and the seconds to the threshold at the unscaled rates.
+    """
     rates = np.asarray(rates, dtype=float)
     if not np.any(rates):
         return Approach(1.0, np.inf)

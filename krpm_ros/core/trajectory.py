@@ -12,12 +12,19 @@ class TimedPath(NamedTuple):
     times: np.ndarray
 
     @property
-    def duration(self):
+    def duration(self) -> float:
         """Time of the last waypoint, s."""
         return float(self.times[-1])
 
-    def sample(self, t):
-        """The reference joint angles and rates at time t (linear between waypoints, still after the end)."""
+    def sample(self, t: float) -> tuple:
+        """The reference joint angles and rates at time t: linear between waypoints, still after the end.
+
+        Args:
+            t: s from the start.
+
+        Returns:
+            (positions (n,) rad, rates (n,) rad/s).
+        """
         if t >= self.times[-1]:
             return self.positions[-1], np.zeros(self.positions.shape[1])
         i = int(np.searchsorted(self.times, t, side='right')) - 1
@@ -27,9 +34,27 @@ class TimedPath(NamedTuple):
         return self.positions[i] + rate * (t - self.times[i]), rate
 
 
-def time_waypoints(positions, velocity_limits, speed_scale=0.5, min_segment=1e-3):
-    """Times for joint waypoints: each segment as fast as its slowest joint allows at
-    speed_scale times the velocity limits (the rest left to feedback), at least min_segment s."""
+def time_waypoints(positions: np.ndarray, velocity_limits: np.ndarray, speed_scale: float = 0.5,
+                   min_segment: float = 1e-3) -> TimedPath:
+    """Times for joint waypoints: each segment as fast as its slowest joint allows.
+
+    Segment j lasts max(max_i |q_(j+1),i - q_j,i| / (speed_scale vmax_i), min_segment).
+
+    Args:
+        positions: (k, n) joint waypoints, rad.
+        velocity_limits: (n,) largest joint rates, rad/s.
+        speed_scale: the share of the velocity limits planned (the rest is left to feedback).
+        min_segment: the shortest segment, s.
+
+    Returns:
+        The TimedPath.
+
+    Example:
+
+    >>> path = time_waypoints([[0.0, 0.0], [0.5, 0.1], [0.5, 0.1]], [1.0, 1.0])
+    >>> print(path.times, path.sample(0.5)[0])
+    [0.    1.    1.001] [0.25 0.05]
+    """
     positions = np.asarray(positions, dtype=float)
     steps = np.abs(np.diff(positions, axis=0)) / (speed_scale * np.asarray(velocity_limits, dtype=float))
     durations = np.maximum(steps.max(axis=1, initial=0.0), min_segment)

@@ -10,20 +10,27 @@ import time
 
 import numpy as np
 
+from krpm_ros.core.arm import Arm
 from krpm_ros.core.arm_file import find_arm_file, load_arm
 from krpm_ros.core.goal_move import goal_move
 from krpm_ros.core.ik import limited_ik
 from krpm_ros.core.kinematics import forward_kinematics
+from krpm_ros.core.rotations import matrix_quaternion, matrix_quaternions
 from krpm_ros.core.servo import Servo, ServoSettings
 from krpm_ros.core.weighting import make_weighting
 
 
-def warm_up(arm):
+def warm_up(arm: Arm) -> float:
     """Run every kernel once with `arm` (compiling them, or loading them from the cache).
 
     A node calls it before its control loop starts, so that no control period waits for the
-    compiler: after an install or an edit of the core the first run compiles for ~10 s.
-    Returns the seconds it took.
+    compiler, which after an install or an edit of the core takes far longer than a period.
+
+    Args:
+        arm: the arm the kernels will serve.
+
+    Returns:
+        The seconds it took.
     """
     start = time.perf_counter()
     finite = np.isfinite(arm.lower) & np.isfinite(arm.upper)
@@ -34,10 +41,12 @@ def warm_up(arm):
     servo = Servo(arm, ServoSettings(arm.velocity_limits, graded))
     servo.twist(arm.default_positions, np.full(arm.m, 0.01))
     servo.pose(arm.default_positions, target)
+    matrix_quaternion(target.rotation)  # the poses a node publishes
+    matrix_quaternions(target.rotation[None])
     return time.perf_counter() - start
 
 
-def main():
+def main() -> None:
     """Compile (or load from the cache) every kernel: scripts/setup.sh runs this once."""
     seconds = warm_up(load_arm(find_arm_file()))
     print(f'[krpm_ros] compiled core ready in {seconds:.1f} s')

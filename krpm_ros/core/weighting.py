@@ -11,6 +11,7 @@ goal move calls it), and a class registered in ALGORITHMS.
 
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Optional, Sequence
 
 import numpy as np
 
@@ -22,16 +23,36 @@ TOLERANCE = float(np.radians(10.0))
 
 
 @compiled
-def fixed_weights(q, values):
-    """Algorithm 0, no avoidance: A = I (no values), or the fixed per-joint values (Figure 3)."""
+def fixed_weights(q: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Algorithm 0, no avoidance: A = I, or the fixed per-joint values (Figure 3).
+
+    Args:
+        q: (n,) joint angles (only their number is used).
+        values: (n,) fixed weights, or empty for A = I.
+
+    Returns:
+        The diagonal of A, (n,).
+    """
     return np.ones(len(q)) if len(values) == 0 else values.copy()
 
 
 @compiled
-def tolerance_weights(q, direction, lower, upper, abig, tolerance, release):
+def tolerance_weights(q: np.ndarray, direction: np.ndarray, lower: np.ndarray, upper: np.ndarray, abig: float,
+                      tolerance: float, release: bool) -> np.ndarray:
     """Algorithms 1 and 2: A_ii = ABIG while joint i is within `tolerance` of a reach limit, else 1.
 
-    release (algorithm 2): A_ii = 1 while joint i moves away from the limit it is near.
+    Algorithm 1: A_ii = ABIG if q_i - lower_i < tolerance or upper_i - q_i < tolerance, else 1.
+    Algorithm 2 (release): as 1, but A_ii = 1 while joint i moves away from the limit it is near
+    (direction_i > 0 near lower_i, direction_i < 0 near upper_i).
+
+    Args:
+        q, direction, lower, upper: (n,) joint angles, signs of the last motion, reach limits (rad).
+        abig: the weight of a joint in the zone (the paper's ABIG).
+        tolerance: width of the zone, rad.
+        release: algorithm 2 instead of 1.
+
+    Returns:
+        The diagonal of A, (n,).
     """
     A = np.ones(len(q))
     for i in range(len(q)):
@@ -45,9 +66,22 @@ def tolerance_weights(q, direction, lower, upper, abig, tolerance, release):
 
 
 @compiled
-def graded_weights(q, direction, lower, upper, abig):
-    """Algorithm 3: A_ii graded linearly from 1 at mid-range to ABIG at either limit, and 1
-    while joint i moves toward mid-range.  No tolerance zone; continuous joints stay at 1."""
+def graded_weights(q: np.ndarray, direction: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+                   abig: float) -> np.ndarray:
+    """Algorithm 3: A_ii graded linearly from 1 at mid-range to ABIG at either limit, 1 toward mid-range.
+
+    With mid_i = (lower_i + upper_i) / 2 and half_i = (upper_i - lower_i) / 2:
+    A_ii = 1 + (ABIG - 1) min(|q_i - mid_i| / half_i, 1), unless direction_i (q_i - mid_i) < 0
+    (joint i moving toward mid-range), then A_ii = 1.  No tolerance zone; continuous joints
+    (an infinite limit) stay at 1.
+
+    Args:
+        q, direction, lower, upper: (n,) joint angles, signs of the last motion, reach limits (rad).
+        abig: the weight at a limit.
+
+    Returns:
+        The diagonal of A, (n,).
+    """
     A = np.ones(len(q))
     for i in range(len(q)):
         if not (np.isfinite(lower[i]) and np.isfinite(upper[i])):
@@ -64,8 +98,17 @@ FIXED_KERNEL, TOLERANCE_KERNEL, TOLERANCE_RELEASE_KERNEL, GRADED_KERNEL = range(
 
 
 @compiled
-def algorithm_weights(weighting, q, direction, lower, upper):
-    """The diagonal of A from `weighting`, the pair (kernel number, params) of a weighting's `kernel`."""
+def algorithm_weights(weighting: tuple, q: np.ndarray, direction: np.ndarray, lower: np.ndarray,
+                      upper: np.ndarray) -> np.ndarray:
+    """The diagonal of A of the algorithm `weighting`, for the compiled loops.
+
+    Args:
+        weighting: the pair (kernel number, params) of a weighting's `kernel`.
+        q, direction, lower, upper: (n,) joint angles, signs of the last motion, reach limits (rad).
+
+    Returns:
+        The diagonal of A, (n,).
+    """
     number, params = weighting
     if number == TOLERANCE_KERNEL or number == TOLERANCE_RELEASE_KERNEL:
         return tolerance_weights(q, direction, lower, upper, params[0], params[1],
@@ -75,31 +118,61 @@ def algorithm_weights(weighting, q, direction, lower, upper):
     return fixed_weights(q, params)
 
 
-class _Weighting:
-    """weights() for the dataclasses below, through their compiled kernel."""
+class Weighting:
+    """A reach-avoidance algorithm: its `name` (a key of ALGORITHMS, rrl_node's `algorithm`), its
+    `kernel` (kernel number, params) for algorithm_weights, and weights() through that kernel."""
 
-    def weights(self, q, direction, lower, upper):
-        """The diagonal of A (n,) for joint angles q, last motion directions, and reach limits."""
+    def weights(self, q: np.ndarray, direction: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+        """The diagonal of A for joint angles q, last motion directions, and reach limits.
+
+        Args:
+            q, direction, lower, upper: (n,) joint angles, signs of the last motion (0 when
+                unknown), reach limits (rad).
+
+        Returns:
+            The diagonal of A, (n,), every entry >= 1.
+        """
         return algorithm_weights(self.kernel, *as_floats(q, direction, lower, upper))
 
 
 @dataclass(frozen=True)
-class FixedWeights(_Weighting):
-    """Algorithm 0, no avoidance: A = I, or fixed per-joint weights (as in Figure 3)."""
+class FixedWeights(Weighting):
+    """Algorithm 0, no avoidance: A = I, or fixed per-joint weights (as in Figure 3).
+
+    Example: the weights do not depend on the joint angles.
+
+    >>> lower, upper = np.radians([-100.0] * 4), np.radians([100.0] * 4)
+    >>> q, direction = np.radians([0.0, 95.0, -95.0, 50.0]), np.array([0.0, 1.0, 1.0, -1.0])
+    >>> print(FixedWeights().weights(q, direction, lower, upper))
+    [1. 1. 1. 1.]
+    >>> print(FixedWeights((1.0, 2.0, 1.0, 1.0)).weights(q, direction, lower, upper))
+    [1. 2. 1. 1.]
+    """
 
     values: tuple = None
 
     name = 'none'
 
     @cached_property
-    def kernel(self):
+    def kernel(self) -> tuple:
         """(kernel number, params) for algorithm_weights: the fixed weights (none: empty)."""
         return FIXED_KERNEL, np.array(self.values or (), dtype=float)
 
 
 @dataclass(frozen=True)
-class ToleranceWeights(_Weighting):
-    """Algorithm 1: A_ii = ABIG when joint i is within `tolerance` of a reach limit, else 1."""
+class ToleranceWeights(Weighting):
+    """Algorithm 1: A_ii = ABIG when joint i is within `tolerance` of a reach limit, else 1.
+
+    Example: the paper's ABIG = 100 and 10 deg; joints 2 and 3 are 5 deg from a limit
+    of +-100 deg, whichever way they move.
+
+    >>> lower, upper = np.radians([-100.0] * 4), np.radians([100.0] * 4)
+    >>> q, direction = np.radians([0.0, 95.0, -95.0, 50.0]), np.array([0.0, 1.0, 1.0, -1.0])
+    >>> ToleranceWeights()
+    ToleranceWeights(abig=100.0, tolerance=0.17453292519943295)
+    >>> print(ToleranceWeights().weights(q, direction, lower, upper))
+    [  1. 100. 100.   1.]
+    """
 
     abig: float = ABIG
     tolerance: float = TOLERANCE
@@ -108,30 +181,48 @@ class ToleranceWeights(_Weighting):
     number = TOLERANCE_KERNEL
 
     @cached_property
-    def kernel(self):
+    def kernel(self) -> tuple:
         """(kernel number, params) for algorithm_weights: ABIG, tolerance."""
         return self.number, np.array([self.abig, self.tolerance], dtype=float)
 
 
 @dataclass(frozen=True)
 class ToleranceReleaseWeights(ToleranceWeights):
-    """Algorithm 2: as algorithm 1, but A_ii = 1 while joint i moves away from the limit it is near."""
+    """Algorithm 2: as algorithm 1, but A_ii = 1 while joint i moves away from the limit it is near.
+
+    Example: joint 3, near its lower limit, moves up (away from it) and is released;
+    joint 2 moves on toward its upper limit and stays heavy.
+
+    >>> lower, upper = np.radians([-100.0] * 4), np.radians([100.0] * 4)
+    >>> q, direction = np.radians([0.0, 95.0, -95.0, 50.0]), np.array([0.0, 1.0, 1.0, -1.0])
+    >>> print(ToleranceReleaseWeights().weights(q, direction, lower, upper))
+    [  1. 100.   1.   1.]
+    """
 
     name = 'tolerance_release'
     number = TOLERANCE_RELEASE_KERNEL
 
 
 @dataclass(frozen=True)
-class GradedWeights(_Weighting):
+class GradedWeights(Weighting):
     """Algorithm 3: A_ii graded linearly from 1 at mid-range to ABIG at either limit,
-    and 1 while joint i moves toward mid-range.  No tolerance zone."""
+    and 1 while joint i moves toward mid-range.  No tolerance zone.
+
+    Example: joint 2 at 95% of its half-range moves on outward, 1 + 99 * 0.95;
+    joints 3 and 4 move toward mid-range.
+
+    >>> lower, upper = np.radians([-100.0] * 4), np.radians([100.0] * 4)
+    >>> q, direction = np.radians([0.0, 95.0, -95.0, 50.0]), np.array([0.0, 1.0, 1.0, -1.0])
+    >>> print(GradedWeights().weights(q, direction, lower, upper))
+    [ 1.   95.05  1.    1.  ]
+    """
 
     abig: float = ABIG
 
     name = 'graded'
 
     @cached_property
-    def kernel(self):
+    def kernel(self) -> tuple:
         """(kernel number, params) for algorithm_weights: ABIG."""
         return GRADED_KERNEL, np.array([self.abig], dtype=float)
 
@@ -139,10 +230,21 @@ class GradedWeights(_Weighting):
 ALGORITHMS = {cls.name: cls for cls in (FixedWeights, ToleranceWeights, ToleranceReleaseWeights, GradedWeights)}
 
 
-def make_weighting(name, abig=ABIG, tolerance=TOLERANCE, fixed_weights=None):
+def make_weighting(name: str, abig: float = ABIG, tolerance: float = TOLERANCE,
+                   fixed_weights: Optional[Sequence[float]] = None) -> Weighting:
     """The weighting algorithm `name` with its parameters, checked.
 
-    Raises ValueError with a message naming the bad value.
+    Args:
+        name: one of ALGORITHMS ('none', 'tolerance', 'tolerance_release', 'graded').
+        abig: the largest weight, >= 1 (algorithms 1-3).
+        tolerance: width of the zone near a limit, rad >= 0 (algorithms 1-2).
+        fixed_weights: (n,) weights > 0 of algorithm 0 ('none'); None or empty for A = I.
+
+    Returns:
+        The Weighting.
+
+    Raises:
+        ValueError: with a message naming the bad value.
     """
     if name not in ALGORITHMS:
         raise ValueError(f"unknown weighting algorithm '{name}': use one of {', '.join(ALGORITHMS)}")
