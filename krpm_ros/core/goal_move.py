@@ -1,8 +1,8 @@
 """The goal move (eqs. 12-13): s straight-line RRL steps, then a Newton-Raphson trim."""
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import partial
-from typing import NamedTuple, Optional, Sequence
+from typing import Optional, Sequence
 
 import numpy as np
 
@@ -166,20 +166,6 @@ def _straight_line_and_trim(arm, weighting, q_start, target_position, target_rot
             singular and damping == 0.0, condition, iteration, errors)
 
 
-class _Path(NamedTuple):
-    """The rows of a move and how it ended (the fields of GoalMoveResult that differ by path)."""
-
-    code: Code
-    message: str
-    positions: np.ndarray
-    weights: np.ndarray
-    hand_path: np.ndarray
-    hand_rotations: np.ndarray
-    nr_iterations: int = 0
-    errors: tuple = (np.inf, np.inf)
-    strategy: str = 'straight_line'
-
-
 def goal_move(arm: Arm, q_start: Sequence[float], target: Pose, steps: int = 80,
               weighting: Weighting = FixedWeights(), tolerance: float = 1e-9, max_nr_iterations: int = 50,
               hard_limits: bool = False, damping: float = 0.0, singular_condition: float = SINGULAR_CONDITION,
@@ -232,20 +218,17 @@ def goal_move(arm: Arm, q_start: Sequence[float], target: Pose, steps: int = 80,
     start_pose = forward_kinematics(arm, q)
     problem = reach_problem(arm, target)
     if problem:
-        path = _Path(Code.OUT_OF_REACH, f'target out of reach: {problem}', q[None], np.empty((0, arm.n)),
-                     start_pose.position[None], start_pose.rotation[None])
+        moved = GoalMoveResult(Code.OUT_OF_REACH, f'target out of reach: {problem}', q[None], np.empty((0, arm.n)),
+                               start_pose.position[None], start_pose.rotation[None])
     else:
-        path = _straight_line(arm, q, target, steps, weighting, tolerance, max_nr_iterations, hard_limits,
-                              damping, singular_condition, start_pose)
-        if path.code != Code.OK and fallback == 'joint_space':
-            path = _joint_space(arm, q, target, steps, weighting, tolerance, path)
-    return GoalMoveResult(
-        code=path.code, message=path.message, positions=path.positions, weights=path.weights,
-        hand_path=path.hand_path, hand_rotations=path.hand_rotations,
-        steps=min(len(path.positions) - 1 - path.nr_iterations, steps), nr_iterations=path.nr_iterations,
-        position_error=path.errors[0], orientation_error=path.errors[1],
-        max_path_deviation=path_deviation(path.hand_path, start_pose.position, target.position),
-        limit_margins=limit_margins(arm, path.positions), strategy=path.strategy)
+        moved = _straight_line(arm, q, target, steps, weighting, tolerance, max_nr_iterations, hard_limits,
+                               damping, singular_condition, start_pose)
+        if moved.code != Code.OK and fallback == 'joint_space':
+            moved = _joint_space(arm, q, target, steps, weighting, tolerance, moved)
+    # What every path is measured by, in one place: the paths above give their rows and errors.
+    return replace(moved, steps=len(moved.positions) - 1 - moved.nr_iterations,
+                   max_path_deviation=path_deviation(moved.hand_path, start_pose.position, target.position),
+                   limit_margins=limit_margins(arm, moved.positions))
 
 
 def _straight_line(arm, q, target, steps, weighting, tolerance, max_nr_iterations, hard_limits, damping,
@@ -255,8 +238,8 @@ def _straight_line(arm, q, target, steps, weighting, tolerance, max_nr_iteration
     rows, weights, hand, rotations, singular, condition, iteration, errors = _straight_line_and_trim(
         arm.layout, weighting.kernel, q, *as_floats(*target), steps, step_lengths, float(tolerance),
         int(max_nr_iterations), float(damping), float(singular_condition))
-    done = partial(_Path, positions=rows, weights=weights, hand_path=hand, hand_rotations=rotations,
-                   nr_iterations=iteration, errors=errors)
+    done = partial(GoalMoveResult, positions=rows, weights=weights, hand_path=hand, hand_rotations=rotations,
+                   nr_iterations=iteration, position_error=errors[0], orientation_error=errors[1])
     if singular:
         where = (f'in the Newton-Raphson trim (iteration {iteration + 1})' if len(rows) - 1 >= steps
                  else f'at step {len(rows)} of {steps}')
@@ -280,13 +263,15 @@ def _joint_space(arm, q, target, steps, weighting, tolerance, line):
     with the reason when no such joint angles are found."""
     q_goal, searches, iterations = limited_ik(arm, target, [line.positions[-1], q], weighting, tolerance)
     if q_goal is None:
-        return line._replace(message=f'{line.message}; joint-space fallback: no joint angles inside the '
+        return replace(line, message=f'{line.message}; joint-space fallback: no joint angles inside the '
                                      f'limits found ({searches} searches)')
     t = np.linspace(0.0, 1.0, steps + 1)[:, None]
     rows = (1.0 - t) * q + t * q_goal  # convex combinations: inside the limits when both ends are
     poses = [forward_kinematics(arm, row) for row in rows]
-    return _Path(Code.OK, f'{line.message}; moved in joint space instead, to joint angles inside the limits '
-                          f'(search {searches}, {iterations} Newton-Raphson iterations): the hand path is not '
-                          f'straight', rows, np.ones((steps, arm.n)), np.array([pose.position for pose in poses]),
-                 np.array([pose.rotation for pose in poses]), errors=hand_errors(arm, poses[-1], target),
-                 strategy='joint_space')
+    position_error, orientation_error = hand_errors(arm, poses[-1], target)
+    return GoalMoveResult(
+        Code.OK, f'{line.message}; moved in joint space instead, to joint angles inside the limits (search '
+                 f'{searches}, {iterations} Newton-Raphson iterations): the hand path is not straight',
+        rows, np.ones((steps, arm.n)), np.array([pose.position for pose in poses]),
+        np.array([pose.rotation for pose in poses]), position_error=position_error,
+        orientation_error=orientation_error, strategy='joint_space')
