@@ -8,7 +8,7 @@ import numpy as np
 
 from krpm_ros.core.arm import PLANAR, Arm
 from krpm_ros.core.ik import limited_ik
-from krpm_ros.core.kernels import LOWER, UPPER, as_floats, compiled
+from krpm_ros.core.kernels import LOWER, ROWS, TRANSLATION_DIM, UPPER, as_floats, compiled
 from krpm_ros.core.kinematics import (Pose, clamp_parts_kernel, forward_kinematics, hand_errors, part_norms_kernel,
                                       pose_and_jacobian_kernel, task_error_kernel)
 from krpm_ros.core.rrl import SINGULAR_CONDITION, optimal_rrl_kernel
@@ -143,14 +143,14 @@ def _straight_line_and_trim(arm, weighting, q_start, target_position, target_rot
     rows_done, iteration, condition, singular = 1, 0, 1.0, False
     errors = (np.inf, np.inf)
     for step in range(cap):
-        dx = task_error_kernel(arm, position, rotation, target_position, target_rotation)
+        dx = task_error_kernel(position, rotation, target_position, target_rotation, arm[ROWS])
         trimming = step >= steps
         if trimming:  # Newton-Raphson: the whole remaining error
-            errors = part_norms_kernel(arm, dx)
+            errors = part_norms_kernel(dx, arm[TRANSLATION_DIM])
             if max(errors) <= tolerance or iteration == max_nr_iterations:
                 break
         else:  # eq. 13: one straight-line step of the fixed lengths, re-aimed
-            dx = clamp_parts_kernel(arm, dx, step_lengths[0], step_lengths[1])
+            dx = clamp_parts_kernel(dx, arm[TRANSLATION_DIM], step_lengths[0], step_lengths[1])
         A = algorithm_weights(weighting, q, direction, lower, upper)
         rates, condition, singular = optimal_rrl_kernel(J, dx, A, damping, singular_condition)
         if singular and damping == 0.0:

@@ -17,7 +17,7 @@ from typing import Sequence
 import numpy as np
 
 from krpm_ros.core.arm import Arm
-from krpm_ros.core.kernels import LOWER, UPPER, as_floats, compiled
+from krpm_ros.core.kernels import LOWER, ROWS, TRANSLATION_DIM, UPPER, as_floats, compiled
 from krpm_ros.core.kinematics import Pose, clamp_parts_kernel, part_norms_kernel, pose_and_jacobian_kernel, task_error_kernel
 from krpm_ros.core.rrl import SINGULAR_CONDITION, optimal_rrl_kernel
 from krpm_ros.core.weighting import Weighting, algorithm_weights
@@ -37,13 +37,14 @@ def _projected_newton(arm, weighting, q_seed, target_position, target_rotation, 
     q, direction = np.minimum(np.maximum(q_seed, lower), upper), np.zeros(len(q_seed))
     for iteration in range(max_iterations + 1):
         position, rotation, J = pose_and_jacobian_kernel(arm, q)
-        dx = task_error_kernel(arm, position, rotation, target_position, target_rotation)
-        errors = part_norms_kernel(arm, dx)
+        dx = task_error_kernel(position, rotation, target_position, target_rotation, arm[ROWS])
+        errors = part_norms_kernel(dx, arm[TRANSLATION_DIM])
         if max(errors) <= tolerance:
             return q, True, iteration
         if iteration == max_iterations:
             break
-        dx = clamp_parts_kernel(arm, dx, max_step[0], max_step[1])  # far from the target the linearisation is poor
+        # far from the target the linearisation is poor
+        dx = clamp_parts_kernel(dx, arm[TRANSLATION_DIM], max_step[0], max_step[1])
         A = algorithm_weights(weighting, q, direction, lower, upper)
         rates, _, _ = optimal_rrl_kernel(J, dx, A, SEARCH_DAMPING, SINGULAR_CONDITION)  # damped: never zeroed
         moved = np.minimum(np.maximum(q + rates, lower), upper)

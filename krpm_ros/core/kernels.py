@@ -10,11 +10,13 @@ rrl_node calls it before its loop starts).
 The kernel API: a compiled function named `*_kernel` (or `algorithm_weights`)
 is what another module of the core calls inside its own kernels.  An arm
 reaches them as one value, `Arm.layout`, a plain tuple read by the indices
-below; a weighting as `weighting.kernel`, the pair (kernel number, params).
-Plain tuples and not NamedTuples: numba's dispatcher types a namedtuple
-argument field by field, by name, on every call, which made the servo's RRL
-step slower than the positional arguments it replaces (bench/core_bench.py
-measures the step); a plain tuple of arrays costs about what the arrays do.
+below (a kernel that needs one field takes that field: the task rows, the
+translation dimension); a weighting as `weighting.kernel`, the pair (kernel
+number, params).  Plain tuples and not NamedTuples: numba's dispatcher types a
+namedtuple argument field by field, by name, on every call.  Even a plain
+tuple costs the dispatcher more than as many positional arrays, so the two
+entries Python calls every control period (rrl_step's and pose_and_jacobian's)
+take their arrays positionally; bench/core_bench.py measures the step.
 """
 
 import numpy as np

@@ -11,7 +11,7 @@ from typing import NamedTuple
 import numpy as np
 
 from krpm_ros.core.arm import PLANAR, Arm
-from krpm_ros.core.kernels import AXES, ORIGINS, ROWS, TIP, TRANSLATION_DIM, as_floats, compiled
+from krpm_ros.core.kernels import AXES, ORIGINS, ROWS, TIP, as_floats, compiled
 from krpm_ros.core.rotations import axis_angle_matrix, rotation_vector
 
 
@@ -58,8 +58,14 @@ def pose_and_jacobian_kernel(arm: tuple, q: np.ndarray) -> tuple:
     Returns:
         (position (3,), rotation (3, 3), J (m, n)).
     """
-    axes, tip, rows = arm[AXES], arm[TIP], arm[ROWS]
-    rotations, points = _joint_frames(arm[ORIGINS], axes, q)
+    return _pose_and_jacobian(arm[ORIGINS], arm[AXES], arm[TIP], arm[ROWS], q)
+
+
+@compiled
+def _pose_and_jacobian(origins, axes, tip, rows, q):
+    # Positional, for Python's calls too (the servo's every period): numba's dispatcher types
+    # positional arrays faster than a tuple of them.
+    rotations, points = _joint_frames(origins, axes, q)
     R = rotations[-1]
     position = points[-1] + R[:, 0] * tip[0, 3] + R[:, 1] * tip[1, 3] + R[:, 2] * tip[2, 3]
     rotation = np.empty((3, 3))
@@ -149,7 +155,7 @@ def pose_and_jacobian(arm: Arm, q: np.ndarray) -> tuple:
     Returns:
         (Pose, J): as forward_kinematics and jacobian.
     """
-    position, rotation, J = pose_and_jacobian_kernel(arm.layout, *as_floats(q))
+    position, rotation, J = _pose_and_jacobian(arm.origins, arm.axes, arm.tip, arm.rows, *as_floats(q))
     return Pose(position, rotation), J
 
 
@@ -170,15 +176,15 @@ def task_vector(arm: Arm, pose: Pose) -> np.ndarray:
 
 
 @compiled
-def task_error_kernel(arm: tuple, position: np.ndarray, rotation: np.ndarray, target_position: np.ndarray,
-                      target_rotation: np.ndarray) -> np.ndarray:
-    """task_error for other kernels: from hand (position, rotation) to the target, for the layout `arm`."""
+def task_error_kernel(position: np.ndarray, rotation: np.ndarray, target_position: np.ndarray,
+                      target_rotation: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """task_error from hand (position, rotation) to the target, for the task rows `rows` (Arm.rows)."""
     dx = np.empty(6)
     dx[:3] = target_position - position
     difference = np.empty((3, 3))
     _mul3(target_rotation, rotation.T, difference)
     dx[3:] = rotation_vector(difference)
-    return dx[arm[ROWS]]
+    return dx[rows]
 
 
 def task_error(arm: Arm, current: Pose, target: Pose) -> np.ndarray:
@@ -196,7 +202,7 @@ def task_error(arm: Arm, current: Pose, target: Pose) -> np.ndarray:
     Returns:
         Delta x, (m,), in the components of the Jacobian's rows.
     """
-    return task_error_kernel(arm.layout, *as_floats(*current, *target))
+    return task_error_kernel(*as_floats(*current, *target), arm.rows)
 
 
 @compiled
@@ -205,16 +211,14 @@ def _norm(x):
 
 
 @compiled
-def part_norms_kernel(arm: tuple, dx: np.ndarray) -> tuple:
-    """part_norms for other kernels, for the layout `arm`."""
-    k = arm[TRANSLATION_DIM]
+def part_norms_kernel(dx: np.ndarray, k: int) -> tuple:
+    """part_norms of dx whose first k components are translation (Arm.translation_dim)."""
     return _norm(dx[:k]), _norm(dx[k:])
 
 
 @compiled
-def clamp_parts_kernel(arm: tuple, dx: np.ndarray, linear: float, angular: float) -> np.ndarray:
-    """clamp_parts for other kernels, for the layout `arm`."""
-    k = arm[TRANSLATION_DIM]
+def clamp_parts_kernel(dx: np.ndarray, k: int, linear: float, angular: float) -> np.ndarray:
+    """clamp_parts of dx whose first k components are translation (Arm.translation_dim)."""
     out = dx.copy()
     for part, limit in ((out[:k], linear), (out[k:], angular)):
         norm = _norm(part)
@@ -247,7 +251,7 @@ def part_norms(arm: Arm, dx: np.ndarray) -> tuple:
     Returns:
         (translation norm m, rotation norm rad).
     """
-    return part_norms_kernel(arm.layout, *as_floats(dx))
+    return part_norms_kernel(*as_floats(dx), arm.translation_dim)
 
 
 def clamp_parts(arm: Arm, dx: np.ndarray, linear: float, angular: float) -> np.ndarray:
@@ -263,7 +267,7 @@ def clamp_parts(arm: Arm, dx: np.ndarray, linear: float, angular: float) -> np.n
     Returns:
         (m,) the clamped copy of dx.
     """
-    return clamp_parts_kernel(arm.layout, *as_floats(dx), float(linear), float(angular))
+    return clamp_parts_kernel(*as_floats(dx), arm.translation_dim, float(linear), float(angular))
 
 
 def planar_pose(X: float, Z: float, P: float) -> Pose:

@@ -185,7 +185,12 @@ def optimal_rrl(J: np.ndarray, v: np.ndarray, weights: Optional[Sequence[float]]
 
 
 @compiled
-def _rrl_step(arm, weighting, q, direction, v, damping, singular_condition):
+def _rrl_step(origins, axes, tip, rows, translation_dim, lower, upper, number, params, q, direction, v, damping,
+              singular_condition):
+    # The servo's entry, called every control period: the arm's layout (in ARM_LAYOUT order) and the
+    # weighting's kernel pair come unpacked, as numba's dispatcher types positional arrays faster than
+    # tuples of them (bench/core_bench.py measures the step); the kernels below take them whole again.
+    arm, weighting = (origins, axes, tip, rows, translation_dim, lower, upper), (number, params)
     _, _, J = pose_and_jacobian_kernel(arm, q)
     weights = algorithm_weights(weighting, q, direction, arm[LOWER], arm[UPPER])
     rates, condition, singular = optimal_rrl_kernel(J, v, weights, damping, singular_condition)
@@ -209,6 +214,6 @@ def rrl_step(arm: Arm, weighting: Weighting, q: np.ndarray, direction: np.ndarra
     """
     floats = np.ascontiguousarray  # (not as_floats: this call is the servo's hot path)
     rates, weights, condition, singular = _rrl_step(
-        arm.layout, weighting.kernel, floats(q, dtype=float), floats(direction, dtype=float), floats(v, dtype=float),
-        float(damping), float(singular_condition))
+        *arm.layout, *weighting.kernel, floats(q, dtype=float), floats(direction, dtype=float),
+        floats(v, dtype=float), float(damping), float(singular_condition))
     return RateSolution(rates, condition, singular), weights
