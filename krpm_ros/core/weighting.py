@@ -93,8 +93,9 @@ def graded_weights(q: np.ndarray, direction: np.ndarray, lower: np.ndarray, uppe
     return A
 
 
-# Kernel numbers of the algorithms, the first of a weighting's `kernel` pair.
-FIXED_KERNEL, TOLERANCE_KERNEL, TOLERANCE_RELEASE_KERNEL, GRADED_KERNEL = range(4)
+# Kernel numbers of the algorithms, the first of a weighting's `kernel` pair
+# (KERNEL_ prefix: TOLERANCE is the paper's tolerance zone above).
+KERNEL_FIXED, KERNEL_TOLERANCE, KERNEL_TOLERANCE_RELEASE, KERNEL_GRADED = range(4)
 
 
 @compiled
@@ -110,10 +111,10 @@ def algorithm_weights(weighting: tuple, q: np.ndarray, direction: np.ndarray, lo
         The diagonal of A, (n,).
     """
     number, params = weighting
-    if number == TOLERANCE_KERNEL or number == TOLERANCE_RELEASE_KERNEL:
+    if number == KERNEL_TOLERANCE or number == KERNEL_TOLERANCE_RELEASE:
         return tolerance_weights(q, direction, lower, upper, params[0], params[1],
-                                 number == TOLERANCE_RELEASE_KERNEL)
-    if number == GRADED_KERNEL:
+                                 number == KERNEL_TOLERANCE_RELEASE)
+    if number == KERNEL_GRADED:
         return graded_weights(q, direction, lower, upper, params[0])
     return fixed_weights(q, params)
 
@@ -156,7 +157,7 @@ class FixedWeights(Weighting):
     @cached_property
     def kernel(self) -> tuple:
         """(kernel number, params) for algorithm_weights: the fixed weights (none: empty)."""
-        return FIXED_KERNEL, np.array(self.values or (), dtype=float)
+        return KERNEL_FIXED, np.array(self.values or (), dtype=float)
 
 
 @dataclass(frozen=True)
@@ -178,7 +179,7 @@ class ToleranceWeights(Weighting):
     tolerance: float = TOLERANCE
 
     name = 'tolerance'
-    number = TOLERANCE_KERNEL
+    number = KERNEL_TOLERANCE
 
     @cached_property
     def kernel(self) -> tuple:
@@ -200,7 +201,7 @@ class ToleranceReleaseWeights(ToleranceWeights):
     """
 
     name = 'tolerance_release'
-    number = TOLERANCE_RELEASE_KERNEL
+    number = KERNEL_TOLERANCE_RELEASE
 
 
 @dataclass(frozen=True)
@@ -224,7 +225,7 @@ class GradedWeights(Weighting):
     @cached_property
     def kernel(self) -> tuple:
         """(kernel number, params) for algorithm_weights: ABIG."""
-        return GRADED_KERNEL, np.array([self.abig], dtype=float)
+        return KERNEL_GRADED, np.array([self.abig], dtype=float)
 
 
 ALGORITHMS = {cls.name: cls for cls in (FixedWeights, ToleranceWeights, ToleranceReleaseWeights, GradedWeights)}
