@@ -11,7 +11,7 @@ from builtin_interfaces.msg import Duration
 
 from krpm_ros.core.arm import PLANAR
 from krpm_ros.core.kinematics import Pose
-from krpm_ros.core.rotations import matrix_quaternion, matrix_quaternions, quaternion_matrix
+from krpm_ros.core.rotations import matrix_quaternions, quaternion_matrix
 
 # Components of a TwistStamped that a planar arm can follow: linear.x, linear.z, angular.y.
 PLANAR_TWIST = (0, 2, 4)
@@ -86,24 +86,16 @@ def pose_from_msg(msg):
     return Pose(p, quaternion_matrix(q)), None
 
 
-def pose_to_msg(position, rotation):
-    """A geometry_msgs/Pose from a position and a rotation matrix."""
-    x, y, z, w = matrix_quaternion(rotation)
-    return PoseMsg(position=Point(x=float(position[0]), y=float(position[1]), z=float(position[2])),
-                   orientation=Quaternion(x=float(x), y=float(y), z=float(z), w=float(w)))
-
-
 def pose_msgs(positions, rotations):
-    """geometry_msgs/Pose messages of k positions (k, 3) and rotation matrices (k, 3, 3), as pose_to_msg each."""
+    """geometry_msgs/Pose messages of k positions (k, 3) and rotation matrices (k, 3, 3)."""
     quaternions = matrix_quaternions(rotations).tolist()
     return [PoseMsg(position=Point(x=x, y=y, z=z), orientation=Quaternion(x=qx, y=qy, z=qz, w=qw))
             for (x, y, z), (qx, qy, qz, qw) in zip(np.asarray(positions, dtype=float).tolist(), quaternions)]
 
 
-def duration(seconds):
-    """A builtin_interfaces/Duration of `seconds`."""
-    sec = int(np.floor(seconds))
-    return Duration(sec=sec, nanosec=int(round((seconds - sec) * 1e9)) % 1000000000)
+def pose_to_msg(position, rotation):
+    """A geometry_msgs/Pose from a position (3,) and a rotation matrix (3, 3)."""
+    return pose_msgs([position], [rotation])[0]
 
 
 def trajectory_msg(joint_names, timed_path):
@@ -112,7 +104,7 @@ def trajectory_msg(joint_names, timed_path):
     positions, times = timed_path
     rates = np.zeros_like(positions)
     rates[:-1] = np.diff(positions, axis=0) / np.diff(times)[:, None]
-    # as duration() for each time, in one go: a move_to response has s + 1 points
+    # Duration fields of every time in one go: a move_to response has s + 1 points
     sec = np.floor(times)
     nanosec = (np.round((times - sec) * 1e9).astype(np.int64) % 1000000000).tolist()
     msg.points = [JointTrajectoryPoint(positions=p, velocities=w, time_from_start=Duration(sec=t, nanosec=ns))
