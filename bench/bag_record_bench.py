@@ -26,7 +26,7 @@ from ros_support import executable  # noqa: E402  (sets ROS_DOMAIN_ID and localh
 
 from krpm_ros.nodes.processes import cpu_seconds, memory_kib  # noqa: E402
 
-from krpm_ros.bag.reader import bag_info, format_size, read_bag  # noqa: E402
+from krpm_ros.bag.reader import format_size, read_bag, read_info  # noqa: E402
 
 TOPICS = ['/joint_states', '/velocity_controller/commands', '/rrl_node/status']
 # Message i of the load publisher carries i here: which ones are missing, if any.
@@ -60,7 +60,7 @@ def main():
         if 'error' in published:
             print(f'load publisher: {published["error"]}', file=sys.stderr)
             return 1
-        info = bag_info(bag)
+        info = read_info(bag)
         seen = {t: set() for t in TOPICS}
         for topic, _, _, msg in read_bag(bag, TOPICS):
             seen[topic].add(INDEX[topic](msg))

@@ -2,7 +2,7 @@
 
 No rclpy here, so plots and scripts read bags without ROS:
 
-    from krpm_ros.bag.reader import read_bag, bag_info
+    from krpm_ros.bag.reader import read_bag, read_info
     for topic, msgtype, log_time_ns, msg in read_bag('bags/fig5', topics=['/joint_states']):
         print(log_time_ns, msg.position)
 
@@ -399,12 +399,12 @@ def read_bag(path, topics=None):
     """Iterate a bag's messages: (topic, msgtype, log_time_ns, msg), msg with the ROS field names.
 
     Raises BagError when `path` is not a readable bag.  A truncated bag yields
-    what it holds; bag_info(path).truncated tells whether that is all.
+    what it holds; read_info(path).truncated tells whether that is all.
     """
     yield from Bag(path).messages(topics)
 
 
-def bag_info(path):
+def read_info(path):
     """BagInfo of a bag (topics, types, counts, times, truncated/problems); BagError if not a bag."""
     return Bag(path).info
 

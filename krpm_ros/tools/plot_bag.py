@@ -12,7 +12,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from krpm_ros.bag.reader import BagError, bag_info
+from krpm_ros.bag.reader import BagError, read_info
 from krpm_ros.demo.report import plot
 
 
@@ -26,7 +26,7 @@ def main(argv=None):
     args = parser.parse_args(argv)
     out = Path(args.output or f'{args.bag.rstrip("/")}_plots')
     try:
-        info = bag_info(args.bag)
+        info = read_info(args.bag)
         if info.truncated:
             print(f'plot_bag: warning: {args.bag} is truncated; plotting what it holds', file=sys.stderr)
         files = plot(args.bag, out, args.arm_file)

@@ -27,7 +27,7 @@ from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 
 from krpm_interfaces.msg import Status
-from krpm_ros.bag.reader import Bag, BagError, bag_info, read_bag
+from krpm_ros.bag.reader import Bag, BagError, read_bag, read_info
 from krpm_ros.bag.types import make_typestore, message_definition
 from krpm_ros.bag.writer import BagWriter
 
@@ -99,7 +99,7 @@ def messages_by_topic(path):
 
 
 def test_no_message_lost(recorded):
-    info = bag_info(recorded['bag'])
+    info = read_info(recorded['bag'])
     assert recorded['published'][JS] == SECONDS * 1000
     for topic in TOPICS:
         assert info.topics[topic].count == recorded['published'][topic], (topic, recorded['output'])
@@ -196,7 +196,7 @@ def test_sigkill_leaves_a_bag_readable_to_its_last_chunk(tmp_path):
         published = published_counts(publisher)[JS]
 
     assert not (bag / 'metadata.yaml').exists()
-    info = bag_info(bag)
+    info = read_info(bag)
     assert info.truncated and any('without the mcap summary' in p for p in info.problems)
     positions = [msg.position[0] for _, _, _, msg in read_bag(bag)]
     assert 0 < len(positions) < published
@@ -212,7 +212,7 @@ def test_cut_mcap_is_read_to_the_last_complete_chunk(recorded, tmp_path):
     cut.mkdir()
     data = whole.info.files[0].read_bytes()
     (cut / 'cut_0.mcap').write_bytes(data[:len(data) // 2])  # in the middle of a chunk, as a crash or a copy
-    info = bag_info(cut)
+    info = read_info(cut)
     assert info.truncated and 0 < info.message_count < whole.info.message_count
     assert any('in the middle of a record' in p for p in info.problems)
     positions = [m.position[0] for _, _, _, m in read_bag(cut, topics=[JS])]
@@ -230,7 +230,7 @@ def test_damaged_and_foreign_files_give_a_clear_error(recorded, tmp_path):
         assert result.returncode == 1 and says in result.stderr, result.stderr
         assert 'Traceback' not in result.stderr and len(result.stderr.strip().splitlines()) == 1
         with pytest.raises(BagError, match=says):
-            bag_info(path)
+            read_info(path)
     damaged = tmp_path / 'damaged'
     shutil.copytree(recorded['bag'], damaged)
     mcap_file = next(damaged.glob('*.mcap'))
@@ -258,7 +258,7 @@ def test_play_keeps_timing_rate_topic_filter_and_clock(recorded):
         time.sleep(0.5)
         assert interrupt(recorder) == 0, recorder.output()
 
-    original = bag_info(recorded['bag'])
+    original = read_info(recorded['bag'])
     by_topic = messages_by_topic(replayed)
     assert not by_topic[CMD]  # filtered out
     assert [m.bad_messages for _, m in by_topic[STATUS]] == list(range(original.topics[STATUS].count))

@@ -15,7 +15,7 @@ from mcap_ros2.decoder import DecoderFactory
 
 from conftest import CONFIG
 from krpm_ros.core.arm_file import load_arm
-from krpm_ros.bag.reader import bag_info, read_bag
+from krpm_ros.bag.reader import read_bag, read_info
 from krpm_ros.nodes.conversions import pose_from_msg
 from krpm_ros.core.goal_move import goal_move
 from krpm_ros.demo.maneuvers import BY_NAME
@@ -50,7 +50,7 @@ def test_every_figure_has_a_small_reference_bag():
     assert {'figure2', 'figure3', 'figure4', 'figure5', 'figure6', 'steps'} <= names
     for bag in BAGS:
         assert sum(f.stat().st_size for f in bag.iterdir()) < 3_000_000, bag
-        assert not bag_info(bag).truncated
+        assert not read_info(bag).truncated
 
 
 @pytest.mark.parametrize('bag', BAGS, ids=lambda b: b.name)
@@ -64,7 +64,7 @@ def test_an_independent_reader_sees_the_same_bag(bag):
                 if channel.topic == '/joint_states':
                     assert schema.name == 'sensor_msgs/msg/JointState' and len(decoded.position) == 4
                     assert np.all(np.isfinite(decoded.position))
-    info = {name: t.count for name, t in bag_info(bag).topics.items()}
+    info = {name: t.count for name, t in read_info(bag).topics.items()}
     assert counts == {t: info[t] for t in counts} and counts['/krpm_demo/maneuver'] >= 1
 
 
