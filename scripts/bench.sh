@@ -2,8 +2,9 @@
 # Every benchmark of issue 6: prints the tables and writes the figures to out/bench/*.json.
 # Not part of the tests' pass/fail. Sets up first (scripts/setup.sh), then installs
 # what the benchmarks compare against (requirements/bench.txt: pinocchio) into .venv.
-#   bash scripts/bench.sh            # full run, ~17 min (10 of them the memory run at 1 kHz)
-#   bash scripts/bench.sh --quick    # shorter runs of everything, ~4 min
+#   bash scripts/bench.sh            # full run (most of it the 10-minute memory run at 1 kHz)
+#   bash scripts/bench.sh --quick    # shorter runs of everything
+# Each benchmark that starts nodes isolates its ROS domain itself (test/ros_support.py: isolate_ros).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
@@ -22,7 +23,6 @@ set +u
 source env.sh
 set -u
 mkdir -p out/bench
-export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$((100 + $$ % 50))}" ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 # One core for the core timings (the machine has 2; the other takes the noise).
 if ((QUICK)); then
   taskset -c 1 python bench/core_bench.py --targets 200 --repeat 10

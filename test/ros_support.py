@@ -1,8 +1,8 @@
-"""Helpers for tests that run the installed nodes as separate processes.
+"""Helpers for tests (and benchmarks) that run the installed nodes as separate processes.
 
 Each test session gets its own ROS_DOMAIN_ID and localhost-only discovery, so
 parallel runs on one machine do not hear each other.  Importing this module
-sets that environment, so import it before anything that imports rclpy.
+sets that environment, so import it before anything that starts ROS.
 """
 
 import os
@@ -10,11 +10,11 @@ from contextlib import contextmanager
 
 import numpy as np
 
-os.environ.setdefault('ROS_DOMAIN_ID', str(10 + os.getpid() % 90))
-os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-os.environ.setdefault('RCUTILS_LOGGING_BUFFERED_STREAM', '0')
+from krpm_ros.nodes.processes import NodeProcess, RosClient, executable, isolate_ros, wait_for  # noqa: F401
 
-from krpm_ros.nodes.processes import NodeProcess, Recorder, RosClient, executable, wait_for  # noqa: E402,F401
+DOMAINS = range(10, 100)  # the ROS domains of the tests and benchmarks: none of the demo's
+isolate_ros(DOMAINS)
+os.environ.setdefault('RCUTILS_LOGGING_BUFFERED_STREAM', '0')
 
 from geometry_msgs.msg import TwistStamped  # noqa: E402
 from krpm_interfaces.msg import Status  # noqa: E402

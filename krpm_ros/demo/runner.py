@@ -11,7 +11,6 @@ planned only: the mock arm's hard stops would not let them happen.
 """
 
 import argparse
-import os
 import sys
 import time
 from datetime import datetime
@@ -26,12 +25,7 @@ PUBLISHERS = {'/joint_states': 'mock_arm_node', '/velocity_controller/commands':
               '/rrl_node/status': 'rrl_node', '/rrl_node/joint_command': 'rrl_node',
               '/rrl_node/move_to/_service_event': 'rrl_node', '/krpm_demo/maneuver': 'krpm_demo'}
 TOPICS = list(PUBLISHERS)
-
-
-def _environment():
-    # A domain of its own and localhost only: the demo must not drive, or hear, anybody's robot.
-    os.environ.setdefault('ROS_DOMAIN_ID', str(150 + os.getpid() % 80))
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+DOMAINS = range(150, 230)  # the demo's ROS domains: none of the tests' or the benchmarks'
 
 
 def run_maneuvers(client, maneuvers, log_dir, speed_scale):
@@ -113,9 +107,10 @@ def main(argv=None):
     parser.add_argument('--quick', action='store_true', help='arm driven at full speed, for a short run')
     parser.add_argument('--only', default='', help='run only maneuvers whose name contains this (e.g. figure4)')
     args = parser.parse_args(argv)
-    _environment()
     from krpm_ros.demo.report import plot
-    from krpm_ros.nodes.processes import NodeProcess, RosClient
+    from krpm_ros.nodes.processes import NodeProcess, RosClient, isolate_ros
+
+    isolate_ros(DOMAINS)  # the demo must not drive, or hear, anybody's robot
 
     out = Path(args.output or Path('out') / datetime.now().strftime('demo-%Y%m%d-%H%M%S'))
     out.mkdir(parents=True, exist_ok=True)

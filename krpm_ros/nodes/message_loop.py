@@ -77,7 +77,7 @@ class MessageLoop:
 
         wake: a message makes wait() return; else it just waits in the queue for take_all().
         """
-        subscription = self.node.create_subscription(msg_type, topic, _never_called, qos, callback_group=self.group,
+        subscription = self.node.create_subscription(msg_type, topic, never_called, qos, callback_group=self.group,
                                                      **kwargs)
         self.subscriptions.append(subscription)
         if wake:
@@ -136,5 +136,6 @@ class MessageLoop:
         self._guard.destroy()
 
 
-def _never_called(msg):
-    raise AssertionError('a MessageLoop takes these messages itself; no executor runs them')
+def never_called(msg):
+    """The callback of a subscription whose messages are taken with take_all, never by an executor."""
+    raise AssertionError('these messages are taken from the queue (take_all); no executor runs this callback')

@@ -15,9 +15,23 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
-from krpm_ros.nodes.message_loop import LoopGroup, take_all
+from krpm_ros.nodes.message_loop import LoopGroup, never_called, take_all
 
 CLOCK_TICKS = os.sysconf('SC_CLK_TCK')
+
+
+def isolate_ros(domains):
+    """Give this process, and the nodes it starts, a ROS 2 domain of their own on localhost only.
+
+    So a test, demo or benchmark neither drives nor hears anybody else's nodes: another run
+    beside it, or a robot on the network.  Call it before rclpy.init() and before starting nodes.
+
+    Args:
+        domains: ROS_DOMAIN_IDs to pick from by process id (a caller of its own range never
+            meets another's); an ROS_DOMAIN_ID already set is kept.
+    """
+    os.environ.setdefault('ROS_DOMAIN_ID', str(domains[os.getpid() % len(domains)]))
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
 
 def executable(name):
@@ -95,8 +109,8 @@ def _param_text(value):
     return str(value)
 
 
-class Recorder:
-    """Keeps every message of a topic, with its arrival time."""
+class MessageLog:
+    """Keeps every message of a topic, with its arrival time: the callback of a subscription."""
 
     def __init__(self):
         self.messages = []
@@ -133,14 +147,14 @@ class Recorder:
 class Tap:
     """Every message of a topic with the middleware's send and receive times, taken in batches.
 
-    Cheaper than a Recorder at 1 kHz: no executor wakes up per message (its subscription is in a
+    Cheaper than a MessageLog at 1 kHz: no executor wakes up per message (its subscription is in a
     LoopGroup); call take() every few ms.  The queue is deep enough for a pause of `depth` messages.
     """
 
     def __init__(self, node, msg_type, topic, reliable=True, depth=5000):
         qos = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE if reliable
                          else ReliabilityPolicy.BEST_EFFORT)
-        self.subscription = node.create_subscription(msg_type, topic, lambda msg: None, qos,
+        self.subscription = node.create_subscription(msg_type, topic, never_called, qos,
                                                      callback_group=LoopGroup())
         self.messages = []  # (message, source_timestamp ns, received_timestamp ns)
 
@@ -174,13 +188,13 @@ class RosClient:
             self.executor.spin_once(timeout_sec=0.05)
 
     def record(self, msg_type, topic, qos=10):
-        """A Recorder subscribed to `topic`."""
-        recorder = Recorder()
-        self.node.create_subscription(msg_type, topic, recorder, qos)
-        return recorder
+        """A MessageLog subscribed to `topic`."""
+        log = MessageLog()
+        self.node.create_subscription(msg_type, topic, log, qos)
+        return log
 
     def record_sensor(self, msg_type, topic):
-        """A Recorder with sensor-data QoS (joint_states)."""
+        """A MessageLog with sensor-data QoS (joint_states)."""
         return self.record(msg_type, topic, qos_profile_sensor_data)
 
     def tap(self, msg_type, topic, reliable=True, depth=5000):
