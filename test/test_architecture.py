@@ -20,7 +20,7 @@ PACKAGE = REPO / 'krpm_ros'
 ALLOWED = {
     'core': set(),
     'bag': set(),
-    'nodes': {'core'},
+    'nodes': {'core', 'bag'},
     'demo': {'core', 'nodes', 'bag'},
     'tools': {'core', 'nodes', 'bag', 'demo'},
 }

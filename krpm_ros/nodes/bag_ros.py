@@ -1,4 +1,4 @@
-"""The rclpy side of the bag tools: QoS for recording and replay, message classes, signals.
+"""The rclpy side of the bag tools: QoS for recording and replay, message classes, signals, start-up.
 
 rosbag2 rules, followed here:
 - record with a QoS every current publisher is compatible with: reliable
@@ -13,7 +13,9 @@ import signal
 import sys
 import threading
 
+import rclpy
 from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 
 from krpm_ros.bag.types import split_type
@@ -136,6 +138,21 @@ class StopSignal:
     def set(self):
         """Stop as if signalled (work that ended by itself)."""
         self.event.set()
+
+
+def say(tool, text):
+    """Progress output of a bag tool, '[TOOL] text', flushed at once (a log file follows it live)."""
+    print(f'[{tool}] {text}', flush=True)
+
+
+def start_ros(tool, ros_args):
+    """rclpy.init for a bag tool, signals left to StopSignal; False (said on stderr) when ROS cannot start."""
+    try:
+        rclpy.init(args=[tool] + ros_args, signal_handler_options=SignalHandlerOptions.NO)
+    except Exception as e:  # noqa: BLE001 (rclpy's errors for bad --ros-args have no common base class)
+        print(f'{tool}: cannot start ROS: {e}', file=sys.stderr)
+        return False
+    return True
 
 
 def split_ros_args(argv):
