@@ -31,8 +31,8 @@ from krpm_ros.core.status import Code  # noqa: E402
 
 @contextmanager
 def arm_and_rrl_node(logs, arm_file, mock_params=(), rrl_params=()):
-    """mock_arm_node and rrl_node running (timeouts wider than the defaults: a loaded machine pauses
-    processes ~0.2 s), and a RosClient recording joint_states, the commands and ~/status
+    """mock_arm_node and rrl_node running (timeouts wider than the defaults: a loaded machine
+    pauses processes), and a RosClient recording joint_states, the commands and ~/status
     (client.joint_states, .commands, .status; the processes as client.mock, client.rrl).
     Both nodes must stop cleanly (exit 0 on SIGTERM) at the end."""
     mock = NodeProcess('mock_arm_node', logs, arm_file=arm_file, **{'command_timeout': 0.3, **dict(mock_params)})

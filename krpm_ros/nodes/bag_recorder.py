@@ -6,11 +6,11 @@ scanned again every polling interval for topics that appear later.  Each topic
 is subscribed with a QoS its publishers are all compatible with, and their
 offered QoS is stored in the bag (see krpm_ros.nodes.bag_ros).
 
-Why no executor: rclpy's SingleThreadedExecutor spends several times more CPU
-per message building and waiting on its wait set than taking the message and
-writing it does (cProfile at 1 kHz joint_states; bench/bag_record_bench.py
-prints the recorder's CPU).  So the recorder's node is never spun; one loop in
-the main thread takes every queued message of every subscription each
+Why no executor: rclpy's SingleThreadedExecutor spends more CPU per message
+building and waiting on its wait set than taking the message and writing it
+does (profiled at 1 kHz joint_states; bench/bag_record_bench.py prints the
+recorder's CPU).  So the recorder's node is never spun; one loop in the main
+thread takes every queued message of every subscription each
 TAKE_PERIOD and writes it.  The log time of a message is its reception time
 reported by the middleware, not the time it was taken, so batching does not
 blur the timing; the subscriptions' deep queues (bag_ros.RECORD_DEPTH) hold

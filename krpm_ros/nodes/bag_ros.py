@@ -8,6 +8,7 @@ rosbag2 rules, followed here:
   else with the default (reliable, volatile).
 """
 
+import argparse
 import importlib
 import signal
 import sys
@@ -153,6 +154,18 @@ def start_ros(tool, ros_args):
         print(f'{tool}: cannot start ROS: {e}', file=sys.stderr)
         return False
     return True
+
+
+def tool_parser(prog, description, examples, ros_example):
+    """The ArgumentParser of a bag tool; its help ends with example command lines and where ROS arguments go.
+
+    ros_example: ROS arguments shown after --ros-args (split_ros_args hands them to rclpy).
+    """
+    epilog = ''.join(f'  {example}\n' for example in examples)
+    return argparse.ArgumentParser(
+        prog=prog, description=description,
+        epilog=f'examples:\n{epilog}ROS arguments go after --ros-args (e.g. --ros-args {ros_example}).',
+        formatter_class=argparse.RawDescriptionHelpFormatter)
 
 
 def split_ros_args(argv):

@@ -4,22 +4,18 @@ The command line; the player is krpm_ros.nodes.bag_player.  With --clock it also
 publishes /clock from the bag's time line, for nodes run with use_sim_time.
 """
 
-import argparse
 import sys
 
 from krpm_ros.nodes.bag_player import DEFAULT_CLOCK_HZ, play_bag
-from krpm_ros.nodes.bag_ros import split_ros_args
+from krpm_ros.nodes.bag_ros import split_ros_args, tool_parser
 
 
 def parse_args(argv):
-    parser = argparse.ArgumentParser(
-        prog='bag_play',
-        description='Republish the messages of a rosbag2 bag (mcap storage) with their recorded timing\n'
-                    'and QoS. Stop with Ctrl-C.',
-        epilog='examples:\n  bag_play my_run\n  bag_play fig5 --rate 2 --topics /joint_states\n'
-               '  bag_play fig5 --clock 100 --loop\n'
-               'ROS arguments go after --ros-args (e.g. --ros-args -r /joint_states:=/replayed_joint_states).',
-        formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = tool_parser(
+        'bag_play',
+        'Republish the messages of a rosbag2 bag (mcap storage) with their recorded timing\nand QoS. Stop with Ctrl-C.',
+        ['bag_play my_run', 'bag_play fig5 --rate 2 --topics /joint_states', 'bag_play fig5 --clock 100 --loop'],
+        '-r /joint_states:=/replayed_joint_states')
     parser.add_argument('bag_path', help='bag directory or .mcap file')
     parser.add_argument('-r', '--rate', type=float, default=1.0, help='playback speed factor (default: 1.0)')
     parser.add_argument('--start-offset', type=float, default=0.0, metavar='SECONDS',

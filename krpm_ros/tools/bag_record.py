@@ -5,7 +5,6 @@ or SIGTERM stop it with a complete bag; killed with SIGKILL, the bag keeps every
 chunk flushed so far (one every --flush-interval), which bag_info reads.
 """
 
-import argparse
 import re
 import sys
 import time
@@ -13,18 +12,17 @@ from pathlib import Path
 
 from krpm_ros.bag.writer import COMPRESSION, DEFAULT_CHUNK_SIZE
 from krpm_ros.nodes.bag_recorder import TopicSelection, record_bag
-from krpm_ros.nodes.bag_ros import split_ros_args
+from krpm_ros.nodes.bag_ros import split_ros_args, tool_parser
 
 
 def parse_args(argv):
-    parser = argparse.ArgumentParser(
-        prog='bag_record',
-        description='Record ROS 2 topics into a rosbag2 bag (mcap storage) that ros2 bag, Foxglove and\n'
-                    'the mcap CLI read. Stop with Ctrl-C (SIGINT) or SIGTERM: the bag is then complete.',
-        epilog='examples:\n  bag_record -a -o my_run\n  bag_record /joint_states /rrl_node/status -o fig5\n'
-               '  bag_record -e "^/rrl_node/" -x status --overwrite -o tuning\n'
-               'ROS arguments go after --ros-args (e.g. --ros-args -r __node:=recorder).',
-        formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = tool_parser(
+        'bag_record',
+        'Record ROS 2 topics into a rosbag2 bag (mcap storage) that ros2 bag, Foxglove and\n'
+        'the mcap CLI read. Stop with Ctrl-C (SIGINT) or SIGTERM: the bag is then complete.',
+        ['bag_record -a -o my_run', 'bag_record /joint_states /rrl_node/status -o fig5',
+         'bag_record -e "^/rrl_node/" -x status --overwrite -o tuning'],
+        '-r __node:=recorder')
     parser.add_argument('topics', nargs='*', help='topics to record (a relative name is taken from /)')
     parser.add_argument('-a', '--all', action='store_true', help='record all topics (hidden ones only with '
                         '--include-hidden-topics)')
