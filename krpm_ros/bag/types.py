@@ -210,13 +210,18 @@ def make_typestore(schemas=(), extra_types=(), unresolved=None):
     """
     problems = {} if unresolved is None else unresolved
     typs = {}
-    for msgtype, (encoding, text) in dict(schemas).items():
+
+    def add(msgtype, parse):
+        """The types parse() gives into typs; or why not into problems (raised when not `unresolved`)."""
         try:
-            typs.update(parse_schema(msgtype, encoding, text))
+            typs.update(parse())
         except TypeNotFoundError as e:
             if unresolved is None:
                 raise
             problems[msgtype] = str(e)
+
+    for msgtype, (encoding, text) in dict(schemas).items():
+        add(msgtype, lambda: parse_schema(msgtype, encoding, text))
     wanted = [canonical_name(t) for t in extra_types]
     while True:
         missing = [t for t in wanted + [r for _, fields in typs.values() for r in _referenced(fields)]
@@ -224,12 +229,7 @@ def make_typestore(schemas=(), extra_types=(), unresolved=None):
         if not missing:
             break
         name = missing[0]
-        try:
-            typs.update(parse_definition(name, message_definition(name)))
-        except TypeNotFoundError as e:
-            if unresolved is None:
-                raise
-            problems[name] = str(e)
+        add(name, lambda: parse_definition(name, message_definition(name)))
     store = get_typestore(Stores.EMPTY)
     try:
         store.register(typs)
