@@ -28,7 +28,7 @@ def isolate_ros(domains):
 
     Args:
         domains: ROS_DOMAIN_IDs to pick from by process id (a caller of its own range never
-            meets another's); an ROS_DOMAIN_ID already set is kept.
+            meets another's); a ROS_DOMAIN_ID already set is kept.
     """
     os.environ.setdefault('ROS_DOMAIN_ID', str(domains[os.getpid() % len(domains)]))
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
