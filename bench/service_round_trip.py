@@ -34,7 +34,7 @@ from krpm_ros.nodes.conversions import pose_to_msg  # noqa: E402
 from krpm_ros.core.goal_move import goal_move  # noqa: E402
 from krpm_ros.core.kinematics import planar_pose  # noqa: E402
 from krpm_ros.nodes.processes import call_client  # noqa: E402
-from krpm_ros.nodes.rrl_node import fill_plan_response  # noqa: E402
+from krpm_ros.nodes.conversions import fill_plan_response  # noqa: E402
 from krpm_ros.core.weighting import make_weighting  # noqa: E402
 
 ARM_FILE = str(find_arm_file('krpm4_fig4.yaml'))

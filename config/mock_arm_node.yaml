@@ -2,6 +2,9 @@
 mock_arm_node:
   ros__parameters:
     arm_file: krpm4.yaml          # the same arm as rrl_node (limits act as hard stops)
+    robot_description: ""         # URDF string: when set, used instead of arm_file...
+    base_link: base_link          # ...with the chain from base_link...
+    tip_link: tool0               # ...to tip_link
     rate: 500.0                   # integration and joint_states rate, Hz (read only)
     command_timeout: 0.1          # commands older than this are dropped: the arm holds still, s
     # initial_positions: [1.5707963267948966, 0.0, -1.5707963267948966, 0.0]  # rad; default from the arm file

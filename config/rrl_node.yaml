@@ -23,7 +23,7 @@ rrl_node:
     nr_tolerance: 1.0e-9          # Newton-Raphson trim tolerance, m and rad
     nr_max_iterations: 50
     damping: 0.0                  # damped least squares lambda; 0 = the paper's RRL
-    singular_condition: 1.0e8     # cond(J A^-1 J^T) above which a step is singular
+    singular_condition: 1.0e+8    # cond(J A^-1 J^T) above which a step is singular
     hard_limits: true             # refuse to execute plans that pass a reach limit
     fallback: joint_space         # straight line failed: joint_space (move to joint angles inside the limits) | none
     goal_position_tolerance: 1.0e-6     # execution done when the hand is this close, m

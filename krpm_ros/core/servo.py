@@ -8,21 +8,23 @@ uniform scale (direction kept) that brings every rate within its limit, and
 a slow-down while the rates drive the arm toward a singular configuration.
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
+from typing import Mapping
 
 import numpy as np
 
 from krpm_ros.core.goal_move import limit_margins
 from krpm_ros.core.kinematics import clamp_parts, forward_kinematics, part_norms, task_error
-from krpm_ros.core.rrl import SINGULAR_CONDITION, rrl_step
+from krpm_ros.core.parameters import RRL_NODE
+from krpm_ros.core.rrl import rrl_step
 from krpm_ros.core.singularity import STOP_AT, approach
 from krpm_ros.core.status import Code
-from krpm_ros.core.weighting import FixedWeights
+from krpm_ros.core.weighting import FixedWeights, make_weighting
 
 
 @dataclass(frozen=True)
 class ServoSettings:
-    """The tuning of a servo; rrl_node builds one from its parameters.
+    """The tuning of a servo; its defaults are rrl_node's (krpm_ros.core.parameters.RRL_NODE).
 
     weighting: the reach-avoidance algorithm (krpm_ros.core.weighting).
     velocity_limits: (n,) largest joint rates, rad/s.
@@ -34,12 +36,25 @@ class ServoSettings:
 
     velocity_limits: np.ndarray
     weighting: object = field(default_factory=FixedWeights)
-    max_linear_speed: float = 0.5
-    max_angular_speed: float = 1.0
-    pose_gain: float = 2.0
-    damping: float = 0.0
-    singular_condition: float = SINGULAR_CONDITION
-    tracking_gain: float = 10.0
+    max_linear_speed: float = RRL_NODE['max_linear_speed'].default
+    max_angular_speed: float = RRL_NODE['max_angular_speed'].default
+    pose_gain: float = RRL_NODE['pose_gain'].default
+    damping: float = RRL_NODE['damping'].default
+    singular_condition: float = RRL_NODE['singular_condition'].default
+    tracking_gain: float = RRL_NODE['tracking_gain'].default
+
+    @classmethod
+    def from_parameters(cls, values: Mapping[str, object]) -> 'ServoSettings':
+        """The settings of rrl_node's parameter values.
+
+        Args:
+            values: {name: value} of every parameter of RRL_NODE.
+        Returns:
+            The settings; raises ValueError naming a bad value (make_weighting's checks).
+        """
+        weighting = make_weighting(values['algorithm'], values['abig'], values['tolerance'], values['fixed_weights'])
+        scalars = {f.name: values[f.name] for f in fields(cls) if f.name not in ('velocity_limits', 'weighting')}
+        return cls(np.array(values['velocity_limits'], dtype=float), weighting, **scalars)
 
 
 @dataclass

@@ -60,15 +60,16 @@ def graded_weights(q, direction, lower, upper, abig):
 
 
 # Kernel numbers of the algorithms, for the compiled goal-move loop.
-FIXED, TOLERANCE, TOLERANCE_RELEASE, GRADED = range(4)
+# (KERNEL_ prefix: TOLERANCE is the paper's tolerance zone above)
+KERNEL_FIXED, KERNEL_TOLERANCE, KERNEL_TOLERANCE_RELEASE, KERNEL_GRADED = range(4)
 
 
 @compiled
 def algorithm_weights(kernel, params, q, direction, lower, upper):
     """The diagonal of A from algorithm number `kernel` with its parameters `params`."""
-    if kernel == TOLERANCE or kernel == TOLERANCE_RELEASE:
-        return tolerance_weights(q, direction, lower, upper, params[0], params[1], kernel == TOLERANCE_RELEASE)
-    if kernel == GRADED:
+    if kernel == KERNEL_TOLERANCE or kernel == KERNEL_TOLERANCE_RELEASE:
+        return tolerance_weights(q, direction, lower, upper, params[0], params[1], kernel == KERNEL_TOLERANCE_RELEASE)
+    if kernel == KERNEL_GRADED:
         return graded_weights(q, direction, lower, upper, params[0])
     return fixed_weights(q, params)
 
@@ -88,7 +89,7 @@ class FixedWeights(_Weighting):
     values: tuple = None
 
     name = 'none'
-    kernel = FIXED
+    kernel = KERNEL_FIXED
 
     @cached_property
     def params(self):
@@ -104,7 +105,7 @@ class ToleranceWeights(_Weighting):
     tolerance: float = TOLERANCE
 
     name = 'tolerance'
-    kernel = TOLERANCE
+    kernel = KERNEL_TOLERANCE
 
     @cached_property
     def params(self):
@@ -117,7 +118,7 @@ class ToleranceReleaseWeights(ToleranceWeights):
     """Algorithm 2: as algorithm 1, but A_ii = 1 while joint i moves away from the limit it is near."""
 
     name = 'tolerance_release'
-    kernel = TOLERANCE_RELEASE
+    kernel = KERNEL_TOLERANCE_RELEASE
 
 
 @dataclass(frozen=True)
@@ -128,7 +129,7 @@ class GradedWeights(_Weighting):
     abig: float = ABIG
 
     name = 'graded'
-    kernel = GRADED
+    kernel = KERNEL_GRADED
 
     @cached_property
     def params(self):

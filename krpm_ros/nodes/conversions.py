@@ -12,6 +12,7 @@ from builtin_interfaces.msg import Duration
 from krpm_ros.core.arm import PLANAR
 from krpm_ros.core.kinematics import Pose
 from krpm_ros.core.rotations import matrix_quaternion, matrix_quaternions, quaternion_matrix
+from krpm_ros.core.trajectory import time_waypoints
 
 # Components of a TwistStamped that a planar arm can follow: linear.x, linear.z, angular.y.
 PLANAR_TWIST = (0, 2, 4)
@@ -118,3 +119,17 @@ def trajectory_msg(joint_names, timed_path):
     msg.points = [JointTrajectoryPoint(positions=p, velocities=w, time_from_start=Duration(sec=t, nanosec=ns))
                   for p, w, t, ns in zip(positions.tolist(), rates.tolist(), sec.astype(np.int64).tolist(), nanosec)]
     return msg
+
+
+def fill_plan_response(response, arm, result, velocity_limits, speed_scale):
+    """Put a goal-move result into a MoveTo response: the timed trajectory, hand path, errors; returns the timing."""
+    timed = time_waypoints(result.positions, velocity_limits, speed_scale)
+    response.trajectory = trajectory_msg(arm.joint_names, timed)
+    response.trajectory.header.frame_id = arm.base_frame
+    response.hand_path = pose_msgs(result.hand_path, result.hand_rotations)
+    response.position_error, response.orientation_error = result.position_error, result.orientation_error
+    response.nr_iterations = result.nr_iterations
+    response.max_path_deviation = result.max_path_deviation
+    response.limit_margins = result.limit_margins.tolist()
+    response.success = result.reached
+    return timed

@@ -20,32 +20,27 @@ import time
 import numpy as np
 from krpm_interfaces.srv import ResetJoints
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from krpm_ros.nodes.message_loop import MessageLoop, take_all
-from krpm_ros.nodes.support import declare, declare_arm, spin
+from krpm_ros.core.parameters import MOCK_ARM_NODE
+from krpm_ros.nodes.support import LoopNode, declare, spin
 
 
-class MockArmNode(Node):
+class MockArmNode(LoopNode):
     """Integrates velocity commands into joint_states at a fixed rate."""
 
     def __init__(self):
         super().__init__('mock_arm_node')
-        self.arm = declare_arm(self)
-        self.clock_handle = self.get_clock().handle
-        rate = declare(self, 'rate', 500.0, 'Integration and joint_states rate, Hz.', 1.0, 5000.0, read_only=True)
-        self.timeout = declare(self, 'command_timeout', 0.1,
-                               'Commands older than this, s, are dropped and the arm holds still.', 0.001, 60.0)
-        initial = declare(self, 'initial_positions', self.arm.default_positions.tolist(),
-                          'Start joint angles, rad, one per joint; default from the arm file.')
-        self.initial = self._checked(initial)
+        p = declare(self, MOCK_ARM_NODE, self.arm)
+        self.timeout = p['command_timeout']
+        self.initial = self._checked(p['initial_positions'])
         self.q = self.initial.copy()
         self.w = np.zeros(self.arm.n)
         self.w_stamp = -np.inf
-        self.dt = 1.0 / rate
+        self.dt = 1.0 / p['rate']
         self.step_stamp = None
         self.lock = threading.Lock()  # a reset (executor thread) between the reading and writing of a step
         self.loop = MessageLoop(self, 'integration loop')
@@ -53,9 +48,10 @@ class MockArmNode(Node):
         self.pub = self.create_publisher(JointState, 'joint_states', qos_profile_sensor_data)
         self.msg = JointState(name=list(self.arm.joint_names))
         self.create_service(ResetJoints, '~/reset', self._on_reset)
-        self.add_on_set_parameters_callback(self._on_parameters)
+        self.add_on_set_parameters_callback(self._check_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
         self.loop.start(self._integration_loop)
-        self.get_logger().info(f'{self.arm.name}: {self.arm.n} joints at {rate:g} Hz from '
+        self.get_logger().info(f"{self.arm.name}: {self.arm.n} joints at {p['rate']:g} Hz from "
                                f'{np.degrees(self.q).round(3).tolist()} deg')
 
     def _checked(self, positions):
@@ -66,19 +62,19 @@ class MockArmNode(Node):
             raise ValueError(f'positions {list(positions)} are outside the joint limits')
         return q
 
-    def _on_parameters(self, changes):
+    def _check_parameters(self, changes):
         for change in changes:
-            try:
-                if change.name == 'initial_positions':
+            if change.name == 'initial_positions':
+                try:
                     self._checked(change.value)
-            except ValueError as e:
-                return SetParametersResult(successful=False, reason=str(e))
-            if change.name == 'command_timeout':
-                self.timeout = change.value
+                except ValueError as e:
+                    return SetParametersResult(successful=False, reason=str(e))
         return SetParametersResult(successful=True)
 
-    def _now(self):
-        return self.clock_handle.get_now().nanoseconds * 1e-9
+    def _apply_parameters(self, changes):
+        for change in changes:
+            if change.name == 'command_timeout':
+                self.timeout = change.value
 
     def _on_command(self, msg):
         w = np.asarray(msg.data, dtype=float)
@@ -86,7 +82,7 @@ class MockArmNode(Node):
             self.get_logger().warning(f'command ignored: need {self.arm.n} finite rates, got {list(msg.data)}',
                                       throttle_duration_sec=2.0)
             return
-        self.w, self.w_stamp = w, self._now()
+        self.w, self.w_stamp = w, self.now()
 
     def _integration_loop(self, loop):
         """The body of the integration thread: a step every dt, on a fixed schedule."""
@@ -129,14 +125,6 @@ class MockArmNode(Node):
         response.success = True
         response.message = f'joints set to {np.degrees(q).round(6).tolist()} deg'
         return response
-
-    def alive(self):
-        """False once the integration loop has failed (node_support.spin then stops the node)."""
-        return not self.loop.failed
-
-    def halt(self):
-        """Stop the integration loop (a mock arm stops with its node)."""
-        self.loop.stop()
 
 
 def main(args=None):

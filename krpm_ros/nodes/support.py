@@ -1,4 +1,4 @@
-"""What the nodes share: parameter declaration, the arm from parameters, a clean spin."""
+"""What the nodes share: parameters declared from their tables, the arm from parameters, a loop node, a clean spin."""
 
 import signal
 import sys
@@ -7,21 +7,32 @@ from pathlib import Path
 import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
-from krpm_ros.core.arm_file import DEFAULT_ARM, arm_from_urdf, find_arm_file, load_arm
+from krpm_ros.core.arm_file import arm_from_urdf, find_arm_file, load_arm
+from krpm_ros.core.parameters import ARM
 
-def declare(node, name, default, description, low=None, high=None, read_only=False):
-    """Declare a parameter with its description and, for numbers, its range; return its value."""
-    descriptor = ParameterDescriptor(description=description, read_only=read_only)
-    if low is not None:
-        if isinstance(default, int) and not isinstance(default, bool):
-            descriptor.integer_range = [IntegerRange(from_value=low, to_value=high, step=1)]
-        else:
-            descriptor.floating_point_range = [FloatingPointRange(from_value=float(low), to_value=float(high))]
-    return node.declare_parameter(name, default, descriptor).value
+
+def descriptor(spec):
+    """The ParameterDescriptor of a table entry: description, range of a number, choices, read-only."""
+    described = ParameterDescriptor(description=spec.description, read_only=spec.read_only)
+    if spec.range is not None and spec.type is int:
+        described.integer_range = [IntegerRange(from_value=spec.range[0], to_value=spec.range[1], step=1)]
+    elif spec.range is not None and spec.type is float:
+        described.floating_point_range = [FloatingPointRange(from_value=float(spec.range[0]),
+                                                             to_value=float(spec.range[1]))]
+    if spec.choices:
+        described.additional_constraints = f"one of: {', '.join(spec.choices)}"
+    return described
+
+
+def declare(node, specs, arm=None):
+    """Declare the parameters of a table (per-joint defaults from `arm`); returns {name: value}."""
+    return {name: node.declare_parameter(name, spec.default_for(arm), descriptor(spec)).value
+            for name, spec in specs.items()}
 
 
 def declare_arm(node):
@@ -30,19 +41,34 @@ def declare_arm(node):
     robot_description (a URDF string) wins over arm_file when set.  Raises
     ArmFileError (a ValueError) with the file, field and problem.
     """
-    arm_file = declare(node, 'arm_file', '',
-                       'Arm data file (YAML, see config/README.md); empty: the paper\'s 4-joint arm, '
-                       f'share/krpm_ros/config/{DEFAULT_ARM}. A bare file name is looked up in that folder.',
-                       read_only=True)
-    urdf = declare(node, 'robot_description', '',
-                   'URDF of the robot (as robot_state_publisher takes it); when set it is used instead of '
-                   'arm_file, with the chain from base_link to tip_link.', read_only=True)
-    base = declare(node, 'base_link', 'base_link', 'URDF link the chain starts at (robot_description only).',
-                   read_only=True)
-    tip = declare(node, 'tip_link', 'tool0', 'URDF link of the hand (robot_description only).', read_only=True)
-    if urdf:
-        return arm_from_urdf(urdf, base, tip)
-    return load_arm(find_arm_file(arm_file))
+    p = declare(node, ARM)
+    if p['robot_description']:
+        return arm_from_urdf(p['robot_description'], p['base_link'], p['tip_link'])
+    return load_arm(find_arm_file(p['arm_file']))
+
+
+class LoopNode(Node):
+    """A node whose hot work runs in a MessageLoop of its own (`self.loop`, made by the subclass).
+
+    Its arm comes from the arm parameters; spin() asks alive() and calls halt() at the end.
+    """
+
+    def __init__(self, name):
+        super().__init__(name)
+        self.arm = declare_arm(self)
+        self.clock_handle = self.get_clock().handle
+
+    def now(self):
+        """The node's clock (ROS time), s; without making an rclpy Time (5x the cost, twice a tick)."""
+        return self.clock_handle.get_now().nanoseconds * 1e-9
+
+    def alive(self):
+        """False once the loop thread has failed (spin then stops the node)."""
+        return not self.loop.failed
+
+    def halt(self):
+        """Stop the loop thread."""
+        self.loop.stop()
 
 
 def spin(node_class, executor_class=SingleThreadedExecutor, args=None):
@@ -50,8 +76,8 @@ def spin(node_class, executor_class=SingleThreadedExecutor, args=None):
 
     The signal handlers only take note: raised inside a callback, a KeyboardInterrupt would
     leave that entity in use and destroy_node would spin forever; the loop checks the note
-    every 0.1 s, then the node commands zero velocity before it goes.  A node may have an
-    alive() method (false when a loop thread of its own failed): spin then stops it too.
+    every 0.1 s, then the node commands zero velocity before it goes (halt).  A LoopNode whose
+    loop thread failed (alive() false) is stopped too.
     """
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = []
@@ -65,9 +91,8 @@ def spin(node_class, executor_class=SingleThreadedExecutor, args=None):
         return 1
     executor = executor_class()
     executor.add_node(node)
-    alive = getattr(node, 'alive', lambda: True)  # a node whose own loop thread failed stops (exit code 1)
     try:
-        while not stop and rclpy.ok() and alive():
+        while not stop and rclpy.ok() and node.alive():
             executor.spin_once(timeout_sec=0.1)
     except ExternalShutdownException:
         pass
@@ -76,4 +101,4 @@ def spin(node_class, executor_class=SingleThreadedExecutor, args=None):
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
-    return 0 if alive() else 1
+    return 0 if node.alive() else 1  # a failed loop thread: exit code 1

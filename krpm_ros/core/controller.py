@@ -1,0 +1,414 @@
+"""The decisions of rrl_node without ROS: which input counts, which command is live, when the arm stops.
+
+As moveit_servo's node only stores the latest messages and asks its servo for the next
+command, rrl_node converts each message into arrays and poses and hands them to a
+Controller, which keeps the latest joint state and command, judges their stamps and age,
+runs a move_to plan to its end, counts refused inputs and says which warnings to log, and
+computes each period's ServoOutput (core/servo.py) and the status code.  The control loop
+thread calls joint_state, twist, pose and tick; the executor thread calls configure, plan,
+execute and stop.
+"""
+
+import threading
+import time
+from collections import deque
+from dataclasses import dataclass
+from enum import IntEnum
+from typing import Callable, Mapping
+
+import numpy as np
+
+from krpm_ros.core.arm import Arm
+from krpm_ros.core.goal_move import MAX_STEPS, GoalMoveResult, goal_move, reach_problem
+from krpm_ros.core.kinematics import Pose, forward_kinematics, hand_errors
+from krpm_ros.core.parameters import RRL_NODE, check
+from krpm_ros.core.servo import Servo, ServoOutput, ServoSettings
+from krpm_ros.core.status import Code
+from krpm_ros.core.trajectory import TimedPath
+from krpm_ros.core.weighting import make_weighting
+
+LATENCY_TICKS = 100_000  # ticks whose in-node latency is kept (100 s at 1 kHz; 1.6 MB)
+WARN_PERIOD = 2.0  # s: at most one warning per input topic in this time; the next says how many it left out
+SLOW_SHARE = 0.9  # a control loop below this share of `rate` over the last second is reported (SLOW_LOOP)
+BAD_INPUT_TIME = 1.0  # s the status reports BAD_INPUT after a refused input
+
+
+class Mode(IntEnum):
+    """What drives the arm: the MODE_* numbers of krpm_interfaces/msg/Status."""
+
+    IDLE = 0
+    TWIST = 1
+    POSE = 2
+    TRAJECTORY = 3
+
+
+@dataclass
+class Command:
+    """The latest hand command: a task velocity (TWIST) or a target Pose (POSE)."""
+
+    mode: Mode
+    value: object
+    stamp: float  # node clock, s
+
+
+@dataclass
+class Execution:
+    """A move_to being driven: its timed plan, target, and how it ended."""
+
+    path: TimedPath
+    target: Pose
+    start: float
+    deadline: float
+    finished: Callable[[], None]  # called once when it ends, from the thread that ends it
+    code: Code = Code.OK
+    message: str = ''
+
+
+@dataclass
+class StatusReport:
+    """What ~/status says: the last ServoOutput, the mode, and the code and message to report."""
+
+    output: ServoOutput
+    mode: Mode
+    code: Code
+    message: str
+    loop_rate: float  # Hz over the last second
+    bad_messages: int
+
+
+class Controller:
+    """Latest inputs in, the joint rates of each period and the status out.
+
+    arm: the arm driven.  parameters: {name: value} of every rrl_node parameter (RRL_NODE).
+    now: the node's clock, s (ROS time: stamps, ages, executions); monotonic: the clock of
+    the loop statistics and warning throttles.
+    """
+
+    def __init__(self, arm: Arm, parameters: Mapping[str, object], now: Callable[[], float],
+                 monotonic: Callable[[], float] = time.monotonic):
+        self.arm = arm
+        self.now, self.monotonic = now, monotonic
+        self.parameters = dict(parameters)
+        self.servo = Servo(arm, self.settings_for(self.parameters))
+        self.q = None
+        self.q_stamp = -np.inf  # node clock when the last joint_states was accepted
+        self.q_header_time = 0.0  # s, the stamp of the last accepted joint_states
+        self.command = None
+        self.execution = None
+        self.execution_lock = threading.Lock()  # the loop and ~/stop may both end an execution
+        self.mode = Mode.IDLE
+        self.last = self.servo.stop(arm.default_positions, Code.NO_JOINT_STATE, 'no joint_states yet')
+        self.bad_messages = 0
+        self.last_bad = (-np.inf, '')  # monotonic time and text of the last refused input
+        self.warned = {}  # input topic -> (monotonic time of its last warning, refusals left unsaid since)
+        self.ticks = deque()  # monotonic times of the ticks of the last second
+        # Of the last LATENCY_TICKS ticks, ns: joint_states received -> command published, and the part of
+        # it after the loop woke up.  Written now: resident from the start.
+        self.latency = np.full((LATENCY_TICKS, 2), np.nan)
+        self.latency_count = 0
+
+    # --- parameters ----------------------------------------------------------------------------
+    def settings_for(self, values: Mapping[str, object]) -> ServoSettings:
+        """The servo settings of parameter values, checked.
+
+        Args:
+            values: {name: value} of every rrl_node parameter.
+        Returns:
+            The settings; raises ValueError (or TypeError) naming a bad value, the core's checks first.
+        """
+        settings = ServoSettings.from_parameters(values)
+        check(RRL_NODE, values, self.arm.n)
+        return settings
+
+    def configure(self, values: Mapping[str, object]) -> None:
+        """Take new parameter values (checked before with settings_for).
+
+        Args:
+            values: {name: value} of every rrl_node parameter.
+        """
+        self.servo.settings = self.settings_for(values)
+        self.parameters = dict(values)  # the loop reads rate, timeouts and tolerances each tick
+
+    # --- inputs ---------------------------------------------------------------------------------
+    def reject(self, topic: str, problem: str) -> str | None:
+        """Count a refused input; the warning to log, at most one per WARN_PERIOD per topic.
+
+        Args:
+            topic: the input it came on.
+            problem: why it was refused.
+        Returns:
+            The text to log (saying how many went unsaid since the last one), or None.
+        """
+        self.bad_messages += 1
+        self.last_bad = (self.monotonic(), f'{topic} ignored: {problem}')
+        return self._throttled(topic, self.last_bad[1])
+
+    def _throttled(self, topic, text):
+        """`text` to log, or None when a warning about `topic` was logged less than WARN_PERIOD ago."""
+        now = self.monotonic()
+        last, unsaid = self.warned.get(topic, (-np.inf, 0))
+        if now - last < WARN_PERIOD:
+            self.warned[topic] = (last, unsaid + 1)
+            return None
+        self.warned[topic] = (now, 0)
+        more = f' ({unsaid} more ignored since the last warning)' if unsaid else ''
+        return f'{text}{more}'
+
+    def stamp_problem(self, stamp: float) -> str | None:
+        """Why a joint_states stamp is not usable, or None (stamp 0: unstamped, judged by arrival).
+
+        Args:
+            stamp: the header stamp, s of the node's clock.
+        Returns:
+            The reason, or None.
+        """
+        if stamp == 0.0:
+            return None
+        now, timeout = self.now(), self.parameters['joint_state_timeout']
+        if now - stamp > timeout:
+            return (f'stamp {now - stamp:.3f} s old > joint_state_timeout {timeout} s '
+                    '(late, or the clocks of the hosts disagree)')
+        if stamp - now > timeout:
+            return f'stamp {stamp - now:.3f} s in the future (the clocks of the hosts disagree)'
+        if stamp < self.q_header_time and now - self.q_stamp <= timeout:
+            return 'stamp older than the last joint_states (out of order: two publishers?)'
+        return None
+
+    def joint_state(self, q: np.ndarray | None, problem: str | None, stamp: float) -> tuple[bool, str | None]:
+        """Keep the joint angles of a joint_states message unless it or its stamp is refused.
+
+        Args:
+            q: (n,) joint angles, rad, or None when the message was unreadable.
+            problem: why it was unreadable, or None.
+            stamp: its header stamp, s (0: unstamped).
+        Returns:
+            (accepted, the warning to log or None).
+        """
+        problem = problem or self.stamp_problem(stamp)
+        if problem:
+            return False, self.reject('joint_states', problem)
+        self.q, self.q_stamp, self.q_header_time = q, self.now(), stamp
+        return True, None
+
+    def twist(self, v: np.ndarray | None, problem: str | None) -> str | None:
+        """Take a hand velocity command.
+
+        Args:
+            v: the task velocity (m/s, rad/s), or None when the message was refused.
+            problem: why it was refused, or None.
+        Returns:
+            The warning to log, or None.
+        """
+        if problem:
+            return self.reject('twist_cmd', problem)
+        return self._command(Mode.TWIST, v)
+
+    def pose(self, target: Pose | None, problem: str | None) -> str | None:
+        """Take a hand target to servo to (refused when no joint angles could reach it).
+
+        Args:
+            target: the hand pose, or None when the message was refused.
+            problem: why it was refused, or None.
+        Returns:
+            The warning to log, or None.
+        """
+        problem = problem or reach_problem(self.arm, target)
+        if problem:
+            return self.reject('pose_cmd', problem)
+        return self._command(Mode.POSE, target)
+
+    def _command(self, mode, value):
+        if self.execution is not None:
+            return self._throttled('move_to', 'executing move_to: command ignored (call ~/stop to abort)')
+        self.command = Command(mode, value, self.now())
+        return None
+
+    # --- control --------------------------------------------------------------------------------
+    def tick(self, tick: float) -> ServoOutput:
+        """The joint rates of this period (also kept as `last` for the status).
+
+        Args:
+            tick: monotonic time of the tick, s (the loop rate is counted from these).
+        Returns:
+            The ServoOutput to publish.
+        """
+        ticks = self.ticks
+        ticks.append(tick)
+        while tick - ticks[0] > 1.0:
+            ticks.popleft()
+        self.last = self._control(self.now())
+        return self.last
+
+    def _control(self, now):
+        q, p = self.q, self.parameters
+        if q is None:
+            self.mode = Mode.IDLE
+            return self.servo.stop(self.arm.default_positions, Code.NO_JOINT_STATE, 'no joint_states yet')
+        if now - self.q_stamp > p['joint_state_timeout']:
+            message = f"joint_states stale for {now - self.q_stamp:.3f} s > {p['joint_state_timeout']} s"
+            self._finish(Code.EXECUTION_FAILED, f'arm lost: {message}')
+            self.mode = Mode.IDLE
+            return self.servo.stop(q, Code.STALE_JOINT_STATE, f'{message}; zero velocity')
+        ex = self.execution  # read once: ~/stop (executor thread) may end it meanwhile
+        if ex is not None:
+            self.mode = Mode.TRAJECTORY
+            return self._execute(ex, q, now)
+        command = self.command
+        if command is None:
+            self.mode = Mode.IDLE
+            return self.servo.stop(q, Code.OK, 'idle')
+        self.mode = command.mode
+        if now - command.stamp > p['command_timeout']:
+            return self.servo.stop(q, Code.STALE_COMMAND, f'command stale for {now - command.stamp:.3f} s > '
+                                                          f"{p['command_timeout']} s; zero velocity")
+        if command.mode == Mode.TWIST:
+            return self.servo.twist(q, command.value)
+        return self.servo.pose(q, command.value, p['goal_position_tolerance'], p['goal_orientation_tolerance'])
+
+    def _execute(self, ex, q, now):
+        t = now - ex.start
+        q_ref, w_ref = ex.path.sample(t)
+        out = self.servo.track(q, q_ref, w_ref)
+        if t >= ex.path.duration:
+            linear, angular = self.hand_errors(ex.target)
+            p = self.parameters
+            if linear <= p['goal_position_tolerance'] and angular <= p['goal_orientation_tolerance']:
+                self._finish(Code.OK, f'reached the target in {t:.3f} s', ex)
+                return self.servo.stop(q, Code.OK, 'move_to reached the target')
+            if now > ex.deadline:
+                self._finish(Code.EXECUTION_FAILED, f'not at the target {t:.3f} s after the start: '
+                                                    f'errors {linear:.3g} m, {angular:.3g} rad', ex)
+                return self.servo.stop(q, Code.EXECUTION_FAILED, 'move_to did not settle at the target')
+        return out
+
+    def hand_errors(self, target: Pose) -> tuple[float, float]:
+        """Distance and rotation angle of the hand, at the latest joint angles, from `target`.
+
+        Args:
+            target: the hand pose.
+        Returns:
+            (m, rad).
+        """
+        return hand_errors(self.arm, forward_kinematics(self.arm, self.q), target)
+
+    def _finish(self, code, message, ex=None):
+        """End the executing move_to (only `ex`, when given) and tell whoever waits for it."""
+        with self.execution_lock:
+            current = self.execution
+            if current is None or (ex is not None and current is not ex):
+                return
+            current.code, current.message = code, message
+            self.execution = None
+        current.finished()
+
+    # --- loop statistics and status -------------------------------------------------------------
+    def record_latency(self, received: int, woke: int, published: int) -> None:
+        """Keep the latency of a tick that computed a new joint_states message.
+
+        Args:
+            received, woke, published: ns of the system clock when the message arrived, the loop woke
+                up, and the command was published.
+        """
+        self.latency[self.latency_count % LATENCY_TICKS] = published - received, published - woke
+        self.latency_count += 1
+
+    def latency_report(self) -> str:
+        """joint_states received -> command published over the last ticks (and the part after waking).
+
+        Returns:
+            The text for the log.
+        """
+        n = min(self.latency_count, LATENCY_TICKS)
+        if n == 0:
+            return 'control loop: no joint_states'
+        (p50, w50), (p99, w99), (top, wtop) = np.percentile(self.latency[:n], [50, 99, 100], axis=0) * 1e-6
+        return (f'control loop: {self.latency_count} joint_states computed; received -> command published '
+                f'over the last {n}: p50 {p50:.3f} ms, p99 {p99:.3f} ms, max {top:.3f} ms; of which woken -> '
+                f'published: p50 {w50:.3f} ms, p99 {w99:.3f} ms, max {wtop:.3f} ms')
+
+    def status(self) -> StatusReport:
+        """Mode, code and message for ~/status: the last output's, unless it is OK and an input was
+        refused in the last BAD_INPUT_TIME (BAD_INPUT) or the loop runs slow (SLOW_LOOP).
+
+        Returns:
+            The report.
+        """
+        out, mode, ticks, rate = self.last, self.mode, self.ticks, self.parameters['rate']  # read once: the loop writes them
+        loop_rate = (len(ticks) - 1) / (ticks[-1] - ticks[0]) if len(ticks) > 1 else 0.0
+        code, message = out.code, out.message
+        if code == Code.OK:  # nothing wrong with the control: say what else is
+            bad_time, bad_text = self.last_bad
+            if self.monotonic() - bad_time < BAD_INPUT_TIME:
+                code, message = Code.BAD_INPUT, f'{bad_text} ({self.bad_messages} since start)'
+            elif len(ticks) > 1 and ticks[-1] - ticks[0] > 0.5 and loop_rate < SLOW_SHARE * rate:
+                code, message = Code.SLOW_LOOP, (f'control loop at {loop_rate:.1f} Hz < {SLOW_SHARE:.0%} of '
+                                                 f'rate {rate:g} Hz (CPU overloaded?)')
+        return StatusReport(out, mode, code, message, loop_rate, self.bad_messages)
+
+    # --- move_to --------------------------------------------------------------------------------
+    def plan(self, target: Pose | None, problem: str | None, steps: int, algorithm: str = '', abig: float = 0.0,
+             tolerance: float = 0.0) -> tuple[GoalMoveResult | None, Code, str]:
+        """The goal move of a move_to request from the latest joint angles.
+
+        Args:
+            target: the hand pose, or None when the request's target is not a pose.
+            problem: why it is not, or None.
+            steps: s, the straight-line steps.
+            algorithm, abig, tolerance: the weighting; '' or 0 for the parameter's value.
+        Returns:
+            (result, its code and message), or (None, code, message) when it cannot be planned.
+        """
+        p = self.parameters
+        if problem:
+            return None, Code.INVALID_REQUEST, f'target: {problem}'
+        if not 1 <= steps <= MAX_STEPS:
+            return None, Code.INVALID_REQUEST, (f'steps must be 1..{MAX_STEPS} (got {steps}; '
+                                                'the paper: 80 for a straight path)')
+        for name, value in (('abig', abig), ('tolerance', tolerance)):
+            if not np.isfinite(value) or value < 0:
+                return None, Code.INVALID_REQUEST, f'{name} must be >= 0, 0 for the parameter (got {value})'
+            high = RRL_NODE[name].range[1]
+            if value > high:
+                return None, Code.INVALID_REQUEST, (f'{name} must be at most {high:g}, the range of the '
+                                                    f'parameter (got {value:g})')
+        try:
+            weighting = make_weighting(algorithm or p['algorithm'], abig or p['abig'], tolerance or p['tolerance'],
+                                       p['fixed_weights'])
+        except ValueError as e:
+            return None, Code.INVALID_REQUEST, str(e)
+        q = self.q
+        if q is None or self.now() - self.q_stamp > p['joint_state_timeout']:
+            code = Code.NO_JOINT_STATE if q is None else Code.STALE_JOINT_STATE
+            return None, code, 'no fresh joint_states to plan from'
+        result = goal_move(self.arm, q, target, int(steps), weighting, p['nr_tolerance'], p['nr_max_iterations'],
+                           p['hard_limits'], p['damping'], p['singular_condition'], p['fallback'])
+        return result, result.code, result.message
+
+    def execute(self, path: TimedPath, target: Pose, finished: Callable[[], None]) -> Execution | None:
+        """Drive the arm along a timed plan; twist and pose commands are ignored until it ends.
+
+        Args:
+            path: the timed plan.
+            target: the hand pose it must reach (within the goal tolerances).
+            finished: called once when it ends (reached, failed, arm lost or stopped), with its
+                code and message set on the Execution.
+        Returns:
+            The Execution, or None when one is running already (BUSY).
+        """
+        if self.execution is not None:
+            return None
+        start = self.now()
+        ex = Execution(path, target, start, start + path.duration + self.parameters['execution_timeout'], finished)
+        self.execution, self.command = ex, None
+        return ex
+
+    def stop(self) -> bool:
+        """~/stop: drop the command and abort an executing move_to.
+
+        Returns:
+            Whether a move_to was aborted.
+        """
+        was = self.execution is not None
+        self._finish(Code.ABORTED, 'stopped by ~/stop')
+        self.command = None
+        return was

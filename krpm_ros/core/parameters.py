@@ -1,0 +1,159 @@
+"""The nodes' parameters, one table each: name, type, default, range or choices, description, read-only.
+
+A node's parameters are ARM's and those of its own table.  The nodes declare from these
+tables (descriptions and ranges show in `ros2 param describe`), rrl_node refuses a change
+with `check`, and core/servo.py takes its defaults from RRL_NODE; config/*.yaml and the
+README's list are tested against them.  No ROS here: a node turns a
+Spec into its ParameterDescriptor.
+"""
+
+from dataclasses import dataclass
+from typing import Mapping
+
+import numpy as np
+
+from krpm_ros.core.arm import Arm
+from krpm_ros.core.arm_file import DEFAULT_ARM
+from krpm_ros.core.goal_move import FALLBACKS
+from krpm_ros.core.rrl import SINGULAR_CONDITION
+from krpm_ros.core.weighting import ABIG, ALGORITHMS, TOLERANCE
+
+@dataclass(frozen=True)
+class Spec:
+    """One parameter of a node.
+
+    type: float, int, bool, str, or list (one float per joint of the arm).
+    default: the value, or for a per-joint parameter a function of the arm that gives it.
+    range: (low, high), inclusive, for a number; for a list, each element must be above low.
+    choices: the strings allowed.
+    """
+
+    name: str
+    type: type
+    default: object
+    description: str
+    range: tuple = None
+    choices: tuple = None
+    read_only: bool = False
+
+    def default_for(self, arm: Arm):
+        """The default value for `arm`.
+
+        Args:
+            arm: the arm the node drives (per-joint defaults come from it).
+        Returns:
+            The default, per-joint parameters as a list of floats.
+        """
+        return self.default(arm) if callable(self.default) else self.default
+
+
+def table(*specs: Spec) -> dict:
+    """{name: Spec} of the specs, in order."""
+    return {spec.name: spec for spec in specs}
+
+
+def check(specs: Mapping[str, Spec], values: Mapping[str, object], n: int) -> None:
+    """Refuse values the table's rules do not allow (the types and ranges are ROS's to check).
+
+    Args:
+        specs: a node's table.
+        values: {name: value} to check (names not in the table are left alone).
+        n: the number of joints of the arm.
+    Returns:
+        None; raises ValueError naming the first bad parameter.
+    """
+    for name, value in values.items():
+        spec = specs.get(name)
+        if spec is None:
+            continue
+        if spec.type is list:
+            low = -np.inf if spec.range is None else spec.range[0]
+            if len(value) != n or not all(np.isfinite(v) and v > low for v in value):
+                above = '' if spec.range is None else f' > {low:g}'
+                raise ValueError(f'{name} must be {n} finite numbers{above} (got {list(value)})')
+        if spec.choices and value not in spec.choices:
+            raise ValueError(f"{name} must be one of {', '.join(spec.choices)} (got {value!r})")
+
+
+def _all_ones(arm: Arm) -> list:
+    return [1.0] * arm.n
+
+
+def _arm_velocity_limits(arm: Arm) -> list:
+    return arm.velocity_limits.tolist()
+
+
+# Both nodes load their arm from these (krpm_ros.nodes.support.declare_arm); fixed at start.
+ARM = table(
+    Spec('arm_file', str, '', 'Arm data file (YAML, see config/README.md); empty: the paper\'s 4-joint arm, '
+         f'share/krpm_ros/config/{DEFAULT_ARM}. A bare file name is looked up in that folder.', read_only=True),
+    Spec('robot_description', str, '', 'URDF of the robot (as robot_state_publisher takes it); when set it is '
+         'used instead of arm_file, with the chain from base_link to tip_link.', read_only=True),
+    Spec('base_link', str, 'base_link', 'URDF link the chain starts at (robot_description only).', read_only=True),
+    Spec('tip_link', str, 'tool0', 'URDF link of the hand (robot_description only).', read_only=True),
+)
+
+# rrl_node's own parameters, after ARM's.
+RRL_NODE = table(
+    Spec('rate', float, 100.0, 'Control loop rate, Hz: a command per joint_states message, at most this often '
+         '(joint_states that come faster are thinned out); this often without joint_states.', (1.0, 2000.0)),
+    Spec('status_rate', float, 10.0, 'Rate of ~/status, Hz.', (0.1, 100.0)),
+    Spec('algorithm', str, 'graded', f"Reach-avoidance weighting: {', '.join(ALGORITHMS)}.",
+         choices=tuple(ALGORITHMS)),
+    Spec('abig', float, ABIG, 'ABIG: weight of a joint at (tolerance, tolerance_release) or graded toward '
+         '(graded) its reach limit.', (1.0, 1e6)),
+    Spec('tolerance', float, TOLERANCE, 'Width of the zone near a reach limit, rad (algorithms tolerance and '
+         'tolerance_release).', (0.0, float(np.pi))),
+    Spec('fixed_weights', list, _all_ones, 'Diagonal of A for algorithm none (Figure 3), one per joint, > 0.',
+         (0.0, np.inf)),
+    Spec('velocity_limits', list, _arm_velocity_limits, 'Largest joint rates, rad/s, one per joint; default from '
+         'the arm file. Rates are scaled uniformly (direction kept) to stay within them.', (0.0, np.inf)),
+    Spec('max_linear_speed', float, 0.5, 'Largest hand speed, m/s (twist and pose commands).', (0.0, 100.0)),
+    Spec('max_angular_speed', float, 1.0, 'Largest hand rotation rate, rad/s.', (0.0, 100.0)),
+    Spec('pose_gain', float, 2.0, 'Pose servoing: hand velocity per unit of pose error, 1/s.', (0.0, 1000.0)),
+    Spec('command_timeout', float, 0.25, 'A twist or pose command older than this, s, stops the arm.',
+         (0.001, 60.0)),
+    Spec('joint_state_timeout', float, 0.2, 'joint_states older than this, s, stop the arm.', (0.001, 60.0)),
+    Spec('nr_tolerance', float, 1e-9, 'Newton-Raphson trim tolerance, m and rad.', (1e-15, 1.0)),
+    Spec('nr_max_iterations', int, 50, 'Newton-Raphson iteration cap.', (0, 10000)),
+    Spec('damping', float, 0.0, 'Damped least squares lambda (0: the paper\'s undamped RRL).', (0.0, 10.0)),
+    Spec('singular_condition', float, SINGULAR_CONDITION,
+         'Condition number of J A^-1 J^T above which a step is singular.', (10.0, 1e16)),
+    Spec('hard_limits', bool, True,
+         'A move_to plan that passes a reach limit fails (LIMIT_VIOLATED) and is not executed.'),
+    Spec('fallback', str, 'joint_space', "When the paper's straight line fails (passes a limit, singular, not "
+         'converged): joint_space moves to joint angles inside the limits that reach the target (hand path not '
+         'straight); none answers the failure.', choices=FALLBACKS),
+    Spec('goal_position_tolerance', float, 1e-6, 'Execution ends when the hand is this close to the target, m.',
+         (1e-12, 1.0)),
+    Spec('goal_orientation_tolerance', float, 1e-6, '... and its rotation this close, rad.', (1e-12, 1.0)),
+    Spec('trajectory_speed_scale', float, 0.5, 'Share of the velocity limits a move_to plan is timed at.',
+         (0.01, 1.0)),
+    Spec('tracking_gain', float, 10.0, 'Joint feedback gain while executing a plan, 1/s.', (0.0, 1000.0)),
+    Spec('service_introspection', str, 'contents', 'move_to service events on ~/move_to/_service_event '
+         '(for bags): off, metadata or contents.', choices=('off', 'metadata', 'contents')),
+    Spec('execution_timeout', float, 5.0, 'Time allowed after the plan\'s duration to settle at the target, s.',
+         (0.0, 600.0)),
+)
+
+# mock_arm_node's own parameters, after ARM's.
+MOCK_ARM_NODE = table(
+    Spec('rate', float, 500.0, 'Integration and joint_states rate, Hz.', (1.0, 5000.0), read_only=True),
+    Spec('command_timeout', float, 0.1, 'Commands older than this, s, are dropped and the arm holds still.',
+         (0.001, 60.0)),
+    Spec('initial_positions', list, lambda arm: arm.default_positions.tolist(),
+         'Start joint angles, rad, one per joint; default from the arm file.'),
+)
+
+
+def defaults(specs: Mapping[str, Spec], arm: Arm) -> dict:
+    """{name: default} of a table for an arm.
+
+    Args:
+        specs: a node's table.
+        arm: the arm (per-joint defaults).
+    Returns:
+        The defaults, in the table's order.
+    """
+    return {name: spec.default_for(arm) for name, spec in specs.items()}
+

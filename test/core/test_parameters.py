@@ -1,0 +1,96 @@
+"""The parameter tables: config/*.yaml and the README say what they say, and their rules hold."""
+
+import re
+from dataclasses import fields
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from conftest import CONFIG
+from krpm_ros.core.arm_file import DEFAULT_ARM
+from krpm_ros.core.parameters import ARM, MOCK_ARM_NODE, RRL_NODE, check, defaults
+from krpm_ros.core.servo import ServoSettings
+from krpm_ros.core.weighting import ALGORITHMS, GradedWeights
+
+README = Path(__file__).resolve().parents[2] / 'README.md'
+NODES = {'rrl_node': ARM | RRL_NODE, 'mock_arm_node': ARM | MOCK_ARM_NODE}
+
+
+@pytest.mark.parametrize('node', NODES)
+def test_params_file_sets_every_parameter_to_its_default(node, krpm4):
+    text = (CONFIG / f'{node}.yaml').read_text()
+    values = yaml.safe_load(text)[node]['ros__parameters']
+    specs = NODES[node]
+    assert set(values) <= set(specs), set(values) - set(specs)
+    for name, value in values.items():
+        spec = specs[name]
+        assert type(value) is spec.type, (name, value)
+        expected = DEFAULT_ARM if name == 'arm_file' else spec.default_for(krpm4)  # the file names the default arm
+        assert value == expected, (name, value, expected)
+    for name in set(specs) - set(values):  # per-joint ones depend on the arm: shown commented out
+        assert specs[name].type is list and re.search(rf'^\s*# {name}: \[', text, re.MULTILINE), name
+
+
+def test_readme_lists_every_rrl_node_parameter():
+    text = README.read_text()
+    paragraph = text[text.index('Parameters (all documented in `config/rrl_node.yaml`'):]
+    paragraph = paragraph[:paragraph.index('A bad value is refused')]
+    quoted = set(re.findall(r'`([^`]+)`', paragraph))
+    specs = ARM | RRL_NODE
+    choices = {choice for spec in specs.values() if spec.choices for choice in spec.choices}
+    assert set(specs) <= quoted, set(specs) - quoted
+    assert quoted - set(specs) - choices == {'config/rrl_node.yaml', 'ros2 param describe'}
+
+
+@pytest.mark.parametrize('name, spec', list((ARM | RRL_NODE | MOCK_ARM_NODE).items()))
+def test_defaults_keep_the_tables_rules(name, spec, krpm4, panda):
+    for arm in (krpm4, panda):
+        value = spec.default_for(arm)
+        assert type(value) is spec.type, name
+        if spec.type is list:
+            assert len(value) == arm.n
+        elif spec.range is not None:
+            assert spec.range[0] <= value <= spec.range[1], name
+        if spec.choices:
+            assert value in spec.choices
+    check(RRL_NODE, defaults(RRL_NODE, krpm4), krpm4.n)
+
+
+def test_string_choices_are_the_cores():
+    assert RRL_NODE['algorithm'].choices == tuple(ALGORITHMS)
+    assert RRL_NODE['fallback'].choices == ('none', 'joint_space')
+
+
+@pytest.mark.parametrize('name, value, words', [
+    ('velocity_limits', [1.0, 0.0, 1.0, 1.0], 'velocity_limits must be 4 finite numbers > 0'),
+    ('fixed_weights', [1.0] * 3, 'fixed_weights must be 4 finite numbers > 0'),
+    ('fixed_weights', [1.0, np.nan, 1.0, 1.0], 'fixed_weights must be 4 finite numbers > 0'),
+    ('fallback', 'rrt', "fallback must be one of none, joint_space (got 'rrt')"),
+    ('service_introspection', 'on', 'service_introspection must be one of off, metadata, contents'),
+])
+def test_check_refuses_a_bad_value_naming_the_parameter(krpm4, name, value, words):
+    with pytest.raises(ValueError, match=re.escape(words)):
+        check(RRL_NODE, {**defaults(RRL_NODE, krpm4), name: value}, krpm4.n)
+
+
+def test_mock_initial_positions_may_be_negative_but_finite(krpm4):
+    check(MOCK_ARM_NODE, {'initial_positions': [-1.0, 0.0, 1.0, 0.0]}, 4)
+    with pytest.raises(ValueError, match='initial_positions must be 4 finite numbers'):
+        check(MOCK_ARM_NODE, {'initial_positions': [0.0, np.inf, 0.0, 0.0]}, 4)
+
+
+def test_servo_settings_defaults_are_the_tables(krpm4):
+    settings = ServoSettings.from_parameters(defaults(RRL_NODE, krpm4))
+    plain = ServoSettings(krpm4.velocity_limits)
+    for field in fields(ServoSettings):
+        if field.name not in ('velocity_limits', 'weighting'):
+            assert getattr(settings, field.name) == getattr(plain, field.name) == RRL_NODE[field.name].default
+    assert settings.weighting == GradedWeights(RRL_NODE['abig'].default)
+    np.testing.assert_array_equal(settings.velocity_limits, krpm4.velocity_limits)
+
+
+def test_servo_settings_refuse_what_make_weighting_refuses(krpm4):
+    with pytest.raises(ValueError, match="unknown weighting algorithm 'fastest'"):
+        ServoSettings.from_parameters({**defaults(RRL_NODE, krpm4), 'algorithm': 'fastest'})
