@@ -10,6 +10,7 @@ from ros_support import NodeProcess, RosClient, executable, wait_for
 
 from geometry_msgs.msg import PoseStamped  # noqa: E402 (ros_support sets the environment)
 from krpm_interfaces.msg import Status
+from krpm_ros.core.controller import Mode
 from rcl_interfaces.srv import GetParameters
 
 
@@ -73,3 +74,8 @@ def test_bad_configuration_stops_the_node_with_a_reason(args, message):
                          timeout=60)
     assert run.returncode == 1
     assert message in run.stderr and 'Traceback' not in run.stderr, run.stderr
+
+
+def test_controller_modes_are_the_status_messages():
+    assert {f'MODE_{mode.name}': int(mode) for mode in Mode} == {
+        name: getattr(Status, name) for name in dir(Status) if name.startswith('MODE_')}

@@ -1,0 +1,240 @@
+"""The decisions of rrl_node, made by core.controller.Controller with a hand-driven clock: no processes, no ROS."""
+
+import numpy as np
+import pytest
+
+from krpm_ros.core.controller import BAD_INPUT_TIME, SLOW_SHARE, WARN_PERIOD, Controller, Mode
+from krpm_ros.core.kinematics import forward_kinematics, planar_pose
+from krpm_ros.core.parameters import RRL_NODE, defaults
+from krpm_ros.core.status import Code
+from krpm_ros.core.trajectory import TimedPath
+
+T0 = 1000.0  # s, the clocks' start
+TWIST = np.array([0.1, 0.0, 0.0])  # m/s along X
+
+
+class Clock:
+    """A clock that moves only when told to: both the node's clock and the monotonic one."""
+
+    def __init__(self):
+        self.t = T0
+
+    def __call__(self):
+        return self.t
+
+
+@pytest.fixture
+def clock():
+    return Clock()
+
+
+@pytest.fixture
+def controller(krpm4, clock):
+    return Controller(krpm4, defaults(RRL_NODE, krpm4), clock, clock)
+
+
+def fed(controller, clock, dt=0.0):
+    """Advance the clock by dt and hand the controller unstamped joint angles (the arm's defaults)."""
+    clock.t += dt
+    accepted, warning = controller.joint_state(controller.arm.default_positions, None, 0.0)
+    assert accepted and warning is None
+    return controller
+
+
+def still_path(q, duration):
+    """A timed plan that holds q for `duration`."""
+    return TimedPath(np.array([q, q]), np.array([0.0, duration]))
+
+
+def test_without_joint_states_the_rates_are_zero(controller, clock):
+    out = controller.tick(clock())
+    assert out.code == Code.NO_JOINT_STATE and controller.mode == Mode.IDLE and not out.rates.any()
+
+
+def test_unstamped_joint_states_go_stale_after_joint_state_timeout(controller, clock):
+    fed(controller, clock)
+    assert controller.tick(clock()).code == Code.OK
+    clock.t += 0.19
+    assert controller.tick(clock()).code == Code.OK
+    clock.t += 0.02  # 0.21 s > joint_state_timeout 0.2
+    out = controller.tick(clock())
+    assert out.code == Code.STALE_JOINT_STATE and not out.rates.any() and 'stale for 0.210 s > 0.2 s' in out.message
+
+
+@pytest.mark.parametrize('offset, words', [
+    (-0.3, 'stamp 0.300 s old > joint_state_timeout 0.2 s'),
+    (0.5, 'stamp 0.500 s in the future'),
+])
+def test_a_stamp_too_old_or_in_the_future_is_refused_with_its_reason(controller, clock, offset, words):
+    accepted, warning = controller.joint_state(controller.arm.default_positions, None, T0 + offset)
+    assert not accepted and warning.startswith('joint_states ignored: ') and words in warning
+    assert controller.q is None and controller.bad_messages == 1
+
+
+def test_a_stamp_older_than_the_last_is_refused_while_the_last_is_fresh(controller, clock):
+    q = controller.arm.default_positions
+    assert controller.joint_state(q, None, T0)[0]
+    clock.t += 0.1
+    accepted, warning = controller.joint_state(q, None, T0 - 0.05)
+    assert not accepted and 'out of order' in warning
+    clock.t += 0.15  # the last is 0.25 s old: stale, so an older stamp (within the timeout) is taken
+    assert controller.joint_state(q, None, clock() - 0.1)[0]
+
+
+def test_an_unreadable_joint_state_is_refused_with_the_readers_reason(controller):
+    accepted, warning = controller.joint_state(None, 'missing joints [joint2]', 0.0)
+    assert not accepted and warning == 'joint_states ignored: missing joints [joint2]'
+
+
+def test_a_twist_older_than_command_timeout_gives_stale_command_and_zero_rates(controller, clock):
+    fed(controller, clock)
+    assert controller.twist(TWIST, None) is None
+    out = controller.tick(clock())
+    assert controller.mode == Mode.TWIST and out.code == Code.OK and np.abs(out.rates).max() > 0
+    fed(controller, clock, 0.26)  # the joints fresh, the command 0.26 s old > command_timeout 0.25
+    out = controller.tick(clock())
+    assert out.code == Code.STALE_COMMAND and not out.rates.any() and controller.mode == Mode.TWIST
+
+
+def test_a_pose_command_out_of_reach_is_refused(controller, clock):
+    warning = controller.pose(planar_pose(10.0, 0.0, 0.0), None)
+    assert warning.startswith('pose_cmd ignored: ') and controller.command is None
+    assert controller.pose(planar_pose(2.0, -2.0, 0.0), None) is None and controller.command.mode == Mode.POSE
+
+
+def test_warnings_of_a_topic_are_throttled_to_one_per_warn_period(controller, clock):
+    texts = []
+    for _ in range(5):
+        texts.append(controller.twist(None, 'NaN or infinite twist component'))
+        clock.t += 0.1
+    assert texts[0] == 'twist_cmd ignored: NaN or infinite twist component' and texts[1:] == [None] * 4
+    assert controller.pose(None, 'bad frame') is not None  # another topic has a throttle of its own
+    clock.t = T0 + WARN_PERIOD
+    assert controller.twist(None, 'again').endswith('(4 more ignored since the last warning)')
+    assert controller.bad_messages == 7
+
+
+def test_status_says_bad_input_for_a_second_after_a_refusal(controller, clock):
+    fed(controller, clock)
+    controller.twist(None, 'NaN or infinite twist component')
+    controller.tick(clock())
+    report = controller.status()
+    assert report.code == Code.BAD_INPUT and report.bad_messages == 1
+    assert report.message == 'twist_cmd ignored: NaN or infinite twist component (1 since start)'
+    fed(controller, clock, BAD_INPUT_TIME + 0.01)
+    controller.tick(clock())
+    assert controller.status().code == Code.OK
+
+
+@pytest.mark.parametrize('tick_rate, code', [(100.0, Code.OK), (80.0, Code.SLOW_LOOP)])
+def test_status_says_slow_loop_below_slow_share_of_rate(controller, clock, tick_rate, code):
+    for _ in range(int(tick_rate)):  # a second of ticks at tick_rate; `rate` is 100 Hz
+        fed(controller, clock, 1.0 / tick_rate)
+        controller.tick(clock())
+    report = controller.status()
+    assert report.loop_rate == pytest.approx(tick_rate) and report.code == code
+    if code == Code.SLOW_LOOP:
+        assert f'< {SLOW_SHARE:.0%} of rate 100 Hz' in report.message
+
+
+def test_an_execution_ends_ok_at_its_target(controller, clock):
+    fed(controller, clock)
+    q = controller.arm.default_positions
+    ended = []
+    ex = controller.execute(still_path(q, 0.1), forward_kinematics(controller.arm, q), lambda: ended.append(1))
+    assert controller.tick(clock()).code == Code.OK and controller.mode == Mode.TRAJECTORY and not ended
+    fed(controller, clock, 0.1)
+    out = controller.tick(clock())
+    assert ended == [1] and ex.code == Code.OK and ex.message == 'reached the target in 0.100 s'
+    assert out.message == 'move_to reached the target' and controller.execution is None
+
+
+def test_an_execution_past_its_deadline_ends_execution_failed(controller, clock):
+    fed(controller, clock)
+    q, ended = controller.arm.default_positions, []
+    ex = controller.execute(still_path(q, 0.1), planar_pose(2.0, -1.9, 0.0), lambda: ended.append(1))
+    for _ in range(50):  # 5 s, before the deadline 0.1 s + execution_timeout 5 s: still trying
+        fed(controller, clock, 0.1)
+        controller.tick(clock())
+    assert not ended
+    fed(controller, clock, 0.11)
+    out = controller.tick(clock())
+    assert ended == [1] and ex.code == Code.EXECUTION_FAILED and 'not at the target 5.110 s after' in ex.message
+    assert out.code == Code.EXECUTION_FAILED and out.message == 'move_to did not settle at the target'
+
+
+def test_an_execution_ends_when_the_arm_is_lost(controller, clock):
+    fed(controller, clock)
+    q, ended = controller.arm.default_positions, []
+    ex = controller.execute(still_path(q, 1.0), planar_pose(2.0, -1.9, 0.0), lambda: ended.append(1))
+    clock.t += 0.25  # no joint_states for 0.25 s > joint_state_timeout 0.2
+    assert controller.tick(clock()).code == Code.STALE_JOINT_STATE
+    assert ended == [1] and ex.code == Code.EXECUTION_FAILED and ex.message.startswith('arm lost: joint_states stale')
+
+
+def test_commands_are_ignored_while_executing_and_a_second_execution_is_busy(controller, clock):
+    fed(controller, clock)
+    q = controller.arm.default_positions
+    controller.execute(still_path(q, 1.0), forward_kinematics(controller.arm, q), lambda: None)
+    assert controller.twist(TWIST, None) == 'executing move_to: command ignored (call ~/stop to abort)'
+    assert controller.twist(TWIST, None) is None  # throttled
+    assert controller.command is None and controller.bad_messages == 0
+    assert controller.execute(still_path(q, 1.0), forward_kinematics(controller.arm, q), lambda: None) is None
+
+
+def test_stop_aborts_an_execution_and_drops_the_command(controller, clock):
+    fed(controller, clock)
+    controller.twist(TWIST, None)
+    assert not controller.stop() and controller.command is None
+    q, ended = controller.arm.default_positions, []
+    ex = controller.execute(still_path(q, 1.0), forward_kinematics(controller.arm, q), lambda: ended.append(1))
+    assert controller.stop() and ended == [1] and ex.code == Code.ABORTED and ex.message == 'stopped by ~/stop'
+    assert controller.tick(clock()).message == 'idle'
+
+
+TARGET = planar_pose(-0.1, -2.0, np.pi / 2)  # Figure 5's
+
+
+@pytest.mark.parametrize('request_fields, code, words', [
+    (dict(steps=0), Code.INVALID_REQUEST, 'steps must be 1..100000'),
+    (dict(abig=2e6), Code.INVALID_REQUEST, 'abig must be at most 1e+06, the range of the parameter'),
+    (dict(tolerance=4.0), Code.INVALID_REQUEST, 'tolerance must be at most 3.14159'),
+    (dict(tolerance=-1.0), Code.INVALID_REQUEST, 'tolerance must be >= 0, 0 for the parameter'),
+    (dict(abig=0.5), Code.INVALID_REQUEST, 'abig must be a finite number >= 1'),
+    (dict(algorithm='fastest'), Code.INVALID_REQUEST, "unknown weighting algorithm 'fastest'"),
+])
+def test_a_bad_move_to_request_is_refused_with_its_reason(controller, clock, request_fields, code, words):
+    fed(controller, clock)
+    result, got, message = controller.plan(TARGET, None, **{'steps': 80, **request_fields})
+    assert result is None and got == code and words in message
+
+
+def test_a_move_to_needs_fresh_joint_states(controller, clock):
+    assert controller.plan(TARGET, None, 80)[1] == Code.NO_JOINT_STATE
+    fed(controller, clock)
+    clock.t += 0.21
+    assert controller.plan(TARGET, None, 80)[1:] == (Code.STALE_JOINT_STATE, 'no fresh joint_states to plan from')
+    assert controller.plan(None, 'NaN or infinite pose component', 80)[2] == 'target: NaN or infinite pose component'
+
+
+def test_a_move_to_is_planned_with_the_parameters_weighting(controller, clock):
+    fed(controller, clock)
+    result, code, message = controller.plan(TARGET, None, 10)
+    assert code == Code.OK and result.reached and len(result.positions) >= 11
+
+
+def test_parameters_are_checked_before_they_are_taken(controller):
+    values = dict(controller.parameters)
+    with pytest.raises(ValueError, match='velocity_limits must be 4 finite numbers > 0'):
+        controller.settings_for({**values, 'velocity_limits': [1.0, -1.0, 1.0, 1.0]})
+    controller.configure({**values, 'algorithm': 'tolerance', 'max_linear_speed': 0.2})
+    assert controller.parameters['algorithm'] == 'tolerance'
+    assert controller.servo.settings.weighting.name == 'tolerance' and controller.servo.settings.max_linear_speed == 0.2
+
+
+def test_latency_report_counts_the_ticks_it_kept(controller):
+    assert controller.latency_report() == 'control loop: no joint_states'
+    controller.record_latency(0, 500_000, 1_000_000)
+    controller.record_latency(0, 1_000_000, 2_000_000)
+    report = controller.latency_report()
+    assert report.startswith('control loop: 2 joint_states computed') and 'max 2.000 ms' in report
