@@ -3,8 +3,8 @@
 A node's parameters are ARM's and those of its own table.  The nodes declare from these
 tables (descriptions and ranges show in `ros2 param describe`), rrl_node refuses a change
 with `check`, and core/servo.py takes its defaults from RRL_NODE; config/*.yaml and the
-README's list are tested against them.  No ROS here: a node turns a
-Spec into its ParameterDescriptor.
+README's list are tested against them.  No ROS here: a node turns a Spec into its
+ParameterDescriptor.
 """
 
 from dataclasses import dataclass
@@ -17,6 +17,7 @@ from krpm_ros.core.arm_file import DEFAULT_ARM
 from krpm_ros.core.goal_move import FALLBACKS
 from krpm_ros.core.rrl import SINGULAR_CONDITION
 from krpm_ros.core.weighting import ABIG, ALGORITHMS, TOLERANCE
+
 
 @dataclass(frozen=True)
 class Spec:
@@ -53,7 +54,9 @@ def table(*specs: Spec) -> dict:
 
 
 def check(specs: Mapping[str, Spec], values: Mapping[str, object], n: int) -> None:
-    """Refuse values the table's rules do not allow (the types and ranges are ROS's to check).
+    """Refuse values the table's rules do not allow: per-joint lists, choices of strings.
+
+    The types and the ranges of numbers are rclpy's to check, from the descriptors.
 
     Args:
         specs: a node's table.
