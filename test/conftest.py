@@ -1,13 +1,21 @@
-"""Shared fixtures: the shipped arms, and degrees as the paper quotes them."""
+"""Shared fixtures: the shipped arms, degrees as the paper quotes them, and hypothesis's seeded profile."""
 
+import os
 from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import settings
 
 from krpm_ros.core.arm_file import load_arm
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config'
+
+# Property tests draw the same examples on every run, so a failure replays as it was
+# ('replayable'); HYPOTHESIS_PROFILE=explore draws new ones, to look for failures.
+settings.register_profile('replayable', derandomize=True, print_blob=True)
+settings.register_profile('explore', derandomize=False, print_blob=True)
+settings.load_profile(os.environ.get('HYPOTHESIS_PROFILE', 'replayable'))
 
 
 def deg(*angles):

@@ -1,10 +1,14 @@
 """Property tests of the core (hypothesis): random planar arms, configurations and hand velocities.
 
 Whatever the arm, the RRL either satisfies J w = v or says it is singular, the weights
-are finite and >= 1, nothing is NaN, and a goal move reaches its target or says why not.
+are finite and >= 1, nothing is NaN, and a goal move reaches its target or says why not
+(never "out of reach" for a target that is the hand pose of joint angles inside the limits).
+The examples are seeded (the 'replayable' profile of conftest.py). The goal move's success
+floor is checked on the benchmark's own targets (bench/core_bench.py's reach quality).
 """
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 from krpm_ros.core.arm import planar_arm
@@ -65,4 +69,26 @@ def test_goal_move_reaches_or_says_why_not(arm_q, fractions, steps, algorithm):
         np.testing.assert_allclose(forward_kinematics(arm, result.final_positions).position, target.position,
                                    atol=1e-8)
     else:
-        assert result.code in (Code.NOT_CONVERGED, Code.SINGULAR, Code.OUT_OF_REACH) and result.message
+        assert result.code in (Code.NOT_CONVERGED, Code.SINGULAR) and result.message
+
+
+# Floors from bench/core_bench.py's reach quality (1000 targets, default_rng(2026), the node's
+# defaults): 100.0% on krpm4 and 99.8% on the Panda with the joint-space fallback, 60% and 57% by
+# the straight line alone.  The floors sit 0.3 points (3 targets) under those figures, so only a
+# real loss of reach fails, not a last-digit difference of floating point between machines.
+@pytest.mark.parametrize('name, with_fallback, straight_line', [('krpm4', 0.997, 0.57), ('panda', 0.995, 0.54)])
+def test_goal_move_success_floor_on_the_benchmark_targets(request, name, with_fallback, straight_line):
+    arm = request.getfixturevalue(name)
+    graded = make_weighting('graded')
+    rng = np.random.default_rng(2026)
+    count, reached, by_line = 1000, 0, 0
+    for _ in range(count):
+        target = forward_kinematics(arm, rng.uniform(arm.lower, arm.upper))
+        result = goal_move(arm, arm.default_positions, target, 80, graded, hard_limits=True, fallback='joint_space')
+        assert result.code != Code.OUT_OF_REACH, result.message  # reachable by construction
+        good = (result.reached and max(result.position_error, result.orientation_error) <= 1e-6
+                and bool(np.all(result.limit_margins >= 0.0)))
+        reached += good
+        by_line += good and result.strategy == 'straight_line'
+    assert reached / count >= with_fallback, f'{reached}/{count} reached'
+    assert by_line / count >= straight_line, f'{by_line}/{count} reached by the straight line'
