@@ -76,19 +76,41 @@ def test_singular_configuration_is_reported_not_huge_rates(krpm4):
 
 
 def test_near_singular_rates_grow_until_the_threshold(krpm4):
-    for eps, singular in ((1e-1, False), (3e-3, False), (3e-4, True), (0.0, True)):
-        solution = optimal_rrl(jacobian(krpm4, [0, eps, 0, 0]), np.array([0.01, 0.0, 0.0]))
+    # Stretched out, J's smallest singular value sigma shrinks with eps.  The least-norm rates
+    # w = V S^-1 U^T v have |w| >= |u^T v| / sigma (u: sigma's left singular vector), so they
+    # grow as sigma falls, until the condition of J J^T passes SINGULAR_CONDITION: then zero.
+    v = np.array([0.01, 0.0, 0.0])
+    norms = []
+    for eps, singular in ((1e-1, False), (3e-2, False), (1e-2, False), (3e-3, False), (3e-4, True), (0.0, True)):
+        J = jacobian(krpm4, [0, eps, 0, 0])
+        solution = optimal_rrl(J, v)
         assert solution.singular is singular
         assert np.all(np.isfinite(solution.rates))
+        if singular:
+            assert np.all(solution.rates == 0.0)
+            continue
+        U, sigma, _ = np.linalg.svd(J)
+        norms.append(np.linalg.norm(solution.rates))
+        assert norms[-1] >= abs(U[:, -1] @ v) / sigma[-1] * (1 - 1e-9)
+    assert all(later > earlier for earlier, later in zip(norms, norms[1:])), norms
 
 
 def test_damping_bounds_the_rates_through_a_singularity(krpm4):
-    v = np.array([0.1, 0.0, 0.0])
-    for eps in (1e-2, 1e-4, 0.0):
-        solution = optimal_rrl(jacobian(krpm4, [0, eps, 0, 0]), v, damping=0.05)
-        assert np.all(np.isfinite(solution.rates))
-        assert np.linalg.norm(solution.rates) < 0.1 / 0.05  # |w| <= |v| / (2 lambda) for DLS
+    # Damped least squares with A = I, J = U S V^T: w = V diag(s / (s^2 + lambda^2)) U^T v, and
+    # s / (s^2 + lambda^2) <= 1 / (2 lambda) (largest at s = lambda), so |w| <= |v| / (2 lambda);
+    # the hand then moves J w = U diag(s^2 / (s^2 + lambda^2)) U^T v: close to v where s >> lambda.
+    damping = 0.05
+    for v in (np.array([0.1, 0.0, 0.0]), np.array([0.0, 0.1, 0.02])):
+        for eps in (1e-2, 1e-4, 0.0):
+            J = jacobian(krpm4, [0, eps, 0, 0])
+            solution = optimal_rrl(J, v, damping=damping)
+            assert np.all(np.isfinite(solution.rates))
+            assert np.linalg.norm(solution.rates) <= np.linalg.norm(v) / (2 * damping) * (1 + 1e-12)
+            U, s, _ = np.linalg.svd(J, full_matrices=False)
+            moved = U @ (s ** 2 / (s ** 2 + damping ** 2) * (U.T @ v))
+            np.testing.assert_allclose(J @ solution.rates, moved, atol=1e-12)
     # away from singularities small damping barely changes the answer
+    v = np.array([0.1, 0.0, 0.0])
     J = jacobian(krpm4, deg(90, 0, -90, 0))
     np.testing.assert_allclose(optimal_rrl(J, v, damping=1e-4).rates, optimal_rrl(J, v).rates, atol=1e-7)
 
