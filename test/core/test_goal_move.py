@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from conftest import deg
-from krpm_ros.core.goal_move import MAX_STEPS, goal_move, path_deviation
+from krpm_ros.core.goal_move import MAX_STEPS, goal_move, limit_margins, path_deviation
 from krpm_ros.core.kinematics import Pose, forward_kinematics, planar_pose, task_vector
 from krpm_ros.core.status import Code
 from krpm_ros.core.weighting import make_weighting
@@ -22,8 +22,17 @@ def test_result_carries_trajectory_path_and_figures(krpm4):
     np.testing.assert_allclose(result.hand_path[-1], [3, 0, 0], atol=1e-9)
     assert 0 < result.nr_iterations <= 50
     assert result.position_error < 1e-9 and result.orientation_error < 1e-9
-    margins = np.minimum(result.positions - krpm4.lower, krpm4.upper - result.positions).min(axis=0)
-    np.testing.assert_allclose(result.limit_margins, margins)
+    np.testing.assert_allclose(result.limit_margins, limit_margins(krpm4, result.positions))
+
+
+def test_limit_margins_of_a_known_path(krpm4):
+    # krpm4's limits are +-160 deg; each joint's margin is its closest approach to either limit,
+    # worked out by hand row by row: joint 1 nears +160 in row 2 (150: 10), joint 2 nears -160 in
+    # row 3 (-150: 10), joint 3 nears -160 in row 2 (-155: 5), joint 4 keeps 130 (row 3, 30).
+    path = np.array([deg(90, 0, -90, 0), deg(150, -10, -155, 20), deg(100, -150, 0, 30)])
+    np.testing.assert_allclose(limit_margins(krpm4, path), deg(10, 10, 5, 130), atol=1e-12)
+    # a joint past its limit has a negative margin: 165 deg is 5 deg beyond +160
+    np.testing.assert_allclose(limit_margins(krpm4, deg(165, 0, 0, 0)), deg(-5, 160, 160, 160), atol=1e-12)
 
 
 def test_each_step_keeps_the_same_length(krpm4):
