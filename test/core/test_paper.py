@@ -12,10 +12,14 @@ from conftest import CONFIG, deg
 from krpm_ros.core.arm_file import load_arm
 from krpm_ros.core.goal_move import goal_move
 from krpm_ros.core.kinematics import planar_pose
-from krpm_ros.core.weighting import make_weighting
+from krpm_ros.core.weighting import ABIG, TOLERANCE, make_weighting
 
 AVOIDANCE = ('tolerance', 'tolerance_release', 'graded')
-ABIG, TOLERANCE = 100.0, np.radians(10)
+
+
+def test_the_papers_weighting_constants():
+    # the paper's runs: ABIG = 100 and a 10 degree tolerance zone
+    assert ABIG == 100.0 and TOLERANCE == pytest.approx(np.radians(10.0), rel=1e-15)
 
 
 def trace(result, joint):
@@ -75,6 +79,19 @@ def test_figure4_each_algorithm_keeps_the_minus_100_limit(figure4_arm, algorithm
     in_zone = j3[-1] < -100.0 + 10.0
     # method 1 does not move back out of the 10 degree zone; methods 2 and 3 do
     assert in_zone == (algorithm == 'tolerance'), j3[-1]
+
+
+def test_figure4_tolerance_release_and_graded_differ(figure4_arm):
+    # Joint 3 starts at -90 deg, on the edge of the 10 deg zone of its -100 deg limit, and moves
+    # toward it.  tolerance_release: A_33 is ABIG or 1, nothing between; ABIG from the first step
+    # into the zone holds joint 3 within 2 deg of -90 until it is released.  graded: A_33 grows linearly
+    # from 1 at mid-range (30 deg) to ABIG at the limit: at -90, 120 of the 130 deg half-range,
+    # A_33 = 1 + (ABIG - 1) * 120 / 130, short of ABIG, so joint 3 dips about 5 deg further.
+    release, graded = figure4(figure4_arm, 'tolerance_release'), figure4(figure4_arm, 'graded')
+    assert set(np.unique(release.weights[:, 2])) == {1.0, ABIG}
+    assert graded.weights[0, 2] == pytest.approx(1 + (ABIG - 1) * 120 / 130, rel=1e-9)
+    assert trace(release, 3).min() > -92.0
+    assert -96.0 < trace(graded, 3).min() < -94.0
 
 
 def figure5(krpm4, algorithm):
