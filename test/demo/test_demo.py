@@ -49,21 +49,31 @@ def test_demo_runs_and_says_where_the_outputs_are(demo_run):
     assert (out / 'bag' / 'metadata.yaml').is_file()
 
 
-@pytest.mark.parametrize('name', ['figure4.png', 'joints.png', 'hand_path.png', 'weights.png'])
-def test_figures_are_valid_pngs_of_sensible_size(demo_run, name):
-    path = demo_run[0] / name
-    with Image.open(path) as image:
-        image.verify()
-    with Image.open(path) as image:
-        assert image.format == 'PNG' and image.width >= 500 and image.height >= 350
-    assert 10_000 < path.stat().st_size < 2_000_000
+# figsize (inches) x the 110 dpi of krpm_ros/demo/figures.py: the pixel size each figure must have
+FIGURE_SIZES = {'figure4.png': (825, 495), 'joints.png': (880, 440), 'hand_path.png': (715, 605),
+                'weights.png': (880, 440)}
+
+
+@pytest.mark.parametrize('name', sorted(FIGURE_SIZES))
+def test_figures_decode_to_drawn_images_of_their_size(demo_run, name):
+    with Image.open(demo_run[0] / name) as image:
+        assert image.format == 'PNG' and image.size == FIGURE_SIZES[name]
+        pixels = np.asarray(image.convert('RGB')).reshape(-1, 3)
+    drawn = np.any(pixels < 250, axis=1)  # not the white background
+    assert 0.02 < drawn.mean() < 0.6, drawn.mean()  # axes, labels and traces, not a blank or filled canvas
+    coloured = np.ptp(pixels.astype(int), axis=1) > 60  # traces are coloured; text, axes and grid are grey
+    assert coloured.mean() > 0.002, coloured.mean()  # at least a trace's worth of line
 
 
 def test_table_judges_each_maneuver(demo_run):
-    rows = [line for line in (demo_run[0] / 'table.md').read_text().splitlines() if line.startswith('| figure4')]
-    assert [r.split('|')[1].strip() for r in rows] == ['figure4_none', 'figure4_tolerance',
-                                                       'figure4_tolerance_release', 'figure4_graded']
-    assert all(r.rstrip(' |').endswith('yes') for r in rows), rows
+    lines = (demo_run[0] / 'table.md').read_text().splitlines()
+    header = [cell.strip() for cell in lines[0].strip('|').split('|')]
+    rows = [dict(zip(header, (cell.strip() for cell in line.strip('|').split('|')))) for line in lines[2:]]
+    ran = [m for m in MANEUVERS if 'figure4' in m.name]  # the run's --only figure4
+    assert [row['maneuver'] for row in rows] == [m.name for m in ran]
+    for row, m in zip(rows, ran):
+        assert row['the paper says'] == m.claim and row['algorithm'] == m.algorithm
+        assert row['holds'] == 'yes', row
 
 
 def test_plot_bag_replots_a_recorded_run(demo_run, tmp_path):
