@@ -48,6 +48,7 @@ command -v "${CC:-cc}" >/dev/null || missing+=("a C compiler (${CC:-cc}): apt-ge
 command -v "${CXX:-c++}" >/dev/null || missing+=("a C++ compiler (${CXX:-c++}): apt-get install build-essential")
 command -v git >/dev/null || missing+=("git: apt-get install git")
 command -v make >/dev/null || missing+=("make: apt-get install build-essential")
+command -v ip >/dev/null || missing+=("ip, for the two-host test's network namespaces: apt-get install iproute2")
 [[ "$(uname -s)-$(uname -m)" == Linux-x86_64 ]] ||
   missing+=("an x86_64 Linux machine (this is $(uname -s)-$(uname -m)): the ROS wheels exist only for it; elsewhere build in a regular ROS 2 workspace")
 if ((${#missing[@]})); then

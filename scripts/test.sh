@@ -6,5 +6,5 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bash "$ROOT/scripts/setup.sh"
 cd "$ROOT"
 . ./env.sh
-# pytest's own exit code is kept: 5 ("no tests collected") fails as well.
-exec python -m pytest test -q "$@"
+# pytest's own exit code is kept: 5 ("no tests collected") fails as well; -rs shows why each skip skipped.
+exec python -m pytest test -q -rs "$@"

@@ -1,7 +1,8 @@
 """Two hosts: rrl_node in one network namespace, mock_arm_node in another, joined only by a veth pair.
 
-The test makes the namespaces and the link with `ip netns` / `ip link` (root and iproute2
-needed; skipped with the reason otherwise) and removes them afterwards, also on failure.
+The test makes the namespaces and the link with `ip netns` / `ip link` (iproute2, which
+scripts/setup.sh requires: its absence fails the test; root: skipped, with the reason, only where
+the machine forbids network namespaces) and removes them afterwards, also on failure.
 Each namespace has lo and its end of the veth, an address on 10.231.0.0/24 and a multicast
 route for DDS discovery on the link, and no other route: nothing leaves.  Fast DDS runs with
 ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET (multicast discovery on the link) and
@@ -36,11 +37,9 @@ def ip(*args, check=True):
 
 
 def permitted():
-    """None when this process may make network namespaces, else why not."""
+    """None when this process may make network namespaces, else why the machine forbids them."""
     if sys.platform != 'linux':
         return 'network namespaces are Linux only'
-    if shutil.which('ip') is None:
-        return "no 'ip' command (apt-get install iproute2)"
     if os.geteuid() != 0:
         return 'making network namespaces needs root'
     probe = f'krpm_probe_{TAG}'
@@ -58,9 +57,11 @@ def permitted():
 
 @pytest.fixture(scope='module')
 def link():
+    if sys.platform == 'linux' and shutil.which('ip') is None:
+        pytest.fail("no 'ip' command: apt-get install iproute2 (scripts/setup.sh checks for it)")
     why = permitted()
     if why:
-        pytest.skip(f'two-host test skipped: {why}')
+        pytest.skip(f'two-host test skipped, this machine forbids network namespaces: {why}')
     try:
         for side in NS:
             ip('netns', 'add', NS[side])
