@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from conftest import CONFIG, deg
-from ros_support import NodeProcess, RosClient, twist, wait_for
+from ros_support import SLOW_SHARE, NodeProcess, RosClient, twist, wait_for
 
 from geometry_msgs.msg import TwistStamped  # noqa: E402 (ros_support sets the environment)
 from krpm_interfaces.msg import Status
@@ -39,6 +39,10 @@ SPEED = 0.04  # m/s along +X
 # every hand follows the twist, never faster, slower only by the stalls that stop it (a process
 # paused past joint_state_timeout or the mock's command_timeout), no pair starves, and a slow
 # loop says SLOW_LOOP.
+# What the README promises is checked whatever the load: every ~/status whose loop_rate is below
+# SLOW_SHARE (90%) of `rate` says so (SLOW_LOOP, or a control problem, never OK: README's status
+# table).  The README promises no rate for ten pairs (only a pair's 0.13 of a core, which CPU
+# contention inflates), so the missed-share target stays tied to the CPU estimate.
 MISSED_MEAN = 0.10
 MISSED_WORST = 0.25
 CPU_SHARE_FOR_US = 0.7  # the share of the cores the 20 processes may take (the rest: this test, CI, others)
@@ -131,6 +135,8 @@ def test_ten_arms_at_100_hz(arms):
         inside = [s for s, t in zip(statuses, times) if start + 1.0 <= t <= end]  # whole seconds in the window
         rates = np.array([s.loop_rate for s in inside])
         slow_said = any(s.code == Code.SLOW_LOOP for s in inside)
+        unsaid = [round(s.loop_rate, 1) for s in inside if s.loop_rate < SLOW_SHARE * RATE and s.code == Code.OK]
+        assert not unsaid, f'arm{k}: ~/status said OK at loop rates {unsaid} Hz < {SLOW_SHARE:.0%} of {RATE:g} Hz'
         rows.append((k, rates.mean(), rates.min(), 1.0 - rates.mean() / RATE, (x1[k] - x0[k]) / WINDOW,
                      cores[2 * k], cores[2 * k + 1], slow_said))
     missed = np.array([r[3] for r in rows])
@@ -151,7 +157,7 @@ def test_ten_arms_at_100_hz(arms):
         assert speed >= 0.5 * SPEED, f'arm{k}: the hand did not follow the twist'
         assert mean >= STARVED * RATE, f'arm{k} starved'
     for k, mean, worst, share, *_, said in rows:
-        if mean < 0.8 * RATE:  # a loop this slow for seconds must have said so
+        if mean < SLOW_SHARE * RATE:  # a loop this slow for seconds must have said so
             assert said, f'arm{k} ran at {mean:.1f} Hz without SLOW_LOOP in ~/status'
     if need <= CPU_SHARE_FOR_US * ncpu * (1.0 - steal / total):
         assert missed.mean() <= MISSED_MEAN and missed.max() <= MISSED_WORST
