@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from conftest import CONFIG, deg
-from ros_support import arm_and_rrl_node, move_to, parameter_msg, positions, twist, wait_for
+from ros_support import WARN_PERIOD, arm_and_rrl_node, move_to, parameter_msg, positions, twist, wait_for
 
 from builtin_interfaces.msg import Time  # noqa: E402 (ros_support sets the environment)
 from geometry_msgs.msg import PoseStamped, TwistStamped
@@ -31,7 +31,7 @@ from sensor_msgs.msg import JointState
 from krpm_ros.core.arm_file import load_arm
 from krpm_ros.nodes.conversions import pose_to_msg
 from krpm_ros.core.goal_move import reach_problem
-from krpm_ros.core.kinematics import planar_pose
+from krpm_ros.core.kinematics import jacobian, planar_pose
 from krpm_ros.core.status import Code
 
 SEED = 20261213
@@ -42,7 +42,6 @@ START = deg(90, 0, -90, 0)
 TOPIC_MESSAGES = 2400
 REQUESTS = 300
 PARAMETER_SETS = 300
-WARN_PERIOD = 2.0  # rrl_node.WARN_PERIOD
 HUGE = (1e300, -1e300, 1e30, 1e9)
 NONFINITE = (math.nan, math.inf, -math.inf)
 
@@ -296,23 +295,37 @@ def test_fuzzed_input_leaves_the_node_up_safe_and_counting(ros):
     assert 0.5 * bad_sent <= counted <= bad_sent
     said = [s for s in statuses if s.code == Code.BAD_INPUT]
     assert said and re.search(r'(joint_states|twist_cmd|pose_cmd) ignored: ', said[-1].message)
-    # Paced, every one arrives and is counted, exactly: batches of 4, under the history depth of
-    # rrl_node's subscriptions (5 for joint_states), with the mock paused (its 500 Hz joint_states
-    # would push ours out of that history).
+    # Paced, every one arrives and bad ones alone are counted, exactly: batches of 2 bad and 2 valid,
+    # under the history depth of rrl_node's subscriptions (5 for joint_states), with the mock paused
+    # (its 500 Hz joint_states would push ours out of that history).
+    valid = {'joint_states': lambda: odd_joint_state(rng, mock_says[0]), 'twist_cmd': lambda: good_twist(rng),
+             'pose_cmd': lambda: good_pose(rng)}
     ros.mock.process.send_signal(signal.SIGSTOP)
     try:
         for topic, make in (('joint_states', lambda: bad_joint_state(rng, time.time())[0]),
                             ('twist_cmd', lambda: bad_twist(rng)[0]), ('pose_cmd', lambda: bad_pose(rng)[0])):
             time.sleep(0.3)
             first = ros.status.last().bad_messages
-            for batch in range(1, 6):
-                for _ in range(4):
-                    pubs[topic].publish(make())
-                wait_for(lambda: ros.status.last().bad_messages >= first + 4 * batch, 5, f'bad {topic} not counted')
+            for batch in range(1, 11):
+                for msg in (make(), valid[topic](), make(), valid[topic]()):
+                    pubs[topic].publish(msg)
+                wait_for(lambda: ros.status.last().bad_messages >= first + 2 * batch, 5, f'bad {topic} not counted')
             time.sleep(0.3)
-            assert ros.status.last().bad_messages == first + 20, topic
+            assert ros.status.last().bad_messages == first + 20, f'{topic}: valid messages counted as bad'
     finally:
         ros.mock.process.send_signal(signal.SIGCONT)
+    # The valid twists are followed: the hand velocity of the command, J(q) w, is the twist (small
+    # enough to stay under every speed limit, so nothing scales it).
+    v = np.array([0.05, -0.03, 0.1])
+    commands_before = len(ros.commands.snapshot())
+    end = time.monotonic() + 1.0
+    while time.monotonic() < end:
+        pubs['twist_cmd'].publish(twist(*v))
+        time.sleep(0.02)
+    command = ros.commands.snapshot()[-1].data
+    assert len(ros.commands.snapshot()) > commands_before
+    hand = jacobian(ARM, positions([mock_says[0]], NAMES)[0]) @ np.array(command)
+    np.testing.assert_allclose(hand, v, atol=0.05 * np.linalg.norm(v))  # q moves between state and command
 
     # Warnings throttled: at most one per topic per WARN_PERIOD, each saying how many it left out.
     log = ros.rrl.output().splitlines()[log_start:]
