@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from conftest import CONFIG, deg
-from ros_support import arm_and_rrl_node, positions, set_parameter, twist
+from ros_support import arm_and_rrl_node, positions, set_parameter, stamps, twist
 
 from krpm_interfaces.srv import ResetJoints  # noqa: E402 (ros_support sets the environment)
 from std_srvs.srv import Trigger
@@ -31,35 +31,38 @@ START = deg(40, -80, 40, 0)
 OUTWARD = np.array([0.2, 0.0, 0.0])  # m/s: +X, straight out along the axis the hand is on
 
 
-def simulate(guard, damping=0.0, seconds=5.0, dt=0.01):
-    """The servo in a loop with a perfect arm at 100 Hz: joint angles and rates per period.
-    guard False: eq. 8 scaled to the velocity limits only, the servo without its slow-down."""
-    weighting = make_weighting('graded')
-    servo = Servo(ARM, ServoSettings(velocity_limits=ARM.velocity_limits, damping=damping, weighting=weighting))
-    q, qs, rates, direction = START.copy(), [], [], np.zeros(ARM.n)
+def settings(damping=0.0):
+    """The servo as rrl_node builds it from its defaults (graded weighting, the arm's velocity limits)."""
+    return ServoSettings(velocity_limits=ARM.velocity_limits, damping=damping, weighting=make_weighting('graded'))
+
+
+def simulate(start=START, v=OUTWARD, seconds=5.0, dt=0.01):
+    """The servo with a perfect arm (the mock arm's integration) at 100 Hz: joint angles and rates per period."""
+    servo = Servo(ARM, settings())
+    q, qs, rates = start.copy(), [], []
     for _ in range(int(seconds / dt)):
-        if guard:
-            w = servo.twist(q, OUTWARD).rates
-        else:
-            w = scale_to_limits(rrl_step(ARM, weighting, q, direction, OUTWARD, damping)[0].rates,
-                                ARM.velocity_limits)[0]
-            direction = np.sign(w)
+        w = servo.twist(q, v).rates
         q = np.clip(q + w * dt, ARM.lower, ARM.upper)
         qs.append(q)
         rates.append(w)
     return np.array(qs), np.array(rates)
 
 
-def test_without_the_guard_the_undamped_servo_chatters_about_the_singularity():
-    """Why the node slows down: eq. 8 scaled to the velocity limits jumps past the singular configuration."""
-    q, rates = simulate(guard=False)
-    last = slice(-100, None)  # the last second
-    assert np.abs(rates[last]).max() == pytest.approx(ARM.velocity_limits.max())  # full speed...
-    assert np.ptp(np.sign(q[last, 1])) == 2  # ...with joint 2 flipping between the mirror images
+def test_near_the_singularity_the_servo_slows_what_would_jump_past_it():
+    """Why the node slows down: eq. 8 scaled to the velocity limits crosses the singular configuration in a
+    single control period; the servo's rates (the node's code path) slow and keep joint 2 on its side."""
+    q = deg(0.25, -0.5, 0.25, 0)  # half a degree bent at joint 2, the hand 20 um short of X = 4 m
+    servo = Servo(ARM, settings())
+    out = servo.twist(q, OUTWARD)
+    unslowed = scale_to_limits(rrl_step(ARM, make_weighting('graded'), q, np.zeros(ARM.n), OUTWARD)[0].rates,
+                               ARM.velocity_limits)[0]
+    assert (q + 0.01 * unslowed)[1] > 0  # a period of it: past joint 2 = 0, to the mirror image
+    assert out.code == Code.NEAR_SINGULAR and out.scale < 1.0, out.message
+    assert (q + 0.01 * out.rates)[1] < 0
 
 
 def test_the_guard_slows_to_a_stop_short_of_the_singularity():
-    q, rates = simulate(guard=True)
+    q, rates = simulate()
     x = np.array([task_vector(ARM, forward_kinematics(ARM, qk))[0] for qk in q])
     assert np.all(q[:, 1] < 0) and np.all(x < 4.0)  # never at or past the stretched-out configuration
     assert x[-1] > 3.9999  # ...but right up to it
@@ -104,13 +107,26 @@ def test_undamped_node_slows_and_stops_short_of_the_singularity(ros):
     assert np.all(q[:, 1] < 0) and np.all(q[:, 2] > 0)  # never through to the mirror image
     assert x.max() < 4.0 and x[-1] > 3.999  # stopped right before the stretched-out configuration
     assert np.abs(rates[times > times[-1] - 0.5]).max() < 0.01  # at rest at the end, no chatter
-    # Moving away is not slowed: a twist of -X brings it back at the commanded speed.
-    end = time.monotonic() + 1.0
-    while time.monotonic() < end:
+    # Moving away is not slowed: a twist of -X brings it back at the speed the servo gives from the stopped
+    # joints (the core Servo with a perfect arm, as the node and the mock run it), over the same window.
+    sim = simulate(q[-1], -OUTWARD, seconds=1.0)[0]
+    sim_x = np.array([task_vector(ARM, forward_kinematics(ARM, qk))[0] for qk in sim])
+    expected = -np.polyfit(np.arange(len(sim))[30:] * 0.01, sim_x[30:], 1)[0]
+    assert expected == pytest.approx(0.2, rel=0.02)  # the commanded speed: off the singularity, under the limits
+    ros.joint_states.clear()
+    start = time.monotonic()
+    while time.monotonic() < start + 1.0:
         ros.twist_pub.publish(twist(x=-0.2))
         time.sleep(0.02)
-    back = task_vector(ARM, forward_kinematics(ARM, positions([ros.joint_states.last()], ARM.joint_names)[0]))[0]
-    assert back < x[-1] - 0.1
+    states, received = ros.joint_states.timed()
+    back = np.array([task_vector(ARM, forward_kinematics(ARM, qk))[0] for qk in positions(states, ARM.joint_names)])
+    t = stamps(states)
+    steady = np.array(received) > start + 0.3  # past the first twist's trip through both nodes
+    speed = -np.polyfit(t[steady], back[steady], 1)[0]
+    print(f'back at {speed:.4f} m/s, the servo commands {expected:.4f} m/s')
+    # 5%: the hand speed of the rates changes to second order as the arm bends back, and the mock's
+    # integration over periods of uneven length under load
+    assert speed == pytest.approx(expected, rel=0.05)
 
 
 def test_damped_node_passes_with_bounded_rates_and_says_so(ros):
