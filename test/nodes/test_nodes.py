@@ -15,6 +15,7 @@ from krpm_interfaces.msg import Status
 from krpm_interfaces.srv import MoveTo, ResetJoints
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
+from rcl_interfaces.srv import GetParameters
 from std_srvs.srv import Trigger
 
 from krpm_ros.core.arm_file import load_arm
@@ -90,8 +91,20 @@ def test_constant_twist_moves_the_hand_at_that_speed(fresh):
 
 
 def test_twist_stops_within_the_command_timeout(fresh):
+    params = fresh.call(GetParameters, '/rrl_node/get_parameters',
+                        GetParameters.Request(names=['command_timeout', 'rate'])).values
+    timeout, rate = params[0].double_value, params[1].double_value
+    sent = time.monotonic()
     fresh.twist_pub.publish(twist(x=0.1))
-    time.sleep(0.6)  # command_timeout is 0.25 s
+    time.sleep(2 * timeout + 0.1)
+    commands, times = fresh.commands.timed()
+    moving = [t for m, t in zip(commands, times) if t > sent and np.any(m.data)]
+    assert moving, 'the twist was not followed'
+    stopped = next(t for m, t in zip(commands, times) if t > moving[0] and not np.any(m.data))
+    # The command ends command_timeout after the twist's stamp, seen at the next control period;
+    # 0.05 s more for the trips of the twist and of the zero command through the transport.
+    assert stopped - sent <= timeout + 1.0 / rate + 0.05, f'stopped {stopped - sent:.3f} s after the twist'
+    assert stopped - sent >= timeout - 0.05  # ...and not before its time
     status = fresh.status.last()
     assert status.code == Code.STALE_COMMAND and 'stale' in status.message
     assert np.all(np.array(fresh.commands.last().data) == 0.0)
