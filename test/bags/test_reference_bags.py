@@ -1,15 +1,22 @@
 """The reference maneuvers in bags/ (recorded from the real nodes by scripts/record_reference_bags.sh),
 replayed through the current code: a change of behaviour shows up here.
 
+Independent of the replay: the maneuver judges of krpm_ros/demo/maneuvers.py (the paper's statements)
+hold on the recorded data, and each topic's type hash in metadata.yaml is the one rosidl generated
+(the installed package's share/<package>/<msg|srv>/<Type>.json, type_hashes).
+
 Tolerances: a replanned goal move matches the recorded plan to 1e-9 rad in every joint, with the same
 status and NR iterations; an executed move ended with the hand within 1e-6 m / 1e-6 rad of the target
 and the joints within 1e-4 rad of the plan's end.
 """
 
+import json
 from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
+from ament_index_python.packages import get_package_share_directory
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
@@ -19,6 +26,7 @@ from krpm_ros.bag.reader import bag_info, read_bag
 from krpm_ros.nodes.conversions import pose_from_msg
 from krpm_ros.core.goal_move import goal_move
 from krpm_ros.demo.maneuvers import BY_NAME
+from krpm_ros.demo.report import load_run, trace_of
 from krpm_ros.core.status import Code
 from krpm_ros.core.weighting import make_weighting
 
@@ -89,3 +97,34 @@ def test_replanning_the_recorded_requests_gives_the_recorded_plans(bag):
             last = joint_states[-1]
             final = np.array(last.position)[[list(last.name).index(j) for j in arm.joint_names]]
             assert np.abs(final - planned[-1]).max() < 1e-4, name
+
+
+@pytest.mark.parametrize('bag', BAGS, ids=lambda b: b.name)
+def test_the_recorded_maneuvers_bear_out_the_papers_statements(bag):
+    run = load_run(bag)
+    assert run.segments
+    traces = {name: trace_of(segment, load_arm(CONFIG / BY_NAME[name].arm_file))
+              for name, segment in run.segments.items()}
+    for name, trace in traces.items():
+        m = BY_NAME[name]
+        assert trace is not None, f'{name}: no move_to response recorded'
+        assert m.holds(trace, traces), f'{name}: the paper says "{m.claim}"; the recording does not'
+
+
+def rosidl_hash(msgtype):
+    """The type hash rosidl generated for msgtype ('pkg/msg/Name', 'pkg/srv/Name_Event', ...)."""
+    package, kind, name = msgtype.split('/')
+    base = name.removesuffix('_Event').removesuffix('_Request').removesuffix('_Response')
+    description = Path(get_package_share_directory(package)) / kind / f'{base}.json'
+    return {h['type_name']: h['hash_string'] for h in json.loads(description.read_text())['type_hashes']}[msgtype]
+
+
+@pytest.mark.parametrize('bag', BAGS, ids=lambda b: b.name)
+def test_type_hashes_are_rosidls(bag):
+    topics = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    checked = set()
+    for entry in topics['topics_with_message_count']:
+        topic = entry['topic_metadata']
+        assert topic['type_description_hash'] == rosidl_hash(topic['type']), topic['name']
+        checked.add(topic['type'])
+    assert 'krpm_interfaces/srv/MoveTo_Event' in checked
