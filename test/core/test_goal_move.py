@@ -9,7 +9,7 @@ from conftest import deg
 from krpm_ros.core.goal_move import MAX_STEPS, goal_move, limit_margins, path_deviation
 from krpm_ros.core.kinematics import Pose, forward_kinematics, planar_pose, task_vector
 from krpm_ros.core.status import Code
-from krpm_ros.core.weighting import make_weighting
+from krpm_ros.core.weighting import ABIG, make_weighting
 
 
 def test_result_carries_trajectory_path_and_figures(krpm4):
@@ -137,7 +137,7 @@ def test_path_deviation_of_points_off_a_line():
 def test_spatial_arm_reaches_random_targets(panda, capsys):
     """Issue: 200 random reachable targets from the default pose with graded avoidance."""
     rng = np.random.default_rng(2026)
-    weighting = make_weighting('graded', 100.0)
+    weighting = make_weighting('graded', ABIG)
     reached = kept = 0
     codes = {}
     for _ in range(200):

@@ -76,7 +76,7 @@ def test_figure4_each_algorithm_keeps_the_minus_100_limit(figure4_arm, algorithm
     assert result.reached and result.position_error < 1e-9, result.message
     j3 = trace(result, 3)
     assert j3.min() >= -100.0
-    in_zone = j3[-1] < -100.0 + 10.0
+    in_zone = j3[-1] < -100.0 + np.degrees(TOLERANCE)
     # method 1 does not move back out of the 10 degree zone; methods 2 and 3 do
     assert in_zone == (algorithm == 'tolerance'), j3[-1]
 
