@@ -1,4 +1,4 @@
-"""The rclpy side of the bag tools: QoS for recording and replay, message classes, signals.
+"""The rclpy side of the bag tools: QoS for recording and replay, message classes, signals, start-up.
 
 rosbag2 rules, followed here:
 - record with a QoS every current publisher is compatible with: reliable
@@ -8,12 +8,15 @@ rosbag2 rules, followed here:
   else with the default (reliable, volatile).
 """
 
+import argparse
 import importlib
 import signal
 import sys
 import threading
 
+import rclpy
 from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 
 from krpm_ros.bag.types import split_type
@@ -136,6 +139,33 @@ class StopSignal:
     def set(self):
         """Stop as if signalled (work that ended by itself)."""
         self.event.set()
+
+
+def say(tool, text):
+    """Progress output of a bag tool, '[TOOL] text', flushed at once (a log file follows it live)."""
+    print(f'[{tool}] {text}', flush=True)
+
+
+def start_ros(tool, ros_args):
+    """rclpy.init for a bag tool, signals left to StopSignal; False (said on stderr) when ROS cannot start."""
+    try:
+        rclpy.init(args=[tool] + ros_args, signal_handler_options=SignalHandlerOptions.NO)
+    except Exception as e:  # noqa: BLE001 (rclpy's errors for bad --ros-args have no common base class)
+        print(f'{tool}: cannot start ROS: {e}', file=sys.stderr)
+        return False
+    return True
+
+
+def tool_parser(prog, description, examples, ros_example):
+    """The ArgumentParser of a bag tool; its help ends with example command lines and where ROS arguments go.
+
+    ros_example: ROS arguments shown after --ros-args (split_ros_args hands them to rclpy).
+    """
+    epilog = ''.join(f'  {example}\n' for example in examples)
+    return argparse.ArgumentParser(
+        prog=prog, description=description,
+        epilog=f'examples:\n{epilog}ROS arguments go after --ros-args (e.g. --ros-args {ros_example}).',
+        formatter_class=argparse.RawDescriptionHelpFormatter)
 
 
 def split_ros_args(argv):
