@@ -39,9 +39,10 @@ SPEED = 0.04  # m/s along +X
 # every hand follows the twist, never faster, slower only by the stalls that stop it (a process
 # paused past joint_state_timeout or the mock's command_timeout), no pair starves, and a slow
 # loop says SLOW_LOOP.
-# What the README promises is checked whatever the load: every ~/status whose loop_rate is below
-# SLOW_SHARE (90%) of `rate` says so (SLOW_LOOP, or a control problem, never OK: README's status
-# table).  The README promises no rate for ten pairs (only a pair's 0.13 of a core, which CPU
+# What the README promises is checked whatever the load: a loop below SLOW_SHARE (90%) of `rate`
+# says SLOW_LOOP (README's status table), required of every pair whose mean rate over the window is
+# below it (not of each ~/status: the node judges only windows over 0.5 s, which a status does not
+# show).  The README promises no rate for ten pairs (only a pair's 0.13 of a core, which CPU
 # contention inflates), so the missed-share target stays tied to the CPU estimate.
 MISSED_MEAN = 0.10
 MISSED_WORST = 0.25
@@ -135,8 +136,6 @@ def test_ten_arms_at_100_hz(arms):
         inside = [s for s, t in zip(statuses, times) if start + 1.0 <= t <= end]  # whole seconds in the window
         rates = np.array([s.loop_rate for s in inside])
         slow_said = any(s.code == Code.SLOW_LOOP for s in inside)
-        unsaid = [round(s.loop_rate, 1) for s in inside if s.loop_rate < SLOW_SHARE * RATE and s.code == Code.OK]
-        assert not unsaid, f'arm{k}: ~/status said OK at loop rates {unsaid} Hz < {SLOW_SHARE:.0%} of {RATE:g} Hz'
         rows.append((k, rates.mean(), rates.min(), 1.0 - rates.mean() / RATE, (x1[k] - x0[k]) / WINDOW,
                      cores[2 * k], cores[2 * k + 1], slow_said))
     missed = np.array([r[3] for r in rows])
