@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from conftest import CONFIG, deg
-from ros_support import NodeProcess, RosClient, twist, wait_for
+from ros_support import SLOW_SHARE, NodeProcess, RosClient, twist, wait_for
 
 from geometry_msgs.msg import TwistStamped  # noqa: E402 (ros_support sets the environment)
 from krpm_interfaces.msg import Status
@@ -39,6 +39,11 @@ SPEED = 0.04  # m/s along +X
 # every hand follows the twist, never faster, slower only by the stalls that stop it (a process
 # paused past joint_state_timeout or the mock's command_timeout), no pair starves, and a slow
 # loop says SLOW_LOOP.
+# What the README promises is checked whatever the load: a loop below SLOW_SHARE (90%) of `rate`
+# says SLOW_LOOP (README's status table), required of every pair whose mean rate over the window is
+# below it (not of each ~/status: the node judges only windows over 0.5 s, which a status does not
+# show).  The README promises no rate for ten pairs (only a pair's 0.13 of a core, which CPU
+# contention inflates), so the missed-share target stays tied to the CPU estimate.
 MISSED_MEAN = 0.10
 MISSED_WORST = 0.25
 CPU_SHARE_FOR_US = 0.7  # the share of the cores the 20 processes may take (the rest: this test, CI, others)
@@ -151,7 +156,7 @@ def test_ten_arms_at_100_hz(arms):
         assert speed >= 0.5 * SPEED, f'arm{k}: the hand did not follow the twist'
         assert mean >= STARVED * RATE, f'arm{k} starved'
     for k, mean, worst, share, *_, said in rows:
-        if mean < 0.8 * RATE:  # a loop this slow for seconds must have said so
+        if mean < SLOW_SHARE * RATE:  # a loop this slow for seconds must have said so
             assert said, f'arm{k} ran at {mean:.1f} Hz without SLOW_LOOP in ~/status'
     if need <= CPU_SHARE_FOR_US * ncpu * (1.0 - steal / total):
         assert missed.mean() <= MISSED_MEAN and missed.max() <= MISSED_WORST
