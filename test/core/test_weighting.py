@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 
 from conftest import deg
-from krpm_ros.core.weighting import (ALGORITHMS, FixedWeights, GradedWeights, ToleranceReleaseWeights,
-                                ToleranceWeights, make_weighting)
+from krpm_ros.core.weighting import (ABIG, ALGORITHMS, FixedWeights, GradedWeights, ToleranceReleaseWeights,
+                                     ToleranceWeights, make_weighting)
+from krpm_ros.core.weighting import TOLERANCE as TOL
 
 LOWER, UPPER = deg(-100, -100, -100, -100), deg(100, 100, 100, 100)
-ABIG, TOL = 100.0, np.radians(10)
 
 
 def test_none_is_identity_or_the_fixed_weights():
