@@ -2,14 +2,16 @@
 # One-command set-up of krpm_ros on a machine without ROS:
 #   1. check the tools it needs,
 #   2. create .venv/ with ROS 2 Kilted from PyPI (ros-kilted-* wheels) and the
-#      pinned Python packages of requirements/*.txt,
+#      pinned Python packages of requirements/*.txt; the pinned npm packages of
+#      test/bags/foxglove (Foxglove's readers, for the tests),
 #   3. point the wheels' CMake exports at this machine (scripts/fix_wheel_paths.py),
 #   4. colcon-build krpm_interfaces and krpm_ros into build/, install/, log/,
 #      and compile the core's numba kernels (cached),
 #   5. write env.sh (generated, gitignored): `source env.sh` gives the venv,
 #      AMENT_PREFIX_PATH and install/setup.bash.
 # Idempotent: pip runs only when requirements/*.txt (or the interpreter) changed,
-# colcon only when the build inputs changed.  `scripts/setup.sh --force` redoes both.
+# npm only when its lock file changed, colcon only when the build inputs changed.
+# `scripts/setup.sh --force` redoes all three.
 # Environment: PYTHON=python3.12 picks the interpreter (default python3).
 set -euo pipefail
 
@@ -48,6 +50,8 @@ command -v "${CC:-cc}" >/dev/null || missing+=("a C compiler (${CC:-cc}): apt-ge
 command -v "${CXX:-c++}" >/dev/null || missing+=("a C++ compiler (${CXX:-c++}): apt-get install build-essential")
 command -v git >/dev/null || missing+=("git: apt-get install git")
 command -v make >/dev/null || missing+=("make: apt-get install build-essential")
+# node and npm run Foxglove's own readers in the tests (test/bags/foxglove).
+{ command -v node >/dev/null && command -v npm >/dev/null; } || missing+=("node and npm: apt-get install nodejs npm")
 [[ "$(uname -s)-$(uname -m)" == Linux-x86_64 ]] ||
   missing+=("an x86_64 Linux machine (this is $(uname -s)-$(uname -m)): the ROS wheels exist only for it; elsewhere build in a regular ROS 2 workspace")
 if ((${#missing[@]})); then
@@ -84,6 +88,20 @@ if ((FORCE)) || [[ "$(cat "$VENV/.krpm-requirements" 2>/dev/null)" != "$req_stam
   say "packages installed in $(elapsed "$t")"
 else
   say "venv up to date (requirements unchanged)"
+fi
+
+# Foxglove's readers for the tests, pinned by test/bags/foxglove/package-lock.json
+# (node_modules/ is gitignored); npm ci runs only when the lock file changed.
+FOXGLOVE=test/bags/foxglove
+npm_stamp="$(sha256sum "$FOXGLOVE/package-lock.json" | cut -d' ' -f1) $(node --version)"
+if ((FORCE)) || [[ "$(cat "$FOXGLOVE/node_modules/.krpm-npm" 2>/dev/null)" != "$npm_stamp" ]]; then
+  t=$EPOCHREALTIME
+  say "installing Foxglove's readers (npm ci in $FOXGLOVE)..."
+  (cd "$FOXGLOVE" && npm ci --no-audit --no-fund --loglevel=error)
+  echo "$npm_stamp" >"$FOXGLOVE/node_modules/.krpm-npm"
+  say "npm packages installed in $(elapsed "$t")"
+else
+  say "npm packages up to date (lock file unchanged)"
 fi
 
 # --- 3. build both packages ---------------------------------------------------

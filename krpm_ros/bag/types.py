@@ -5,13 +5,15 @@ No rclpy here: bags can be read (and plotted) without ROS.
 A bag stores, per type, its "complete message definition" in rosbag2's
 `ros2msg` encoding (rosbag2 docs/message_definition_encoding.md): the type's
 .msg text, then every type it uses, each after a line of 80 '=' and a line
-`MSG: pkg/msg/Name`.  The recorder builds that text the way rosbag2's
-LocalMessageDefinitionSource does, from share/<pkg>/msg/<Name>.msg on the
-AMENT_PREFIX_PATH, so Foxglove, `ros2 bag` and mcap-ros2-support decode it.
+`MSG: pkg/Name` spelled as the field spells the type.  The recorder parses
+share/<pkg>/msg/<Name>.msg on the AMENT_PREFIX_PATH and has rosbags write that
+text, so Foxglove, `ros2 bag` and mcap-ros2-support decode it.
 
 Service types (pkg/srv/Name_Request, _Response, and _Event, the service
 introspection topic type) come from share/<pkg>/srv/<Name>.srv.  rosbags'
-parser files them under 'pkg/srv/msg/...'; `_fix_srv_names` puts them back.
+parser files them under 'pkg/srv/msg/...'; `_srv_name` puts them back.
+`ros2 bag record` stores an _Event type's schema as the .srv text itself
+(request, `---`, response); parse_schema reads that too.
 """
 
 import os
@@ -93,31 +95,42 @@ def canonical_name(msgtype):
     return f'{package}/{kind}/{name}'
 
 
-def _fix_srv_names(value):
+def _map_names(value, rename):
+    """A rosbags type dict (or part of one) with every string passed through rename()."""
+    if isinstance(value, str):
+        return rename(value)
+    if isinstance(value, tuple):
+        return tuple(_map_names(v, rename) for v in value)
+    if isinstance(value, list):
+        return [_map_names(v, rename) for v in value]
+    if isinstance(value, dict):
+        return {_map_names(k, rename): _map_names(v, rename) for k, v in value.items()}
+    return value
+
+
+def _srv_name(name, service=''):
     """Undo rosbags' 'pkg/srv/msg/Name': 'pkg/srv/Name' for service parts, 'pkg/msg/Name' otherwise.
 
     (A relative field type inside a service definition, e.g. `Status s` in a
     .srv file, means pkg/msg/Status; `Name_Request[<=1] request` in an event
-    type means pkg/srv/Name_Request.)
+    type means pkg/srv/Name_Request.)  `service` ('pkg/srv/Name' of an _Event
+    being parsed) also puts back its parts written pkg/Name_Request, as
+    message_definition() spells them.
     """
-    if isinstance(value, str):
-        if '/srv/msg/' not in value:
-            return value
-        package, name = value.split('/srv/msg/', 1)
-        return f'{package}/srv/{name}' if name.rpartition('_')[2] in SRV_PARTS else f'{package}/msg/{name}'
-    if isinstance(value, tuple):
-        return tuple(_fix_srv_names(v) for v in value)
-    if isinstance(value, list):
-        return [_fix_srv_names(v) for v in value]
-    if isinstance(value, dict):
-        return {_fix_srv_names(k): _fix_srv_names(v) for k, v in value.items()}
-    return value
+    if '/srv/msg/' in name:
+        package, part = name.split('/srv/msg/', 1)
+        return f'{package}/srv/{part}' if part.rpartition('_')[2] in SRV_PARTS else f'{package}/msg/{part}'
+    if service and name in {service.replace('/srv/', '/msg/', 1) + f'_{part}' for part in ('Request', 'Response')}:
+        return name.replace('/msg/', '/srv/', 1)
+    return name
 
 
 def parse_definition(msgtype, text):
     """rosbags type dict {name: fields} of a .msg text or a complete ros2msg definition of `msgtype`."""
+    root = canonical_name(msgtype)
+    service = root[:-len('_Event')] if split_type(root)[1] == 'srv' and root.endswith('_Event') else ''
     try:
-        return _fix_srv_names(get_types_from_msg(text, canonical_name(msgtype)))
+        return _map_names(get_types_from_msg(text, root), lambda name: _srv_name(name, service))
     except TypesysError as e:
         raise TypeNotFoundError(f'cannot parse the definition of {msgtype}: {e}') from None
 
@@ -138,50 +151,66 @@ def _referenced(fields):
     return names
 
 
-def dependencies(msgtype, text):
-    """The types that the .msg text of `msgtype` uses directly, in the order of its fields."""
-    typs = parse_definition(msgtype, text)
-    _, fields = typs[canonical_name(msgtype)]
-    return list(dict.fromkeys(_referenced(fields)))
+def installed_types(msgtype):
+    """rosbags type dict of one type (not its dependencies) from its installed .msg/.srv file.
+
+    Falls back to rosbags' standard ROS 2 types when the file is missing;
+    raises TypeNotFoundError when neither knows the type.
+    """
+    try:
+        return parse_definition(msgtype, interface_text(msgtype))
+    except TypeNotFoundError:
+        store = get_typestore(STANDARD_STORE)
+        if msgtype not in store.fielddefs:
+            raise TypeNotFoundError(f'no definition of {msgtype}: its package is not installed '
+                                    '(no share/<pkg>/msg/<Name>.msg on AMENT_PREFIX_PATH)') from None
+        return {msgtype: store.fielddefs[msgtype]}
 
 
 def message_definition(msgtype):
     """The complete ros2msg definition of `msgtype` (rosbag2's format), from the installed files.
 
-    Falls back to rosbags' standard ROS 2 types when a .msg file is missing;
-    raises TypeNotFoundError when neither knows the type.
+    rosbags writes it (Typestore.generate_msgdef): each dependency section is
+    named as its field spells the type (`MSG: std_msgs/Header`), as rosbag2
+    does and as Foxglove's parser requires.  Service parts (pkg/srv/Name_Request
+    in an _Event type) are spelled pkg/Name_Request, since generate_msgdef names
+    msg types only.  Raises TypeNotFoundError when a type is not known.
     """
     root = canonical_name(msgtype)
-    try:
-        text = interface_text(root)
-    except TypeNotFoundError:
-        return _standard_definition(root)
-    parts = [text]
-    seen = {root}
-    pending = [(root, text)]
-    while pending:
-        name, body = pending.pop(0)
-        for dep in dependencies(name, body):
-            if dep not in seen:
-                seen.add(dep)
-                dep_text = interface_text(dep)
-                parts.append(f'{SEPARATOR}\nMSG: {dep}\n{dep_text}')
-                pending.append((dep, dep_text))
-    return '\n'.join(p if p.endswith('\n') else p + '\n' for p in parts).rstrip('\n') + '\n'
+    store = make_typestore(extra_types=[root])
+    as_msg = {name: name.replace('/srv/', '/msg/', 1) for name in store.fielddefs
+              if name != root and split_type(name)[1] == 'srv'}
+    if as_msg:
+        renamed = get_typestore(Stores.EMPTY)
+        renamed.register(_map_names(dict(store.fielddefs), lambda name: as_msg.get(name, name)))
+        store = renamed
+    return store.generate_msgdef(root, ros_version=2)[0]
 
 
-def _standard_definition(msgtype):
-    store = get_typestore(STANDARD_STORE)
-    if msgtype not in store.fielddefs:
-        raise TypeNotFoundError(f'no definition of {msgtype}: its package is not installed '
-                                '(no share/<pkg>/msg/<Name>.msg on AMENT_PREFIX_PATH)')
-    return store.generate_msgdef(msgtype, ros_version=2)[0]
+def _service_event_definition(msgtype, text):
+    """The complete definition of pkg/srv/Name_Event from rosbag2's schema for it, or None if `text` is not one.
+
+    rosbag2 stores the .srv text (request, `---`, response) and then the types
+    they use; the event type itself is what rosidl generates around them.
+    """
+    package, kind, name = split_type(msgtype)
+    service = name[:-len('_Event')]
+    head, _, rest = text.partition(SEPARATOR + '\n')
+    if kind != 'srv' or not name.endswith('_Event') or not re.search(r'^---[ \t]*$', head, flags=re.MULTILINE):
+        return None
+    request, response = _srv_sections(head)
+    parts = [EVENT_TEXT.format(name=service),
+             f'MSG: {package}/srv/{service}_Request\n{request}', f'MSG: {package}/srv/{service}_Response\n{response}']
+    return f'\n{SEPARATOR}\n'.join(p.rstrip('\n') for p in parts) + (f'\n{SEPARATOR}\n{rest}' if rest else '\n')
 
 
 def parse_schema(msgtype, encoding, text):
-    """rosbags type dict of a bag schema: encoding 'ros2msg' (complete .msg text) or 'ros2idl'."""
+    """rosbags type dict of a bag schema: encoding 'ros2msg' (complete .msg text) or 'ros2idl'.
+
+    A service event's ros2msg schema may be the .srv text, as `ros2 bag record` writes it.
+    """
     if encoding == 'ros2msg':
-        return parse_definition(msgtype, text)
+        return parse_definition(msgtype, _service_event_definition(msgtype, text) or text)
     if encoding == 'ros2idl':
         # rosbag2's ros2idl: IDL texts, each after a line of 80 '=' and a line 'IDL: pkg/msg/Name'.
         # Each dependency has its section, so the #include lines (which rosbags' IDL parser rejects) go.
@@ -191,10 +220,25 @@ def parse_schema(msgtype, encoding, text):
             typs = {}
             for section in sections:
                 typs.update(get_types_from_idl(section))
-            return _fix_srv_names(typs)
+            return _map_names(typs, _srv_name)
         except TypesysError as e:
             raise TypeNotFoundError(f'cannot parse the IDL definition of {msgtype}: {e}') from None
     raise TypeNotFoundError(f'{msgtype}: schema encoding {encoding!r} is not ros2msg or ros2idl')
+
+
+def missing_types(store, msgtype):
+    """The types that `msgtype` needs (itself, its fields' types, theirs...) that `store` lacks, in the order met."""
+    missing, seen, pending = [], set(), [msgtype]
+    while pending:
+        name = pending.pop(0)
+        if name in seen:
+            continue
+        seen.add(name)
+        if name not in store.fielddefs:
+            missing.append(name)
+        else:
+            pending += _referenced(store.fielddefs[name][1])
+    return missing
 
 
 def make_typestore(schemas=(), extra_types=(), unresolved=None):
@@ -229,7 +273,7 @@ def make_typestore(schemas=(), extra_types=(), unresolved=None):
         if not missing:
             break
         name = missing[0]
-        add(name, lambda: parse_definition(name, message_definition(name)))
+        add(name, lambda: installed_types(name))
     store = get_typestore(Stores.EMPTY)
     try:
         store.register(typs)
