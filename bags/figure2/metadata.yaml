@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 10906691957
+    nanoseconds: 11594748744
   starting_time:
-    nanoseconds_since_epoch: 1797187534313243884
-  message_count: 7492
+    nanoseconds_since_epoch: 1797325785297495980
+  message_count: 7983
   topics_with_message_count:
   - topic_metadata:
       name: /krpm_demo/maneuver
@@ -50,7 +50,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-    message_count: 5279
+    message_count: 5643
   - topic_metadata:
       name: /rrl_node/joint_command
       type: sensor_msgs/msg/JointState
@@ -72,7 +72,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-    message_count: 1050
+    message_count: 1108
   - topic_metadata:
       name: /rrl_node/move_to/_service_event
       type: krpm_interfaces/srv/MoveTo_Event
@@ -116,7 +116,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_cad05b7303988bdeb5754a3097b8ecee4830bc794c06d18564e32c9717a4ce16
-    message_count: 106
+    message_count: 112
   - topic_metadata:
       name: /velocity_controller/commands
       type: std_msgs/msg/Float64MultiArray
@@ -138,7 +138,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_1025ddc6b9552d191f89ef1a8d2f60f3d373e28b283d8891ddcc974e8c55397f
-    message_count: 1045
+    message_count: 1108
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -146,9 +146,9 @@ rosbag2_bagfile_information:
   files:
   - path: bag_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797187534313243884
+      nanoseconds_since_epoch: 1797325785297495980
     duration:
-      nanoseconds: 10906691957
-    message_count: 7492
+      nanoseconds: 11594748744
+    message_count: 7983
   custom_data: null
   ros_distro: ''

@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 5610974362
+    nanoseconds: 6094282959
   starting_time:
-    nanoseconds_since_epoch: 1797187589761404727
-  message_count: 3095
+    nanoseconds_since_epoch: 1797325859571312248
+  message_count: 3864
   topics_with_message_count:
   - topic_metadata:
       name: /krpm_demo/maneuver
@@ -50,7 +50,29 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-    message_count: 2127
+    message_count: 2718
+  - topic_metadata:
+      name: /rrl_node/status
+      type: krpm_interfaces/msg/Status
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: unknown
+        depth: 0
+        reliability: reliable
+        durability: volatile
+        deadline:
+          sec: 9223372036
+          nsec: 854775807
+        lifespan:
+          sec: 9223372036
+          nsec: 854775807
+        liveliness: automatic
+        liveliness_lease_duration:
+          sec: 9223372036
+          nsec: 854775807
+        avoid_ros_namespace_conventions: false
+      type_description_hash: RIHS01_cad05b7303988bdeb5754a3097b8ecee4830bc794c06d18564e32c9717a4ce16
+    message_count: 56
   - topic_metadata:
       name: /rrl_node/joint_command
       type: sensor_msgs/msg/JointState
@@ -72,7 +94,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-    message_count: 464
+    message_count: 549
   - topic_metadata:
       name: /rrl_node/move_to/_service_event
       type: krpm_interfaces/srv/MoveTo_Event
@@ -96,28 +118,6 @@ rosbag2_bagfile_information:
       type_description_hash: RIHS01_ade92eacce2102c7553650e457eeecfd1e28bd679be023f68fd375811883e965
     message_count: 4
   - topic_metadata:
-      name: /rrl_node/status
-      type: krpm_interfaces/msg/Status
-      serialization_format: cdr
-      offered_qos_profiles:
-      - history: unknown
-        depth: 0
-        reliability: reliable
-        durability: volatile
-        deadline:
-          sec: 9223372036
-          nsec: 854775807
-        lifespan:
-          sec: 9223372036
-          nsec: 854775807
-        liveliness: automatic
-        liveliness_lease_duration:
-          sec: 9223372036
-          nsec: 854775807
-        avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_cad05b7303988bdeb5754a3097b8ecee4830bc794c06d18564e32c9717a4ce16
-    message_count: 47
-  - topic_metadata:
       name: /velocity_controller/commands
       type: std_msgs/msg/Float64MultiArray
       serialization_format: cdr
@@ -138,7 +138,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_1025ddc6b9552d191f89ef1a8d2f60f3d373e28b283d8891ddcc974e8c55397f
-    message_count: 451
+    message_count: 535
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -146,9 +146,9 @@ rosbag2_bagfile_information:
   files:
   - path: bag_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797187589761404727
+      nanoseconds_since_epoch: 1797325859571312248
     duration:
-      nanoseconds: 5610974362
-    message_count: 3095
+      nanoseconds: 6094282959
+    message_count: 3864
   custom_data: null
   ros_distro: ''

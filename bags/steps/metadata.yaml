@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 1990073011
+    nanoseconds: 5473477389
   starting_time:
-    nanoseconds_since_epoch: 1797187618635208235
-  message_count: 1198
+    nanoseconds_since_epoch: 1797325896161995294
+  message_count: 3571
   topics_with_message_count:
   - topic_metadata:
       name: /krpm_demo/maneuver
@@ -50,7 +50,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-    message_count: 857
+    message_count: 2602
   - topic_metadata:
       name: /rrl_node/joint_command
       type: sensor_msgs/msg/JointState
@@ -72,7 +72,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-    message_count: 170
+    message_count: 460
   - topic_metadata:
       name: /rrl_node/move_to/_service_event
       type: krpm_interfaces/srv/MoveTo_Event
@@ -116,7 +116,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_cad05b7303988bdeb5754a3097b8ecee4830bc794c06d18564e32c9717a4ce16
-    message_count: 16
+    message_count: 45
   - topic_metadata:
       name: /velocity_controller/commands
       type: std_msgs/msg/Float64MultiArray
@@ -138,7 +138,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_1025ddc6b9552d191f89ef1a8d2f60f3d373e28b283d8891ddcc974e8c55397f
-    message_count: 146
+    message_count: 455
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -146,9 +146,9 @@ rosbag2_bagfile_information:
   files:
   - path: bag_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797187618635208235
+      nanoseconds_since_epoch: 1797325896161995294
     duration:
-      nanoseconds: 1990073011
-    message_count: 1198
+      nanoseconds: 5473477389
+    message_count: 3571
   custom_data: null
   ros_distro: ''
