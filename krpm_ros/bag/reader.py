@@ -1,4 +1,4 @@
-"""Read rosbag2 bags (mcap storage): topics, counts, duration, and the messages, deserialized.
+"""Read rosbag2 bags (mcap or sqlite3 storage): topics, counts, duration, and the messages, deserialized.
 
 No rclpy here, so plots and scripts read bags without ROS:
 
@@ -8,7 +8,9 @@ No rclpy here, so plots and scripts read bags without ROS:
 
 `msg` is a rosbags typestore object with the ROS field names as attributes
 (arrays of numbers are numpy arrays).  A bag is a rosbag2 directory
-(metadata.yaml and .mcap files) or a single .mcap file.
+(metadata.yaml, versions 4 to 9, and .mcap files, or .db3 files of the sqlite3
+storage read through rosbags), a single .mcap file or a single .db3 file.
+Type names are given as 'pkg/msg/Name' also where the bag spells them 'pkg/Name'.
 
 Damaged bags are read as far as they go.  A recorder killed with SIGKILL
 leaves no metadata.yaml and an mcap without its summary and footer: the
@@ -18,6 +20,7 @@ that is not a bag at all raises BagError, whose message says why.
 """
 
 import os
+import sqlite3
 import struct
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
@@ -28,13 +31,16 @@ from mcap.exceptions import McapError
 from mcap.reader import SeekingReader
 from mcap.records import Channel, Chunk, Footer, Message, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
+from rosbags.interfaces import MessageDefinitionFormat
+from rosbags.rosbag2 import Reader as Rosbag2Reader
 from rosbags.rosbag2.errors import ReaderError
 from rosbags.rosbag2.metadata import parse_qos
 from rosbags.serde import SerdeError
 
-from krpm_ros.bag.types import TypeNotFoundError, make_typestore
+from krpm_ros.bag.types import TypeNotFoundError, canonical_name, make_typestore, missing_types
 
 MCAP_MAGIC = b'\x89MCAP0\r\n'
+STORAGE_SUFFIXES = {'mcap': '.mcap', 'sqlite3': '.db3'}  # rosbag2 storage identifier -> file suffix
 try:
     from zstandard import ZstdError
 except ImportError:  # pragma: no cover (zstandard is pinned in requirements/dev.txt)
@@ -80,6 +86,11 @@ class BagInfo:
     has_metadata: bool = False   # metadata.yaml present and read
     truncated: bool = False      # not all of the bag could be read: it ends early or is damaged
     problems: list = field(default_factory=list)  # what is wrong, one sentence each
+
+    @property
+    def complete(self):
+        """Whole and described: nothing cut off or damaged, and a bag directory has its metadata.yaml."""
+        return not self.truncated and (self.has_metadata or self.path.is_file())
 
     @property
     def duration_ns(self):
@@ -219,8 +230,8 @@ def _load_metadata(bag_dir, info):
     """metadata.yaml's rosbag2_bagfile_information, or None (a problem noted) when missing or unreadable."""
     path = bag_dir / 'metadata.yaml'
     if not path.exists():
-        info.problems.append('metadata.yaml is missing (the recorder did not finish?): topics and counts '
-                             'are reconstructed from the mcap files')
+        info.problems.append('metadata.yaml is missing from the bag directory: topics and counts are '
+                             'reconstructed from the mcap files (ros2 bag needs it; ros2 bag reindex writes it)')
         return None
     try:
         data = yaml.safe_load(path.read_text())['rosbag2_bagfile_information']
@@ -236,14 +247,17 @@ def _load_metadata(bag_dir, info):
 def _storage_files(path, info):
     """The mcap files of a bag directory (from metadata.yaml, else all *.mcap) or of a single file."""
     if path.is_file():
+        if path.suffix == STORAGE_SUFFIXES['sqlite3']:
+            info.storage_id = 'sqlite3'
         return [path], None
     if not path.is_dir():
         raise BagError(f'no bag at {path}: no such file or directory')
     metadata = _load_metadata(path, info)
     if metadata is not None:
-        storage = metadata.get('storage_identifier', 'mcap')
-        if storage != 'mcap':
-            raise BagError(f'{path}: storage {storage!r} is not supported (krpm_ros reads mcap bags only)')
+        info.storage_id = metadata.get('storage_identifier', 'mcap')
+        if info.storage_id not in STORAGE_SUFFIXES:
+            raise BagError(f'{path}: storage {info.storage_id!r} is not supported (krpm_ros reads mcap and '
+                           'sqlite3 bags)')
         if metadata.get('compression_mode') or metadata.get('compression_format'):
             raise BagError(f'{path}: rosbag2 {metadata.get("compression_mode")} compression '
                            f'({metadata.get("compression_format")}) is not supported; record with mcap chunk '
@@ -260,6 +274,32 @@ def _storage_files(path, info):
     if not files:
         raise BagError(f'{path} is not a bag: no metadata.yaml and no .mcap file in it')
     return files, None
+
+
+def _read_sqlite3(path, info):
+    """Fill info from a sqlite3 bag (the storage of `ros2 bag record` before Iron), read through rosbags."""
+    try:
+        with Rosbag2Reader(path) as reader:
+            for c in reader.connections:
+                definition = c.msgdef.data if c.msgdef.format != MessageDefinitionFormat.NONE else ''
+                info.topics[c.topic] = TopicInfo(
+                    c.topic, _type_name(c.msgtype), c.msgcount, c.ext.serialization_format,
+                    list(c.ext.offered_qos_profiles), c.digest if c.digest.startswith('RIHS') else '', definition,
+                    {MessageDefinitionFormat.MSG: 'ros2msg', MessageDefinitionFormat.IDL: 'ros2idl'}.get(
+                        c.msgdef.format, ''))
+            info.message_count = reader.message_count
+            if info.message_count:
+                info.start_ns, info.end_ns = reader.start_time, reader.end_time - 1  # rosbags: end is exclusive
+    except (ReaderError, sqlite3.Error, OSError) as e:
+        raise BagError(f'cannot read the sqlite3 bag {path}: {e}') from None
+
+
+def _type_name(msgtype):
+    """'pkg/msg/Name' of a recorded type name (rosbag2 may store the short 'pkg/Name'); odd names as they are."""
+    try:
+        return canonical_name(msgtype)
+    except TypeNotFoundError:
+        return msgtype
 
 
 def _qos(text):
@@ -280,7 +320,8 @@ def _merge(info, contents, metadata):
             topic = info.topics.get(channel.topic)
             if topic is None:
                 topic = info.topics[channel.topic] = TopicInfo(
-                    channel.topic, schema.name if schema else meta.get('type', ''), 0, channel.message_encoding,
+                    channel.topic, _type_name(schema.name if schema else meta.get('type', '')), 0,
+                    channel.message_encoding,
                     _qos(channel.metadata.get('offered_qos_profiles') or meta.get('offered_qos_profiles')),
                     channel.metadata.get('topic_type_hash') or meta.get('type_description_hash', ''),
                     schema.data.decode(errors='replace') if schema else '', schema.encoding if schema else '')
@@ -311,10 +352,16 @@ class Bag:
         self.info.has_metadata = metadata is not None
         self.info.ros_distro = (metadata or {}).get('ros_distro') or ''
         self.info.size = sum(f.stat().st_size for f in files)
-        self._contents = [_open_file(f) for f in files]
-        _merge(self.info, self._contents, metadata)
+        if files[0].suffix == STORAGE_SUFFIXES['sqlite3']:
+            self.info.storage_id = 'sqlite3'
+            self._contents = []
+            _read_sqlite3(self.path, self.info)
+        else:
+            self._contents = [_open_file(f) for f in files]
+            _merge(self.info, self._contents, metadata)
         self._typestore = None
         self._unresolved = {}  # type -> why it cannot be decoded (neither in the bag nor installed)
+        self.skipped = {}      # topic -> why messages() skipped it
 
     def raw_messages(self, topics=None, start_ns=None):
         """(topic, msgtype, log_time_ns, serialized bytes) in log-time order (file by file).
@@ -323,10 +370,10 @@ class Bag:
         Raises BagError if a file turns out damaged where its index said it was whole.
         """
         wanted = None if topics is None else set(topics)
+        if self.info.storage_id == 'sqlite3':
+            yield from self._sqlite3_messages(wanted, start_ns)
         for content in self._contents:
-            types = {cid: (content.schemas[c.schema_id].name if c.schema_id in content.schemas
-                           else self.info.topics[c.topic].msgtype)
-                     for cid, c in content.channels.items()}
+            types = {cid: self.info.topics[c.topic].msgtype for cid, c in content.channels.items()}
             if content.indexed:
                 yield from self._indexed_messages(content, types, wanted, start_ns)
             else:
@@ -335,6 +382,12 @@ class Bag:
                         topic = content.channels[record.channel_id].topic
                         if (wanted is None or topic in wanted) and (start_ns is None or record.log_time >= start_ns):
                             yield topic, types[record.channel_id], record.log_time, record.data
+
+    def _sqlite3_messages(self, wanted, start_ns):
+        with Rosbag2Reader(self.path) as reader:
+            connections = [c for c in reader.connections if wanted is None or c.topic in wanted]
+            for c, log_time, data in reader.messages(connections, start=start_ns):
+                yield c.topic, self.info.topics[c.topic].msgtype, log_time, data
 
     @staticmethod
     def _indexed_messages(content, types, wanted, start_ns):
@@ -363,6 +416,21 @@ class Bag:
                 raise BagError(f'{self.path}: cannot decode its messages: {e}') from None
         return self._typestore
 
+    def undecodable(self):
+        """{topic: why its messages cannot be decoded} for the topics whose type (or a type it uses) is unknown.
+
+        A type is known from the bag's schema, else from the installed definitions.
+        """
+        store = self.typestore
+        found = {}
+        for topic in self.info.topics.values():
+            if topic.msgtype in self._unresolved:
+                found[topic.name] = self._unresolved[topic.msgtype]
+            elif missing := missing_types(store, topic.msgtype):
+                found[topic.name] = f'{topic.msgtype} uses {missing[0]}: ' + self._unresolved.get(
+                    missing[0], 'its definition is neither in the bag nor installed')
+        return found
+
     def deserialize(self, data, msgtype):
         """A message object of `msgtype` from its CDR bytes (BagError when they do not decode)."""
         store = self.typestore
@@ -373,7 +441,7 @@ class Bag:
         except KeyError as e:
             raise BagError(f'cannot decode {msgtype} messages of {self.path}: it uses {e}, whose definition is '
                            'neither in the bag nor installed') from None
-        except (SerdeError, ValueError, IndexError, struct.error) as e:
+        except (SerdeError, ValueError, IndexError, struct.error, AssertionError) as e:
             raise BagError(f'cannot decode a {msgtype} message of {self.path}: {e}') from None
 
     def verify(self):
@@ -390,16 +458,33 @@ class Bag:
             self.info.truncated = True
 
     def messages(self, topics=None, start_ns=None):
-        """(topic, msgtype, log_time_ns, msg) with msg deserialized; see raw_messages()."""
+        """(topic, msgtype, log_time_ns, msg) with msg deserialized; see raw_messages().
+
+        With topics=None, a topic that cannot be decoded is skipped, its reason
+        kept in `skipped` ({topic: why}), and the other topics are read; a topic
+        asked for by name that cannot be decoded raises BagError.
+        """
+        if topics is None:
+            self.skipped.update(self.undecodable())
         for topic, msgtype, log_time, data in self.raw_messages(topics, start_ns):
-            yield topic, msgtype, log_time, self.deserialize(data, msgtype)
+            if topic in self.skipped:
+                continue
+            try:
+                msg = self.deserialize(data, msgtype)
+            except BagError as e:
+                if topics is not None:
+                    raise
+                self.skipped[topic] = str(e)
+                continue
+            yield topic, msgtype, log_time, msg
 
 
 def read_bag(path, topics=None):
     """Iterate a bag's messages: (topic, msgtype, log_time_ns, msg), msg with the ROS field names.
 
     Raises BagError when `path` is not a readable bag.  A truncated bag yields
-    what it holds; read_info(path).truncated tells whether that is all.
+    what it holds; read_info(path).truncated tells whether that is all.  With
+    topics=None, topics that cannot be decoded are left out (Bag.messages).
     """
     yield from Bag(path).messages(topics)
 
@@ -448,6 +533,8 @@ def describe(info):
                      f'Count: {t.count} | Serialization Format: {t.serialization_format}')
     if info.truncated:
         status = 'TRUNCATED: only part of the bag could be read'
+    elif not info.complete:
+        status = 'INCOMPLETE: no metadata.yaml'
     elif info.problems:
         status = 'readable, with problems'
     else:
