@@ -74,6 +74,7 @@ class BagPlayer:
             qos = playback_qos(topic.offered_qos)
             self.publishers[name] = node.create_publisher(msg_class, name, qos)
             say(TOOL, f'publishing {name} [{topic.msgtype}] ({describe_qos(qos)}), {topic.count} messages')
+        self.published = 0  # messages published over all passes
         self.clock_publisher = None
         if clock_hz:
             self.clock_publisher = node.create_publisher(Clock, '/clock', CLOCK_QOS)
@@ -105,14 +106,14 @@ def _play(player, stop, loop, delay):
     try:
         if delay and stop.wait(delay):
             return
-        passes, total = 0, 0
+        passes = 0
         while True:
             published = player.play_once(stop)
-            total += published
+            player.published += published
             passes += 1
             if not loop or not published or stop.wait(0):  # (a pass with nothing in it: do not spin)
                 break
-        say(TOOL, f'published {total} messages ({passes} pass{"es" if passes > 1 else ""})')
+        say(TOOL, f'published {player.published} messages ({passes} pass{"es" if passes > 1 else ""})')
     except BagError as e:
         say(TOOL, f'stopped: {e}')
     finally:
@@ -133,7 +134,7 @@ def play_bag(bag_path, ros_args=(), topics=None, rate=1.0, start_offset=0.0, loo
         delay: s to wait before playing, so subscribers discover the publishers.
 
     Returns:
-        The exit code: 0 when played, 1 when the bag cannot be read or ROS cannot start.
+        The exit code: 0 when played, 1 when the bag cannot be read, ROS cannot start or nothing was published.
     """
     try:
         bag = Bag(bag_path)
@@ -148,7 +149,11 @@ def play_bag(bag_path, ros_args=(), topics=None, rate=1.0, start_offset=0.0, loo
         node = Node(TOOL, enable_rosout=False, start_parameter_services=False)
         player = BagPlayer(node, bag, topics, rate, start_offset, clock_hz)
         if not player.publishers:
-            say(TOOL, 'nothing to play')
+            print(f'{TOOL}: nothing to play: no topic of {bag_path} can be published here (see above)',
+                  file=sys.stderr)
+            node.destroy_node()
+            rclpy.try_shutdown()
+            return 1
         duration = max(0, bag.info.end_ns - player.start_ns) / 1e9
         say(TOOL, f'playing {bag_path}: {duration:.3f} s of bag time at rate {rate:g}'
             f'{" (looping)" if loop else ""}')
@@ -162,5 +167,8 @@ def play_bag(bag_path, ros_args=(), topics=None, rate=1.0, start_offset=0.0, loo
             thread.join()
     node.destroy_node()
     rclpy.try_shutdown()
+    if not player.published and not stop.signal_name:
+        print(f'{TOOL}: nothing to play: no message of {bag_path} at or after the start offset', file=sys.stderr)
+        return 1
     return 0
 

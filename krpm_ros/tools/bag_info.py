@@ -2,7 +2,9 @@
 
 No rclpy: it reads the bag files only.  A bag whose recorder was killed
 (no metadata.yaml, an mcap without summary) is read up to its last complete
-chunk and shown as TRUNCATED; a path that is not a bag gets a one-line error.
+chunk and shown as TRUNCATED; a bag directory without metadata.yaml as
+INCOMPLETE; topics whose messages cannot be decoded are named with the reason;
+a path that is not a bag gets a one-line error.
 """
 
 import argparse
@@ -19,7 +21,8 @@ def parse_args(argv):
         description='Print the topics, types, message counts and duration of a rosbag2 bag (a directory with '
                     'metadata.yaml and .mcap files, or one .mcap file), like ros2 bag info, and say whether the '
                     'bag is complete.',
-        epilog='exit status: 0 complete, 1 not a readable bag, 2 readable only in part (truncated or damaged)')
+        epilog='exit status: 0 complete, 1 not a readable bag, 2 readable only in part (truncated, damaged, or a bag '
+               'directory without metadata.yaml)')
     parser.add_argument('bag_path', help='bag directory or .mcap file')
     parser.add_argument('--verify', action='store_true',
                         help='also read every message, checking the chunk CRCs (reads the whole bag)')
@@ -33,11 +36,12 @@ def main(argv=None):
         bag = Bag(args.bag_path)
         if args.verify:
             bag.verify()
+        bag.info.problems += [f'{topic} cannot be decoded: {why}' for topic, why in bag.undecodable().items()]
     except BagError as e:
         print(f'bag_info: {e}', file=sys.stderr)
         return EXIT_UNREADABLE
     print(describe(bag.info))
-    return EXIT_PARTIAL if bag.info.truncated else EXIT_COMPLETE
+    return EXIT_COMPLETE if bag.info.complete else EXIT_PARTIAL
 
 
 if __name__ == '__main__':
