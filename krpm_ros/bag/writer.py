@@ -153,6 +153,19 @@ class BagWriter:
         """Finish the chunk in progress and pass everything to the OS (survives a SIGKILL from here on)."""
         self._mcap.flush()
 
+    def abandon(self):
+        """Close the file as it is, unfinished (the disk is full: nothing more can be written).
+
+        What reached the disk stays: readers take it to its last complete chunk.
+        """
+        if self.closed:
+            return
+        self.closed = True
+        try:
+            self._file.close()  # (it tries to write what is still buffered, and fails again)
+        except OSError:
+            pass
+
     def close(self):
         """Finish the mcap (summary, indexes, footer) and write metadata.yaml; returns the metadata mapping."""
         if self.closed:

@@ -22,6 +22,7 @@ metadata.yaml.  Killed with SIGKILL, the bag keeps every chunk flushed so far
 it is truncated.
 """
 
+import errno
 import re
 import shutil
 import sys
@@ -40,6 +41,7 @@ from krpm_ros.nodes.message_loop import never_called, take_all
 TOOL = 'bag_record'  # also the name of its node, which the demo waits for
 BAG_FILES = ('metadata.yaml', 'metadata.yaml.tmp')
 BAG_SUFFIXES = ('.mcap', '.db3', '.zstd')
+DISK_FULL = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)  # no space, over quota, over the file size limit
 
 
 class OutputError(Exception):
@@ -174,6 +176,15 @@ class BagRecorder:
             f'{format_size(self.writer.bytes_written())}')
 
 
+def _close(writer):
+    """writer.close(), or None when the bag cannot be finished (what was flushed stays readable)."""
+    try:
+        return writer.close()
+    except OSError:
+        writer.abandon()
+        return None
+
+
 def record_bag(output, selection, ros_args=(), overwrite=False, compression='zstd', chunk_size=DEFAULT_CHUNK_SIZE,
                polling_interval=0.1, flush_interval=1.0, progress_interval=5.0):
     """Record the selected topics into a new bag at `output` until SIGINT or SIGTERM: bag_record's whole run.
@@ -188,7 +199,8 @@ def record_bag(output, selection, ros_args=(), overwrite=False, compression='zst
             progress lines (progress 0: never).
 
     Returns:
-        The exit code: 0 with a complete bag, 1 when it could not start or the recording failed.
+        The exit code: 0 with a complete bag, 1 when it could not start or the recording failed (a full
+        disk: one line says so, and the bag keeps every chunk written before).
     """
     try:
         prepare_output(output, overwrite)
@@ -207,24 +219,26 @@ def record_bag(output, selection, ros_args=(), overwrite=False, compression='zst
         rclpy.try_shutdown()
         return 1
     failure = ''
+    information = None
     with StopSignal() as stop:
         recorder = BagRecorder(node, writer, selection, polling_interval, flush_interval, progress_interval)
         say(TOOL, f'recording into {output} (stop with Ctrl-C)')
         try:
             recorder.run(stop)
+            information = writer.close()
         except Exception as e:  # noqa: BLE001 (whatever fails, the bag is closed and readable)
-            failure = f'{e.__class__.__name__}: {e}'
-            say(TOOL, f'error while recording: {failure}; closing the bag')
-        finally:
-            try:
-                information = writer.close()
-            except OSError as e:
-                failure = f'cannot finish the bag: {e} (bag_info reads what was flushed)'
-                information = None
+            if isinstance(e, OSError) and e.errno in DISK_FULL:
+                writer.abandon()  # a summary cannot be written either
+                failure = (f'stopped: {output} is on a full disk ({e.strerror}); the bag keeps every chunk '
+                           'written before (bag_info reads it)')
+            else:
+                failure = f'{e.__class__.__name__}: {e}'
+                say(TOOL, f'error while recording: {failure}; closing the bag')
+                information = _close(writer)
     node.destroy_node()
     rclpy.try_shutdown()
     if information is None:
-        print(f'{TOOL}: {failure}', file=sys.stderr)
+        print(f'{TOOL}: {failure or "cannot finish the bag (bag_info reads what was flushed)"}', file=sys.stderr)
         return 1
     say(TOOL, f'stopped ({stop.signal_name or "error"}): {information["message_count"]} messages in '
         f'{len(information["topics_with_message_count"])} topics, {output}')
