@@ -72,16 +72,18 @@ def joint_traces(path, traces, joint, limit=None, zone=None, title=''):
     _save(fig, ax, path, 'progress of the maneuver (%)', f'joint {joint} (deg)', title)
 
 
-def hand_paths(path, paths, start, target, title=''):
-    """Hand paths in the X-Z plane [(label, hand (k, >=2))] against the straight line start-target."""
+def hand_paths(path, paths, lines, title='', axes=('X', 'Z')):
+    """Hand paths [(label, hand (k, >=2))] in the plane of `axes` (their names), with a straight line
+    (start, target) for each move [(start, target)] and its target marked."""
     fig, ax = plt.subplots(figsize=(6.5, 5.5))
-    ax.plot([start[0], target[0]], [start[1], target[1]], 'k-', lw=1, label='straight line')
+    for i, (start, target) in enumerate(lines):
+        ax.plot([start[0], target[0]], [start[1], target[1]], 'k-', lw=1, label='straight line' if i == 0 else None)
+        ax.plot([target[0]], [target[1]], 'x', color='k', ms=10, mew=2)
     for label, hand in paths:
         hand = np.asarray(hand)
         ax.plot(hand[:, 0], hand[:, 1], '.-', lw=1.2, ms=4, label=label)
-    ax.plot([target[0]], [target[1]], 'x', color='k', ms=10, mew=2)
     ax.set_aspect('equal')
-    _save(fig, ax, path, 'X (m)', 'Z (m)', title)
+    _save(fig, ax, path, f'{axes[0]} (m)', f'{axes[1]} (m)', title)
 
 
 def time_series(path, t, series, names, ylabel, title=''):

@@ -12,13 +12,22 @@ from pathlib import Path
 import numpy as np
 
 from krpm_ros.demo import figures
-from krpm_ros.core.arm_file import find_arm_file, load_arm
-from krpm_ros.bag.reader import read_bag
+from krpm_ros.core.arm import PLANAR, SPATIAL
+from krpm_ros.core.arm_file import DEFAULT_ARM, find_arm_file, load_arm, package_config
+from krpm_ros.bag.reader import Bag
 from krpm_ros.core.kinematics import forward_kinematics, task_vector
 from krpm_ros.demo.maneuvers import BY_NAME, Trace
 
 LABEL_TOPIC = '/krpm_demo/maneuver'
-RESPONSE_SENT = 2  # service_msgs/msg/ServiceEventInfo
+REQUEST_RECEIVED, RESPONSE_SENT = 1, 2  # service_msgs/msg/ServiceEventInfo
+# The hand path drawn per arm kind: (file, title, position columns x, y, their axis names).
+HAND_VIEWS = {PLANAR: [('hand_path.png', 'hand path in the X-Z plane', (0, 2), ('X', 'Z'))],
+              SPATIAL: [('hand_path_xy.png', 'hand path seen from above (X-Y)', (0, 1), ('X', 'Y')),
+                          ('hand_path_xz.png', 'hand path seen from the side (X-Z)', (0, 2), ('X', 'Z'))]}
+
+
+class PlotError(Exception):
+    """Nothing can be plotted from a bag, or not with the arm asked for; the message says why."""
 
 
 @dataclass
@@ -40,12 +49,19 @@ class Run:
     status_times: list = field(default_factory=list)
     weights: list = field(default_factory=list)
     segments: dict = field(default_factory=dict)
+    moves: list = field(default_factory=list)  # per answered move_to: (hand position at the start, target), m
+    skipped: dict = field(default_factory=dict)  # topic -> why its messages could not be decoded
+
+
+def _xyz(point):
+    return np.array([point.x, point.y, point.z], dtype=float)
 
 
 def load_run(path):
-    """Gather joint_states, status and labelled maneuvers (with their move_to responses) of a bag."""
-    run, segment, t0 = Run(), None, None
-    for topic, msgtype, stamp, msg in read_bag(path):
+    """Gather joint_states, status, move_to requests and answers, and labelled maneuvers of a bag."""
+    run, segment, t0, target = Run(), None, None, None
+    bag = Bag(path)
+    for topic, msgtype, stamp, msg in bag.messages():
         t0 = stamp if t0 is None else t0
         t = (stamp - t0) * 1e-9
         if topic == LABEL_TOPIC:
@@ -59,14 +75,36 @@ def load_run(path):
         elif msgtype == 'krpm_interfaces/msg/Status':
             run.status_times.append(t)
             run.weights.append(np.asarray(msg.weights, dtype=float))
-        elif msgtype == 'krpm_interfaces/srv/MoveTo_Event' and segment is not None:
-            if msg.info.event_type == RESPONSE_SENT and len(msg.response):
-                segment.response = msg.response[0]
+        elif msgtype == 'krpm_interfaces/srv/MoveTo_Event':
+            if msg.info.event_type == REQUEST_RECEIVED and len(msg.request):
+                target = _xyz(msg.request[0].target.position)
+            elif msg.info.event_type == RESPONSE_SENT and len(msg.response):
+                response = msg.response[0]
+                if target is not None and len(response.hand_path):
+                    run.moves.append((_xyz(response.hand_path[0].position), target))
+                if segment is not None:
+                    segment.response = response
+    run.skipped = dict(bag.skipped)
     return run
 
 
 def _arm(name):
     return load_arm(find_arm_file(name))
+
+
+def arm_for(joint_names):
+    """The shipped arm whose joints are these names (the default arm first); PlotError naming them if none is."""
+    wanted = set(joint_names)
+    files = sorted(package_config('').glob('*.yaml'), key=lambda f: (f.name != DEFAULT_ARM, f.name))
+    for path in files:
+        try:
+            arm = load_arm(path)
+        except (OSError, KeyError, TypeError, ValueError):  # (ArmFileError is a ValueError)
+            continue  # a node parameter file, not an arm file
+        if set(arm.joint_names) == wanted:
+            return arm
+    raise PlotError(f'no shipped arm file has the joints of the bag ({", ".join(joint_names)}): '
+                    'give the arm file with --arm-file')
 
 
 def trace_of(segment, arm):
@@ -129,7 +167,7 @@ def paper_figures(run, out):
         files.append(out / 'figure4.png')
     steps = [(f's = {BY_NAME[n].steps}', traces[n].hand) for n in traces if n.startswith('steps_')]
     if steps:
-        figures.hand_paths(out / 'step_size.png', steps, steps[0][1][0], (3.0, 0.0),
+        figures.hand_paths(out / 'step_size.png', steps, [(steps[0][1][0], (3.0, 0.0))],
                            title='Step size: hand path for s = 1, 10, 80')
         files.append(out / 'step_size.png')
     if traces:
@@ -155,17 +193,24 @@ def table(traces, run):
 
 
 def run_figures(run, out, arm):
-    """Joint traces, hand path and weights over time, for any bag."""
+    """Joint traces, hand path (with the straight line of each move_to) and weights over time, for any bag."""
     files = []
     if run.positions:
+        missing = [j for j in arm.joint_names if j not in run.joint_names]
+        if missing:
+            raise PlotError(f'the bag\'s joint_states have no {", ".join(missing)} of the arm {arm.name} '
+                            f'(they name {", ".join(run.joint_names)}): give the right --arm-file')
         index = [run.joint_names.index(j) for j in arm.joint_names]
         q = np.array(run.positions)[:, index]
         figures.time_series(out / 'joints.png', run.times, np.degrees(q), arm.joint_names, 'joint angle (deg)',
                             'joint_states')
-        hand = np.array([task_vector(arm, forward_kinematics(arm, row)) for row in q[:: max(1, len(q) // 2000)]])
-        figures.hand_paths(out / 'hand_path.png', [('hand', hand[:, :2])], hand[0, :2], hand[-1, :2],
-                           title='hand path (X, Z)')
-        files += [out / 'joints.png', out / 'hand_path.png']
+        files.append(out / 'joints.png')
+        hand = np.array([forward_kinematics(arm, row).position for row in q[:: max(1, len(q) // 2000)]])
+        for filename, title, columns, axes in HAND_VIEWS[arm.kind]:
+            columns = list(columns)
+            lines = [(start[columns], target[columns]) for start, target in run.moves]
+            figures.hand_paths(out / filename, [('hand', hand[:, columns])], lines, title, axes)
+            files.append(out / filename)
     if run.weights:
         figures.time_series(out / 'weights.png', run.status_times, np.array(run.weights), arm.joint_names,
                             'weight A_ii', 'weights of the reach-avoidance algorithm (~/status)')
@@ -173,9 +218,25 @@ def run_figures(run, out, arm):
     return files
 
 
-def plot(bag, out, arm_file='krpm4.yaml'):
-    """Make every figure the bag allows into `out`; returns the files written."""
+def plot(bag, out, arm_file=None, notes=None):
+    """Make every figure the bag allows into `out`; returns the files written.
+
+    arm_file None: the shipped arm whose joints the bag's joint_states name.
+    notes (a list), when given, gets a sentence for each thing not plotted and why.
+    Raises PlotError when nothing can be plotted, saying why.
+    """
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     run = load_run(bag)
-    return run_figures(run, out, _arm(arm_file)) + paper_figures(run, out)
+    said = [f'{topic} skipped: {why}' for topic, why in run.skipped.items()]
+    if not run.positions:
+        raise PlotError('; '.join(['the bag has no sensor_msgs/msg/JointState on a joint_states topic: no joint '
+                                   'traces, hand path or figures to draw'] + said))
+    arm = _arm(arm_file) if arm_file else arm_for(run.joint_names)
+    if not run.weights:
+        said.append('no krpm_interfaces/msg/Status messages (rrl_node\'s ~/status): no weights plot')
+    if not run.moves:
+        said.append('no answered move_to service events: the hand path has no straight reference line')
+    if notes is not None:
+        notes += said
+    out.mkdir(parents=True, exist_ok=True)
+    return run_figures(run, out, arm) + paper_figures(run, out)
