@@ -82,7 +82,7 @@ def hand_paths(path, paths, lines, title='', axes=('X', 'Z')):
     for label, hand in paths:
         hand = np.asarray(hand)
         ax.plot(hand[:, 0], hand[:, 1], '.-', lw=1.2, ms=4, label=label)
-    ax.set_aspect('equal')
+    ax.set_aspect('equal', adjustable='datalim')  # a path along one axis keeps a readable box
     _save(fig, ax, path, f'{axes[0]} (m)', f'{axes[1]} (m)', title)
 
 
