@@ -112,10 +112,12 @@ def test_offline_tools_run_with_ros_hidden(foreign, tmp_path):
         f'assert sum(1 for _ in read_bag({str(path)!r})) == {COUNT + 5}\n'
         f'assert bag_info.main([{str(path)!r}]) == 0\n'
         f'assert plot_bag.main([{str(REPO / "bags" / "figure5")!r}, "-o", {str(tmp_path / "plots")!r}]) == 0\n'
+        f'assert plot_bag.main([{str(path)!r}, "-o", {str(tmp_path / "foreign")!r}]) == 0\n'
         'print("offline tools ran without ROS")\n')
     run = subprocess.run([sys.executable, '-c', code], cwd=REPO, capture_output=True, text=True, timeout=120)
     assert run.returncode == 0 and 'offline tools ran without ROS' in run.stdout, run.stderr
-    assert (tmp_path / 'plots' / 'figure5.png').is_file()
+    assert (tmp_path / 'plots' / 'figure5.png').is_file() and (tmp_path / 'foreign' / 'hand_path.png').is_file()
+    assert 'not plotted: /garbled skipped' in run.stderr  # said, with why
 
 
 def test_plot_bag_says_why_it_plots_nothing(tmp_path, capsys):
@@ -159,7 +161,7 @@ def _panda_bag(path, rows, moves):
     return arm
 
 
-def test_plot_bag_finds_a_spatial_arm_by_its_joints_and_labels_its_views(tmp_path, monkeypatch):
+def test_plot_bag_finds_a_spatial_arm_by_its_joints_and_labels_its_views(tmp_path, monkeypatch, capsys):
     drawn = []
     from krpm_ros.demo import figures
     original = figures.hand_paths
@@ -168,6 +170,7 @@ def test_plot_bag_finds_a_spatial_arm_by_its_joints_and_labels_its_views(tmp_pat
     rows = np.linspace(np.zeros(7), np.full(7, 0.3), 20)
     arm = _panda_bag(tmp_path / 'panda', rows, [(0, (0.5, 0.1, 0.4)), (10, (0.3, -0.2, 0.6))])
     assert plot_bag.main([str(tmp_path / 'panda'), '-o', str(tmp_path / 'out')]) == 0  # no --arm-file
+    assert 'not plotted: no krpm_interfaces/msg/Status' in capsys.readouterr().err
     assert [(name, axes) for name, _, _, axes in drawn] == [('hand_path_xy.png', ('X', 'Y')),
                                                             ('hand_path_xz.png', ('X', 'Z'))]
     assert all(('X-Y' if axes == ('X', 'Y') else 'X-Z') in title for _, _, title, axes in drawn)
