@@ -59,16 +59,16 @@ def graded_weights(q, direction, lower, upper, abig):
     return A
 
 
-# Kernel numbers of the algorithms, for the compiled goal-move loop.
-FIXED, TOLERANCE, TOLERANCE_RELEASE, GRADED = range(4)
+# Kernel numbers of the algorithms, for the compiled goal-move loop (not TOLERANCE: that is the zone width).
+FIXED_KERNEL, TOLERANCE_KERNEL, TOLERANCE_RELEASE_KERNEL, GRADED_KERNEL = range(4)
 
 
 @compiled
 def algorithm_weights(kernel, params, q, direction, lower, upper):
     """The diagonal of A from algorithm number `kernel` with its parameters `params`."""
-    if kernel == TOLERANCE or kernel == TOLERANCE_RELEASE:
-        return tolerance_weights(q, direction, lower, upper, params[0], params[1], kernel == TOLERANCE_RELEASE)
-    if kernel == GRADED:
+    if kernel == TOLERANCE_KERNEL or kernel == TOLERANCE_RELEASE_KERNEL:
+        return tolerance_weights(q, direction, lower, upper, params[0], params[1], kernel == TOLERANCE_RELEASE_KERNEL)
+    if kernel == GRADED_KERNEL:
         return graded_weights(q, direction, lower, upper, params[0])
     return fixed_weights(q, params)
 
@@ -88,7 +88,7 @@ class FixedWeights(_Weighting):
     values: tuple = None
 
     name = 'none'
-    kernel = FIXED
+    kernel = FIXED_KERNEL
 
     @cached_property
     def params(self):
@@ -104,7 +104,7 @@ class ToleranceWeights(_Weighting):
     tolerance: float = TOLERANCE
 
     name = 'tolerance'
-    kernel = TOLERANCE
+    kernel = TOLERANCE_KERNEL
 
     @cached_property
     def params(self):
@@ -117,7 +117,7 @@ class ToleranceReleaseWeights(ToleranceWeights):
     """Algorithm 2: as algorithm 1, but A_ii = 1 while joint i moves away from the limit it is near."""
 
     name = 'tolerance_release'
-    kernel = TOLERANCE_RELEASE
+    kernel = TOLERANCE_RELEASE_KERNEL
 
 
 @dataclass(frozen=True)
@@ -128,7 +128,7 @@ class GradedWeights(_Weighting):
     abig: float = ABIG
 
     name = 'graded'
-    kernel = GRADED
+    kernel = GRADED_KERNEL
 
     @cached_property
     def params(self):
