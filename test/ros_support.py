@@ -6,6 +6,7 @@ sets that environment, so import it before anything that imports rclpy.
 """
 
 import os
+import time
 from contextlib import contextmanager
 
 import numpy as np
@@ -20,7 +21,7 @@ from geometry_msgs.msg import TwistStamped  # noqa: E402
 from krpm_interfaces.msg import Status  # noqa: E402
 from krpm_interfaces.srv import MoveTo  # noqa: E402
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue  # noqa: E402
-from rcl_interfaces.srv import SetParameters  # noqa: E402
+from rcl_interfaces.srv import GetParameters, SetParameters  # noqa: E402
 
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
@@ -117,3 +118,39 @@ def set_parameter(ros, name, value, node='/rrl_node'):
     """Set one parameter of a node; its SetParametersResult."""
     request = SetParameters.Request(parameters=[parameter_msg(name, value)])
     return ros.call(SetParameters, f'{node}/set_parameters', request).results[0]
+
+
+def stamp_key(msg):
+    """A message's header stamp as (sec, nanosec), exact (a float of epoch seconds keeps only ~0.2 us)."""
+    return msg.header.stamp.sec, msg.header.stamp.nanosec
+
+
+def matched(joint_states, joint_commands, names):
+    """(q, w) per ~/joint_command whose stamp is that of a recorded joint_states: rates and their joints."""
+    by_stamp = {stamp_key(m): m for m in joint_states}
+    return [(positions([by_stamp[stamp_key(c)]], names)[0], np.array(c.velocity))
+            for c in joint_commands if stamp_key(c) in by_stamp]
+
+
+def stream(pub, msg, seconds, until=lambda: False):
+    """Publish `msg` at 50 Hz (faster than command_timeout) for `seconds` or until `until()`."""
+    end = time.monotonic() + seconds
+    while time.monotonic() < end and not until():
+        pub.publish(msg)
+        time.sleep(0.02)
+
+
+@contextmanager
+def parameters(ros, node='/rrl_node', **values):
+    """Set parameters of a node for the block, then put the old values back."""
+    names = list(values)
+    old = ros.call(GetParameters, f'{node}/get_parameters', GetParameters.Request(names=names)).values
+    results = ros.call(SetParameters, f'{node}/set_parameters', SetParameters.Request(
+        parameters=[parameter_msg(name, value) for name, value in values.items()])).results
+    assert all(r.successful for r in results), [r.reason for r in results]
+    try:
+        yield
+    finally:
+        restore = [Parameter(name=name, value=value) for name, value in zip(names, old)]
+        assert all(r.successful for r in ros.call(SetParameters, f'{node}/set_parameters',
+                                                  SetParameters.Request(parameters=restore)).results)

@@ -1,0 +1,226 @@
+"""The README's promises about rrl_node that need joint_states of the test's choosing: an rrl_node with no
+arm, fed by this test (angles, names, stamps and rate; the Feeder) and recorded as a user would.
+
+`puppet` (under /puppet, rate 50 Hz) serves most claims; its first test runs before it is fed.
+A second one (/quitter) is stopped to see what it does on shutdown; it runs first, before the
+puppet's 400 Hz feeder shares this process's interpreter with it.
+"""
+
+import re
+import threading
+import time
+from contextlib import contextmanager
+
+import numpy as np
+import pytest
+
+from conftest import CONFIG, deg
+from ros_support import (NodeProcess, RosClient, move_to, parameters, stamp_key, stream, twist, wait_for)
+
+from geometry_msgs.msg import TwistStamped  # noqa: E402 (ros_support sets the environment)
+from krpm_interfaces.msg import Status
+from rclpy.duration import Duration
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import Trigger
+
+from krpm_ros.core.arm_file import load_arm
+from krpm_ros.core.kinematics import planar_pose
+from krpm_ros.core.status import Code
+
+ARM_FILE = str(CONFIG / 'krpm4.yaml')
+ARM = load_arm(ARM_FILE)
+START = deg(90, 0, -90, 0)
+
+
+class Feeder:
+    """joint_states for an rrl_node without an arm: angles and names set by the test, stamped now, at `hz`."""
+
+    def __init__(self, node, topic, names, q, hz):
+        self.node, self.names, self.q, self.hz = node, list(names), list(q), hz
+        self.pub = node.create_publisher(JointState, topic, qos_profile_sensor_data)
+        self.stamps = set()
+        self.count = 0
+        self.lock = threading.Lock()
+        self.closing = threading.Event()
+        self.thread = threading.Thread(target=self._run, daemon=True)
+        self.thread.start()
+
+    def set(self, names, q):
+        with self.lock:
+            self.names, self.q = list(names), [float(v) for v in q]
+
+    def _run(self):
+        while not self.closing.wait(1.0 / self.hz):
+            with self.lock:
+                msg = JointState(name=self.names, position=self.q)
+            msg.header.stamp = self.node.get_clock().now().to_msg()
+            self.stamps.add(stamp_key(msg))
+            self.pub.publish(msg)
+            self.count += 1
+
+    def close(self):
+        self.closing.set()
+        self.thread.join(2.0)
+
+
+@contextmanager
+def puppet_node(logs, namespace, **params):
+    """rrl_node under `namespace` with no arm; a client recording its commands and status, and a Feeder
+    (not started: client.feed(hz) starts it) for its joint_states."""
+    rrl = NodeProcess('rrl_node', logs, namespace=namespace, arm_file=ARM_FILE, **params)
+    client = RosClient(f'krpm_claims{namespace.replace("/", "_")}')
+    client.rrl = rrl
+    client.commands = client.record(Float64MultiArray, f'{namespace}/velocity_controller/commands')
+    client.joint_command = client.record(JointState, f'{namespace}/rrl_node/joint_command')
+    client.status = client.record(Status, f'{namespace}/rrl_node/status')
+    client.twist_pub = client.node.create_publisher(TwistStamped, f'{namespace}/rrl_node/twist_cmd', 10)
+    client.feeder = None
+
+    def feed(hz, names=ARM.joint_names, q=START):
+        if client.feeder is None:
+            client.feeder = Feeder(client.node, f'{namespace}/joint_states', names, q, hz)
+        return client.feeder
+    client.feed = feed
+    try:
+        wait_for(lambda: client.status.last() is not None, 30, f'rrl_node did not come up:\n{rrl.output()}')
+        yield client
+    finally:
+        if client.feeder is not None:
+            client.feeder.close()
+        client.close()
+        assert rrl.stop() == 0, rrl.output()
+
+
+def test_on_shutdown_zero_is_sent_once_and_the_latency_logged(tmp_path):
+    """README: "On shutdown it sends zero once"; "When it stops, the node logs its latency (p50, p99, max)",
+    latency "one step": the median below one period."""
+    with puppet_node(tmp_path, '/quitter', rate=100.0) as quitter:
+        quitter.feed(200.0)
+        wait_for(lambda: quitter.status.last().code == Code.OK, 10, 'the quitter does not take its joint_states')
+        stream(quitter.twist_pub, twist(x=0.05), 1.0)
+        assert np.any(quitter.commands.last().data), [(m.code, m.message) for m in quitter.status.snapshot()[-5:]]
+        count = len(quitter.commands.snapshot())
+        quitter.rrl.terminate()  # while the twist is fresh: the last command before it was moving the arm
+        assert quitter.rrl.process.wait(10) == 0
+        wait_for(lambda: not np.any(quitter.commands.last().data), 5, 'no zero command on shutdown')
+        after = quitter.commands.snapshot()[count:]
+        zeros = [m for m in after if not np.any(m.data)]
+        assert len(zeros) == 1 and not np.any(after[-1].data) and np.any(after[-2].data if len(after) > 1
+                                                                          else quitter.commands.snapshot()[-2].data)
+    log = quitter.rrl.output()
+    found = re.search(r'control loop: (\d+) joint_states computed; received -> command published over the last '
+                      r'\d+: p50 ([\d.]+) ms, p99 ([\d.]+) ms, max ([\d.]+) ms', log)
+    assert found, log
+    computed, p50, p99, top = int(found[1]), *map(float, found.group(2, 3, 4))
+    assert computed > 20 and 0 < p50 <= p99 <= top and p50 < 10.0  # one period at 100 Hz: 10 ms
+
+
+@pytest.fixture(scope='module')
+def puppet(tmp_path_factory):
+    with puppet_node(tmp_path_factory.mktemp('puppet_logs'), '/puppet', rate=50.0) as client:
+        yield client
+
+
+def puppet_plan(puppet, target=planar_pose(3, 0, 0), **fields):
+    return move_to(puppet, target, execute=False, node='/puppet/rrl_node', **fields)
+
+
+def test_no_joint_state_zero_velocity_and_no_plan(puppet):
+    """README, NO_JOINT_STATE: no joint_states, zero velocity is sent; move_to has nothing to plan from.
+    (Runs before the puppet is fed: the first test of its session.)"""
+    assert puppet.feeder is None
+    wait_for(lambda: len(puppet.commands.snapshot()) >= 5, 5, 'no commands without joint_states')
+    assert all(not np.any(m.data) for m in puppet.commands.snapshot())
+    assert puppet.status.last().code == Code.NO_JOINT_STATE
+    response = puppet_plan(puppet)
+    assert not response.success and response.code == Code.NO_JOINT_STATE, response.message
+
+
+def test_joint_states_are_matched_by_name(puppet):
+    """README: joint_states "matched by name": reordered, with extra joints, they are the same joints."""
+    names = list(reversed(ARM.joint_names)) + ['gripper']
+    q = np.array([0.3, -0.4, 0.5, -0.6])  # not symmetric: an index match would give other angles
+    feeder = puppet.feed(400.0)
+    feeder.set(names, list(reversed(q)) + [0.9])
+    wait_for(lambda: puppet.status.last().code == Code.OK, 5, 'the puppet does not take its joint_states')
+    time.sleep(0.05)  # the feeder's previous angles are overwritten
+    plan = puppet_plan(puppet)
+    assert plan.success, plan.message
+    np.testing.assert_array_equal(plan.trajectory.points[0].positions, q)
+    feeder.set(ARM.joint_names, START)
+
+
+def test_thinned_to_rate_and_each_command_carries_its_joint_states_stamp(puppet):
+    """README: "faster joint_states are thinned out to `rate`" (50 Hz here, joint_states at 400 Hz);
+    ~/joint_command: "stamp = the joint_states they came from", the rates of velocity_controller/commands."""
+    feeder = puppet.feed(400.0)
+    puppet.twist_pub.publish(twist(x=0.05))
+    for recorder in (puppet.commands, puppet.joint_command):
+        recorder.clear()
+    sent = feeder.count
+    stream(puppet.twist_pub, twist(x=0.05), 2.0)
+    sent = feeder.count - sent
+    commands, times = puppet.joint_command.timed()
+    rate = (len(times) - 1) / (times[-1] - times[0])
+    print(f'\njoint_states sent at {sent / 2.0:.0f} Hz, commands at {rate:.1f} Hz (rate 50 Hz)')
+    assert sent > 300  # well above rate: there is something to thin
+    assert 40.0 <= rate <= 52.0
+    assert all(stamp_key(c) in feeder.stamps for c in commands)
+    assert len({stamp_key(c) for c in commands}) == len(commands)  # a new joint_states for each
+    data = {tuple(m.data) for m in puppet.commands.snapshot()}
+    assert all(tuple(c.velocity) in data for c in commands) and any(np.any(c.velocity) for c in commands)
+
+
+def test_a_stamp_older_than_the_last_is_refused(puppet):
+    """README, BAD_INPUT: joint_states are refused with "a stamp ... older than the last one"."""
+    feeder = puppet.feed(400.0)
+    puppet.call(Trigger, '/puppet/rrl_node/stop', Trigger.Request())  # idle: ~/status free to say BAD_INPUT
+    late = JointState(name=list(ARM.joint_names), position=list(START + 0.1))
+    before = puppet.status.last().bad_messages
+    for _ in range(5):  # best effort: one may be dropped
+        late.header.stamp = (puppet.node.get_clock().now() - Duration(seconds=0.1)).to_msg()  # within the timeout
+        feeder.pub.publish(late)
+        try:
+            wait_for(lambda: puppet.status.last().bad_messages > before, 1, 'not counted')
+            break
+        except AssertionError:
+            continue
+    status = puppet.status.last()
+    assert status.bad_messages == before + 1
+    assert status.code == Code.BAD_INPUT and 'stamp older than the last joint_states' in status.message
+    plan = puppet_plan(puppet)
+    np.testing.assert_array_equal(plan.trajectory.points[0].positions, START)  # the late angles were not taken
+
+
+def test_singular_through_the_node(puppet):
+    """README, SINGULAR: J A^-1 J^T ill-conditioned: the arm stops; damping > 0 passes with damped least
+    squares.  The stretched-out arm (all joints 0) has no X row in J: exactly singular."""
+    feeder = puppet.feed(400.0)
+    feeder.set(ARM.joint_names, np.zeros(ARM.n))
+    try:
+        stream(puppet.twist_pub, twist(x=-0.1), 10.0, until=lambda: puppet.status.last().code == Code.SINGULAR)
+        status = puppet.status.last()
+        assert status.code == Code.SINGULAR and 'singular: condition' in status.message and 'stopped' in status.message
+        assert status.condition > 1e8  # singular_condition
+        assert not np.any(puppet.commands.last().data)
+        # Exactly singular, a twist straight back has no effect even damped: a sideways one (README, NEAR_SINGULAR).
+        with parameters(puppet, node='/puppet/rrl_node', damping=0.05):
+            stream(puppet.twist_pub, twist(z=-0.1), 10.0,
+                   until=lambda: 'damped least squares' in puppet.status.last().message)
+            status = puppet.status.last()
+            assert status.code == Code.SINGULAR and 'damped least squares in use' in status.message
+            rates = np.array(puppet.commands.last().data)
+            assert np.any(rates) and np.all(np.abs(rates) <= ARM.velocity_limits)
+    finally:
+        feeder.set(ARM.joint_names, START)
+
+
+def test_not_converged_through_the_node(puppet):
+    """README, NOT_CONVERGED: the trim did not reach nr_tolerance in nr_max_iterations (0 here, one step)."""
+    puppet.feed(400.0)
+    with parameters(puppet, node='/puppet/rrl_node', nr_max_iterations=0, fallback='none'):
+        response = puppet_plan(puppet, steps=1)
+    assert not response.success and response.code == Code.NOT_CONVERGED, response.message
+    assert 'did not converge in 0 iterations' in response.message
