@@ -245,21 +245,23 @@ def test_execution_that_does_not_settle_fails_after_execution_timeout(pair):
 def test_twists_are_ignored_while_a_move_to_executes(pair):
     """README, ~/move_to: hand commands during an execution are ignored (call ~/stop to abort).
 
-    A twist streamed during the move until just before its end (still fresh at the end: younger
-    than command_timeout) must not take over when it ends: the hand stays at the target.
+    A twist streamed during the move until just before its end (still fresh at the end: a
+    command_timeout of 5 s here) must not take over when it ends: the hand stays at the target.
     """
     reset(pair)
     target = planar_pose(3, 0, 0)
-    duration = move_to(pair, target, execute=False).trajectory.points[-1].time_from_start.sec
-    client, future = start_move_to(pair, target)
-    started = time.monotonic()
-    stream(pair.twist_pub, twist(x=0.1), 30.0, until=lambda: future.done() or
-           time.monotonic() > started + duration - 0.15)
-    wait_for(future.done, 30, 'the move did not end')
+    duration = move_to(pair, target, execute=False).trajectory.points[-1].time_from_start
+    duration = duration.sec + duration.nanosec * 1e-9
+    with parameters(pair, command_timeout=5.0):
+        client, future = start_move_to(pair, target)
+        started = time.monotonic()  # after the real start: the end of streaming is before the end of the move
+        stream(pair.twist_pub, twist(x=0.1), 30.0, until=lambda: future.done() or
+               time.monotonic() > started + duration - 0.15)
+        wait_for(future.done, 30, 'the move did not end')
+        ended = time.monotonic()
+        wait_for(lambda: pair.joint_states.timed()[1][-1] > ended + 0.3, 5, 'no joint_states')
     pair.node.destroy_client(client)
     assert future.result().success, future.result().message
-    ended = time.monotonic()
-    wait_for(lambda: pair.joint_states.timed()[1][-1] > ended + 0.3, 5, 'no joint_states')
     np.testing.assert_allclose(xzp(positions([pair.joint_states.last()], ARM.joint_names)[0]), [3, 0, 0], atol=1e-5)
     assert 'executing move_to: command ignored' in pair.rrl.output()
 

@@ -66,13 +66,15 @@ class Feeder:
 
 
 @contextmanager
-def puppet_node(logs, namespace, **params):
-    """rrl_node under `namespace` with no arm; a client recording its commands and status, and a Feeder
-    (not started: client.feed(hz) starts it) for its joint_states."""
-    rrl = NodeProcess('rrl_node', logs, namespace=namespace, arm_file=ARM_FILE, **params)
+def puppet_node(logs, namespace, commands='velocity_controller/commands', **params):
+    """rrl_node under `namespace` with no arm (its `commands` topic remapped, as the README shows for
+    ros2_control); a client recording its commands and status, and a Feeder (not started:
+    client.feed(hz) starts it) for its joint_states."""
+    remap = ['--ros-args', '-r', f'velocity_controller/commands:={commands}']
+    rrl = NodeProcess('rrl_node', logs, namespace=namespace, cli=remap, arm_file=ARM_FILE, **params)
     client = RosClient(f'krpm_claims{namespace.replace("/", "_")}')
     client.rrl = rrl
-    client.commands = client.record(Float64MultiArray, f'{namespace}/velocity_controller/commands')
+    client.commands = client.record(Float64MultiArray, f'{namespace}/{commands}')
     client.joint_command = client.record(JointState, f'{namespace}/rrl_node/joint_command')
     client.status = client.record(Status, f'{namespace}/rrl_node/status')
     client.twist_pub = client.node.create_publisher(TwistStamped, f'{namespace}/rrl_node/twist_cmd', 10)
@@ -95,8 +97,8 @@ def puppet_node(logs, namespace, **params):
 
 def test_on_shutdown_zero_is_sent_once_and_the_latency_logged(tmp_path):
     """README: "On shutdown it sends zero once"; "When it stops, the node logs its latency (p50, p99, max)",
-    latency "one step": the median below one period."""
-    with puppet_node(tmp_path, '/quitter', rate=100.0) as quitter:
+    latency "one step": the median below one period.  The commands remapped (-r ...:=my_controller/commands)."""
+    with puppet_node(tmp_path, '/quitter', commands='my_controller/commands', rate=100.0) as quitter:
         quitter.feed(200.0)
         wait_for(lambda: quitter.status.last().code == Code.OK, 10, 'the quitter does not take its joint_states')
         stream(quitter.twist_pub, twist(x=0.05), 1.0)
@@ -154,10 +156,11 @@ def test_joint_states_are_matched_by_name(puppet):
 
 def test_thinned_to_rate_and_each_command_carries_its_joint_states_stamp(puppet):
     """README: "faster joint_states are thinned out to `rate`" (50 Hz here, joint_states at 400 Hz);
-    ~/joint_command: "stamp = the joint_states they came from", the rates of velocity_controller/commands."""
+    ~/joint_command: "stamp = the joint_states they came from", the rates of velocity_controller/commands;
+    ~/status at status_rate (10 Hz)."""
     feeder = puppet.feed(400.0)
     puppet.twist_pub.publish(twist(x=0.05))
-    for recorder in (puppet.commands, puppet.joint_command):
+    for recorder in (puppet.commands, puppet.joint_command, puppet.status):
         recorder.clear()
     sent = feeder.count
     stream(puppet.twist_pub, twist(x=0.05), 2.0)
@@ -167,6 +170,8 @@ def test_thinned_to_rate_and_each_command_carries_its_joint_states_stamp(puppet)
     print(f'\njoint_states sent at {sent / 2.0:.0f} Hz, commands at {rate:.1f} Hz (rate 50 Hz)')
     assert sent > 300  # well above rate: there is something to thin
     assert 40.0 <= rate <= 52.0
+    _, times = puppet.status.timed()
+    assert (len(times) - 1) / (times[-1] - times[0]) == pytest.approx(10.0, rel=0.15)
     assert all(stamp_key(c) in feeder.stamps for c in commands)
     assert len({stamp_key(c) for c in commands}) == len(commands)  # a new joint_states for each
     data = {tuple(m.data) for m in puppet.commands.snapshot()}
@@ -218,9 +223,16 @@ def test_singular_through_the_node(puppet):
 
 
 def test_not_converged_through_the_node(puppet):
-    """README, NOT_CONVERGED: the trim did not reach nr_tolerance in nr_max_iterations (0 here, one step)."""
+    """README, NOT_CONVERGED: the trim did not reach nr_tolerance in nr_max_iterations (0 here, one step);
+    with iterations, it trims until within nr_tolerance, fewer of them for a looser one."""
     puppet.feed(400.0)
     with parameters(puppet, node='/puppet/rrl_node', nr_max_iterations=0, fallback='none'):
         response = puppet_plan(puppet, steps=1)
     assert not response.success and response.code == Code.NOT_CONVERGED, response.message
     assert 'did not converge in 0 iterations' in response.message
+    with parameters(puppet, node='/puppet/rrl_node', nr_tolerance=1e-3, fallback='none'):
+        loose = puppet_plan(puppet, steps=1)
+    tight = puppet_plan(puppet, steps=1)  # nr_tolerance 1e-9
+    assert loose.success and tight.success, (loose.message, tight.message)
+    assert loose.position_error <= 1e-3 and tight.position_error <= 1e-9
+    assert 0 < loose.nr_iterations < tight.nr_iterations
