@@ -40,6 +40,7 @@ from krpm_ros.nodes.conversions import pose_to_msg
 ARM_FILE = str(CONFIG / 'krpm4.yaml')
 ARM = load_arm(ARM_FILE)
 START = deg(90, 0, -90, 0)  # Figure 4's start: hand at X = 2, Z = -2, P = 0
+MOCK_COMMAND_TIMEOUT = 0.05  # s: the mock arm holds still when rrl_node is silent this long (short: see the pose test)
 PANDA_FILE = str(CONFIG / 'panda.yaml')
 PANDA = load_arm(PANDA_FILE)
 README = (CONFIG.parent / 'README.md').read_text()
@@ -77,7 +78,8 @@ def reset(ros, q=START, node=''):
 @pytest.fixture(scope='module')
 def pair(tmp_path_factory):
     with arm_and_rrl_node(tmp_path_factory.mktemp('claims_logs'), ARM_FILE,
-                          mock_params={'initial_positions': START.tolist()}) as client:
+                          mock_params={'initial_positions': START.tolist(), 'command_timeout': MOCK_COMMAND_TIMEOUT},
+                          rrl_params={'joint_state_timeout': 1.0}) as client:  # as test_faults: moves outlast pauses
         client.joint_command = client.record(JointState, '/rrl_node/joint_command')
         client.twist_pub = client.node.create_publisher(TwistStamped, '/rrl_node/twist_cmd', 10)
         client.pose_pub = client.node.create_publisher(PoseStamped, '/rrl_node/pose_cmd', 10)
@@ -98,7 +100,9 @@ def test_velocity_limited_scales_every_rate_by_one_factor(pair):
     assert np.linalg.norm(v[:2]) < 0.5  # below max_linear_speed: only the joint limits bind
     with parameters(pair, algorithm='none', fixed_weights=weights, velocity_limits=limits.tolist()):
         reset(pair)
+        streaming = time.monotonic()
         stream(pair.twist_pub, twist(*v), 0.8)
+        streamed = time.monotonic()
         pairs = matched(pair.joint_states.snapshot(), pair.joint_command.snapshot(), ARM.joint_names)
         moving = [(q, w) for q, w in pairs if np.any(w)]
         assert len(moving) > 20, len(pairs)
@@ -108,7 +112,7 @@ def test_velocity_limited_scales_every_rate_by_one_factor(pair):
             cosine = w @ unscaled / (np.linalg.norm(w) * np.linalg.norm(unscaled))
             assert cosine > 1 - 1e-9, (w, unscaled)
             assert np.max(np.abs(unscaled) / limits) == pytest.approx(5.0, rel=0.1)  # asked 5x
-        said = [s for s in pair.status.snapshot() if s.mode == Status.MODE_TWIST]
+        said = [s for s, t in zip(*pair.status.timed()) if streaming + 0.1 < t < streamed]  # the twist fresh
         assert said and all(s.code == Code.VELOCITY_LIMITED for s in said), [s.message for s in said]
         last = said[-1]
         assert 'scaled' in last.message and last.scale == pytest.approx(0.2, rel=0.1)
@@ -158,10 +162,13 @@ def test_pose_servo_gain_speed_limit_and_goal_tolerances(pair):
 
     Far from the target the hand moves at max_linear_speed toward it; near it at pose_gain times
     the error (J w = gain (x_target - x) at each command's joint angles); it stops once the error
-    is within the goal tolerance, so it ends between half the tolerance and the tolerance (the
-    arm moves on for one command after the last check), not at the default 1e-6.
+    is within the goal tolerance, so it ends within the tolerance but short of the default 1e-6:
+    after the last check the mock arm moves on at the last rate, gain * tolerance, for at most two
+    of its command_timeouts (one step capped at it after a pause, then while the command is
+    fresh), however loaded the machine: it ends beyond (1 - 2 gain command_timeout) * tolerance.
     """
     gain, linear_tol, angular_tol = 3.0, 4e-3, 8e-3
+    short = 1 - 2 * gain * MOCK_COMMAND_TIMEOUT
     with parameters(pair, pose_gain=gain, max_linear_speed=0.2, goal_position_tolerance=linear_tol,
                     goal_orientation_tolerance=angular_tol):
         reset(pair)
@@ -178,12 +185,12 @@ def test_pose_servo_gain_speed_limit_and_goal_tolerances(pair):
         for q, w in near:
             np.testing.assert_allclose(jacobian(ARM, q) @ w, gain * (target - xzp(q)), atol=1e-9)
         end = np.linalg.norm(target[:2] - xzp(positions([pair.joint_states.last()], ARM.joint_names)[0])[:2])
-        assert 0.5 * linear_tol < end <= linear_tol
+        assert short * linear_tol < end <= linear_tol
         # The hand pitch alone off by 0.2 rad: it stops within the orientation tolerance.
         turned = xzp(positions([pair.joint_states.last()], ARM.joint_names)[0]) + [0.0, 0.0, 0.2]
         pose_commands(pair, planar_pose(*turned), 10.0)
         end = abs(turned[2] - xzp(positions([pair.joint_states.last()], ARM.joint_names)[0])[2])
-        assert 0.5 * angular_tol < end <= angular_tol
+        assert short * angular_tol < end <= angular_tol
 
 
 def test_trajectory_speed_scale_times_the_plan(pair):
@@ -285,7 +292,8 @@ def test_service_introspection_off_metadata_contents(pair):
 
 
 def test_every_parameter_is_documented_described_and_ranged(pair):
-    """README: parameters "all documented in config/rrl_node.yaml, with descriptions and ranges in ros2 param describe"."""
+    """README: parameters "all documented in `config/rrl_node.yaml`, with descriptions and ranges
+    in `ros2 param describe`"."""
     names = pair.call(ListParameters, '/rrl_node/list_parameters', ListParameters.Request()).result.names
     names = [n for n in names if n not in ('use_sim_time', 'start_type_description_service')]  # rclpy's own
     described = pair.call(DescribeParameters, '/rrl_node/describe_parameters',
