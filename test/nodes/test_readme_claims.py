@@ -123,6 +123,20 @@ def test_velocity_limited_scales_every_rate_by_one_factor(pair):
         np.testing.assert_allclose(last.limit_margins, np.minimum(q - ARM.lower, ARM.upper - q), atol=0.01)
 
 
+def test_abig_and_tolerance_parameters_set_the_weights(pair):
+    """README: abig, tolerance (algorithm tolerance: A_ii = ABIG within `tolerance` of a limit, else 1).
+
+    At Figure 4's start joints 1 and 3 are 70 deg (1.22 rad) from a limit of config/krpm4.yaml
+    (+-160 deg), joints 2 and 4 are 160 deg: a zone of 1.3 rad holds joints 1 and 3, one of 1.2 rad none.
+    """
+    for tolerance, weights in ((1.3, [50.0, 1.0, 50.0, 1.0]), (1.2, [1.0] * 4)):
+        with parameters(pair, algorithm='tolerance', abig=50.0, tolerance=tolerance):
+            reset(pair)
+            stream(pair.twist_pub, twist(x=0.01), 5.0, until=lambda: pair.status.last().mode == Status.MODE_TWIST)
+            stream(pair.twist_pub, twist(x=0.01), 0.3)
+            assert list(pair.status.last().weights) == weights, tolerance
+
+
 def test_hand_speed_limits_and_the_planar_twist_components(pair):
     """README: max_linear_speed, max_angular_speed; planar twists in linear.x, linear.z, angular.y.
 
