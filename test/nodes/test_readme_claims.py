@@ -48,6 +48,12 @@ PARAMS_FILE = (CONFIG / 'rrl_node.yaml').read_text()
 
 
 # --- helpers ----------------------------------------------------------------------------------------
+def commanded(ros, names):
+    """(q, w) of the commands so far, each with the joints it was computed from (ros.tapped: every joint_states)."""
+    ros.tapped.take()
+    return matched([m for m, *_ in ros.tapped.messages], ros.joint_command.snapshot(), names)
+
+
 def weighted_rrl(arm, q, v, weights):
     """Eq. 8 computed here with numpy: w = A^-1 J^T (J A^-1 J^T)^-1 v."""
     J = jacobian(arm, q)
@@ -69,7 +75,7 @@ def reset(ros, q=START, node=''):
     ros.call(Trigger, f'{node}/rrl_node/stop', Trigger.Request())
     assert ros.call(ResetJoints, f'{node}/mock_arm_node/reset', ResetJoints.Request(positions=list(q))).success
     wait_for(lambda: ros.status.last().mode == Status.MODE_IDLE, 5, 'rrl_node not idle')
-    for recorder in (ros.joint_states, ros.joint_command, ros.commands, ros.status):
+    for recorder in (ros.joint_states, ros.joint_command, ros.commands, ros.status, ros.tapped):
         recorder.clear()
     wait_for(lambda: ros.joint_command.last() is not None and ros.status.last() is not None, 5, 'no commands')
 
@@ -81,6 +87,7 @@ def pair(tmp_path_factory):
                           mock_params={'initial_positions': START.tolist(), 'command_timeout': MOCK_COMMAND_TIMEOUT},
                           rrl_params={'joint_state_timeout': 1.0}) as client:  # as test_faults: moves outlast pauses
         client.joint_command = client.record(JointState, '/rrl_node/joint_command')
+        client.tapped = client.tap(JointState, '/joint_states', reliable=False)
         client.twist_pub = client.node.create_publisher(TwistStamped, '/rrl_node/twist_cmd', 10)
         client.pose_pub = client.node.create_publisher(PoseStamped, '/rrl_node/pose_cmd', 10)
         yield client
@@ -103,7 +110,7 @@ def test_velocity_limited_scales_every_rate_by_one_factor(pair):
         streaming = time.monotonic()
         stream(pair.twist_pub, twist(*v), 0.8)
         streamed = time.monotonic()
-        pairs = matched(pair.joint_states.snapshot(), pair.joint_command.snapshot(), ARM.joint_names)
+        pairs = commanded(pair, ARM.joint_names)
         moving = [(q, w) for q, w in pairs if np.any(w)]
         assert len(moving) > 20, len(pairs)
         for q, w in moving:
@@ -146,8 +153,7 @@ def test_hand_speed_limits_and_the_planar_twist_components(pair):
     with parameters(pair, max_linear_speed=0.2, max_angular_speed=0.3):
         reset(pair)
         stream(pair.twist_pub, twist(x=3.0, z=-4.0, pitch=5.0), 0.5)
-        moving = [(q, w) for q, w in matched(pair.joint_states.snapshot(), pair.joint_command.snapshot(),
-                                             ARM.joint_names) if np.any(w)]
+        moving = [(q, w) for q, w in commanded(pair, ARM.joint_names) if np.any(w)]
         assert len(moving) > 10
         for q, w in moving:
             np.testing.assert_allclose(jacobian(ARM, q) @ w, [0.12, -0.16, 0.3], atol=1e-9)
@@ -168,7 +174,7 @@ def servo_to(ros, msg, seconds):
 def pose_commands(ros, target, seconds):
     """Servo to a planar target; the (q, w) pairs meanwhile."""
     servo_to(ros, pose_cmd(target), seconds)
-    return matched(ros.joint_states.snapshot(), ros.joint_command.snapshot(), ARM.joint_names)
+    return commanded(ros, ARM.joint_names)
 
 
 def test_pose_servo_gain_speed_limit_and_goal_tolerances(pair):
@@ -235,8 +241,7 @@ def test_tracking_gain_is_the_joint_feedback_of_an_execution(pair):
         done = move_to(pair, planar_pose(3, 0, 0))
     assert done.success, done.message
     q_final = np.array(done.trajectory.points[-1].positions)
-    moving = [(q, w) for q, w in matched(pair.joint_states.snapshot(), pair.joint_command.snapshot(),
-                                         ARM.joint_names) if np.any(w)]
+    moving = [(q, w) for q, w in commanded(pair, ARM.joint_names) if np.any(w)]
     settling = moving[-10:]
     assert len(settling) == 10
     for q, w in settling:
@@ -374,6 +379,7 @@ def panda(tmp_path_factory):
     client.rrl = rrl
     client.joint_states = client.record_sensor(JointState, '/panda/joint_states')
     client.joint_command = client.record(JointState, '/panda/rrl_node/joint_command')
+    client.tapped = client.tap(JointState, '/panda/joint_states', reliable=False)
     client.commands = client.record(Float64MultiArray, '/panda/velocity_controller/commands')
     client.status = client.record(Status, '/panda/rrl_node/status')
     client.twist_pub = client.node.create_publisher(TwistStamped, '/panda/rrl_node/twist_cmd', 10)
@@ -397,8 +403,7 @@ def test_panda_follows_a_spatial_twist(panda):
      msg.twist.angular.x, msg.twist.angular.y, msg.twist.angular.z) = v
     reset(panda, PANDA.default_positions, node='/panda')
     stream(panda.twist_pub, msg, 0.5)
-    moving = [(q, w) for q, w in matched(panda.joint_states.snapshot(), panda.joint_command.snapshot(),
-                                         PANDA.joint_names) if np.any(w)]
+    moving = [(q, w) for q, w in commanded(panda, PANDA.joint_names) if np.any(w)]
     assert len(moving) > 10
     for q, w in moving:
         np.testing.assert_allclose(jacobian(PANDA, q) @ w, v, atol=1e-9)
