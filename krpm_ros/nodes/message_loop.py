@@ -1,14 +1,14 @@
 """A loop in its own thread that takes the messages of a few subscriptions itself, off the rclpy executor.
 
 Why: every wake-up of an rclpy executor rebuilds its wait set from all the
-node's entities in Python, about 0.5 ms of CPU here (cProfile of rrl_node at
-500 Hz: 4.4 s of 7.2 s), more than the control step itself.  A node's hot
+node's entities in Python, which costs more CPU than the control step itself
+(cProfile of rrl_node at 500 Hz: most of its time went there).  A node's hot
 subscriptions therefore go in a LoopGroup, which no executor ever runs, and
 one thread waits on a small wait set kept for the whole loop (those
 subscriptions and a guard condition to wake it) and takes their messages
 with the same calls the executor makes (`handle.take_message`).  Services,
 parameters and the other subscriptions stay in the node's ordinary executor
-in the main thread, where signals are handled (krpm_ros.node_support.spin).
+in the main thread, where signals are handled (krpm_ros.nodes.support.spin).
 """
 
 import gc
@@ -22,7 +22,7 @@ from rclpy.guard_condition import GuardCondition
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
 # The longest a thread holding the GIL keeps it from a waiting loop thread, s (Python's default: 5 ms).
-# A move_to plan in the executor thread is tens of ms of Python; the control loop must not wait for it.
+# A move_to plan in the executor thread is a long stretch of Python; the control loop must not wait for it.
 SWITCH_INTERVAL = 0.0002
 
 
