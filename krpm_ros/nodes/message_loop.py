@@ -57,7 +57,7 @@ class MessageLoop:
 
     subscriptions: created in `loop.group` (LoopGroup), so the executor leaves them alone.
     An exception in the body is logged with its traceback and ends the loop: loop.failed is then
-    true, and the node's spin stops (see node_support.spin).
+    true, and the node's spin stops (see nodes/support.spin).
     """
 
     def __init__(self, node, name):
