@@ -91,6 +91,20 @@ class BagPlayer:
             published += 1
         return published
 
+    def wait_for_subscribers(self, count, stop):
+        """Block until every topic played has `count` subscriptions matched (or `stop`); False when stopped.
+
+        Matched, a reliable subscription gets every message from the first: unlike a fixed delay,
+        this holds however long discovery takes on a loaded machine.
+        """
+        waiting = sorted(name for name, p in self.publishers.items() if p.get_subscription_count() < count)
+        if waiting:
+            say(TOOL, f'waiting for {count} subscriber{"s" if count > 1 else ""} on {", ".join(waiting)}')
+        while any(p.get_subscription_count() < count for p in self.publishers.values()):
+            if stop.wait(0.01):
+                return False
+        return True
+
     def publish_clock(self, stop):
         """Publish /clock every clock period until `stop` (run in its own thread)."""
         while not stop.wait(self.clock_period):
@@ -101,10 +115,12 @@ class BagPlayer:
                 self.clock_publisher.publish(msg)
 
 
-def _play(player, stop, loop, delay):
-    """The playback thread: delay, one pass or a loop, then stop the program."""
+def _play(player, stop, loop, delay, subscribers):
+    """The playback thread: delay, wait for subscribers, one pass or a loop, then stop the program."""
     try:
         if delay and stop.wait(delay):
+            return
+        if subscribers and not player.wait_for_subscribers(subscribers, stop):
             return
         passes = 0
         while True:
@@ -120,7 +136,8 @@ def _play(player, stop, loop, delay):
         stop.set()
 
 
-def play_bag(bag_path, ros_args=(), topics=None, rate=1.0, start_offset=0.0, loop=False, clock_hz=None, delay=0.0):
+def play_bag(bag_path, ros_args=(), topics=None, rate=1.0, start_offset=0.0, loop=False, clock_hz=None, delay=0.0,
+             subscribers=0):
     """Play a bag until it ends (once, or looped until SIGINT or SIGTERM): bag_play's whole run.
 
     Args:
@@ -132,6 +149,7 @@ def play_bag(bag_path, ros_args=(), topics=None, rate=1.0, start_offset=0.0, loo
         loop: play again and again until stopped.
         clock_hz: publish /clock at this rate (None: no /clock).
         delay: s to wait before playing, so subscribers discover the publishers.
+        subscribers: then wait until every topic played has this many subscriptions matched (0: do not wait).
 
     Returns:
         The exit code: 0 when played, 1 when the bag cannot be read, ROS cannot start or nothing was published.
@@ -157,7 +175,7 @@ def play_bag(bag_path, ros_args=(), topics=None, rate=1.0, start_offset=0.0, loo
         duration = max(0, bag.info.end_ns - player.start_ns) / 1e9
         say(TOOL, f'playing {bag_path}: {duration:.3f} s of bag time at rate {rate:g}'
             f'{" (looping)" if loop else ""}')
-        threads = [threading.Thread(target=_play, args=(player, stop, loop, delay), daemon=True)]
+        threads = [threading.Thread(target=_play, args=(player, stop, loop, delay, subscribers), daemon=True)]
         if player.clock_publisher:
             threads.append(threading.Thread(target=player.publish_clock, args=(stop,), daemon=True))
         for thread in threads:

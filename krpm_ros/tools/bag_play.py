@@ -27,11 +27,14 @@ def parse_args(argv):
     parser.add_argument('-d', '--delay', type=float, default=0.0, metavar='SECONDS',
                         help='wait this long before playing, so subscribers discover the publishers (the '
                              'first messages are lost to volatile subscribers otherwise)')
+    parser.add_argument('--wait-for-subscribers', type=int, default=0, metavar='N',
+                        help='before playing, wait until every topic played has N subscribers matched (after '
+                             '--delay): none of the first messages is lost, however long discovery takes')
     args = parser.parse_args(argv)
     if args.rate <= 0:
         parser.error('--rate must be positive')
-    if args.start_offset < 0 or args.delay < 0:
-        parser.error('--start-offset and --delay cannot be negative')
+    if args.start_offset < 0 or args.delay < 0 or args.wait_for_subscribers < 0:
+        parser.error('--start-offset, --delay and --wait-for-subscribers cannot be negative')
     if args.clock is not None and args.clock <= 0:
         parser.error('--clock HZ must be positive')
     return args
@@ -42,7 +45,7 @@ def main(argv=None):
     own_args, ros_args = split_ros_args(argv)
     args = parse_args(own_args)
     return play_bag(args.bag_path, ros_args, args.topics, args.rate, args.start_offset, args.loop, args.clock,
-                    args.delay)
+                    args.delay, args.wait_for_subscribers)
 
 
 if __name__ == '__main__':

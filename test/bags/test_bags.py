@@ -252,7 +252,7 @@ def test_play_keeps_timing_rate_topic_filter_and_clock(recorded):
     replayed = tmp / 'replayed'
     recorder = NodeProcess('bag_record', tmp, cli=['-o', replayed, *TOPICS, '/clock'])
     player = NodeProcess('bag_play', tmp, cli=[recorded['bag'], '--rate', '2', '--topics', JS, STATUS,
-                                               '--clock', '50', '--delay', '1.5'])
+                                               '--clock', '50', '--wait-for-subscribers', '1'])
     with cleaned_up(recorder, player):
         assert player.process.wait(30) == 0, player.output()
         time.sleep(0.5)
@@ -280,18 +280,17 @@ def test_play_start_offset_and_loop_until_sigint(recorded):
         status = client.record(Status, STATUS)
         player = NodeProcess('bag_play', recorded['tmp'], cli=[
             recorded['bag'], '--topics', STATUS, '--start-offset', '1.0', '--rate', '4', '--loop',
-            '--delay', '3'])  # discovery before the first message: 1 s was not always enough on a loaded machine
+            '--wait-for-subscribers', '1'])  # discovered before the first message, however loaded the machine
         with cleaned_up(player):
             wait_for(lambda: len(status.snapshot()) > 25, 20, 'bag_play did not loop')
             assert interrupt(player) == 0
     finally:
         client.close()
     values = [m.bad_messages for m in status.snapshot()]
-    # Looped: the count starts over, each time 1 s into the 10 Hz topic.  (The first messages
-    # of the first pass may come before this client has discovered the player, so judge the
-    # restarts, not the first message heard.)
+    # Looped: the count starts over, each time 1 s into the 10 Hz topic (and the first pass starts there too:
+    # the player waited for this client).
     restarts = [after for before, after in zip(values, values[1:]) if after < before]
-    assert restarts and all(9 <= value <= 11 for value in restarts), values
+    assert 9 <= values[0] <= 11 and restarts and all(9 <= value <= 11 for value in restarts), values
 
 
 def test_service_types_and_status_decode_from_installed_definitions(tmp_path):

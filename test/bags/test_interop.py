@@ -192,7 +192,7 @@ def test_bag_play_reads_foreign_bags_and_fails_when_nothing_plays(foreign, tmp_p
     client = RosClient('bag_play_foreign_client')
     try:
         heard = client.record(JointState, '/joint_states')
-        player = NodeProcess('bag_play', tmp_path, cli=[foreign[8][0], '--delay', '3'])
+        player = NodeProcess('bag_play', tmp_path, cli=[foreign[8][0], '--wait-for-subscribers', '1'])
         with cleaned_up(player):
             assert player.process.wait(30) == 0, player.output()
         output = player.output()
