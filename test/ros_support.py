@@ -39,7 +39,7 @@ def arm_and_rrl_node(logs, arm_file, mock_params=(), rrl_params=()):
     rrl = NodeProcess('rrl_node', logs, arm_file=arm_file, **{'joint_state_timeout': 0.5, **dict(rrl_params)})
     client = RosClient()
     client.mock, client.rrl = mock, rrl
-    client.joint_states = client.record_sensor(JointState, '/joint_states')
+    client.joint_states = client.record(JointState, '/joint_states')  # as a default rclpy user subscribes
     client.commands = client.record(Float64MultiArray, '/velocity_controller/commands')
     client.status = client.record(Status, '/rrl_node/status')
     try:

@@ -291,6 +291,15 @@ class Controller:
         """
         return hand_errors(self.arm, forward_kinematics(self.arm, self.q), target)
 
+    def hand_pose(self) -> Pose | None:
+        """The hand pose at the latest accepted joint angles (forward kinematics).
+
+        Returns:
+            The Pose in the base frame, or None before the first joint_states.
+        """
+        q = self.q  # read once: the loop writes it
+        return None if q is None else forward_kinematics(self.arm, q)
+
     def _finish(self, code, message, ex=None):
         """End the executing move_to (only `ex`, when given) and tell whoever waits for it."""
         with self.execution_lock:

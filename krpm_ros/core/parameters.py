@@ -47,16 +47,60 @@ class Spec:
         """
         return self.default(arm) if callable(self.default) else self.default
 
+    def convert(self, value):
+        """`value` as this parameter's type, taking what a user types: an integer for a float, integers
+        in a list.
+
+        Args:
+            value: the value given (a Python value as rclpy holds it: an array.array for a list; None
+                when not set).
+        Returns:
+            The value, an int made a float, a list a list of floats; raises ValueError naming the
+            parameter, the type expected and the value given.
+        """
+        if self.type is float and _is_integer(value):
+            return float(value)
+        if self.type is list:
+            if not isinstance(value, (str, bytes)) and hasattr(value, '__len__') and all(
+                    _is_integer(v) or isinstance(v, float) for v in value):
+                return [float(v) for v in value]
+        elif isinstance(value, self.type) and not (self.type is int and isinstance(value, bool)):
+            return value
+        given = 'no value' if value is None else repr(list(value) if hasattr(value, 'typecode') else value)
+        raise ValueError(f'{self.name} must be {_TYPE_NAMES[self.type]}, got {given}')
+
+
+_TYPE_NAMES = {float: 'a number (double)', int: 'an integer', bool: 'true or false', str: 'a string',
+               list: 'a list of numbers'}
+
+
+def _is_integer(value) -> bool:
+    """True for an int, not a bool (True is no number of Hz)."""
+    return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
+
 
 def table(*specs: Spec) -> dict:
     """{name: Spec} of the specs, in order."""
     return {spec.name: spec for spec in specs}
 
 
+def converted(specs: Mapping[str, Spec], values: Mapping[str, object]) -> dict:
+    """The values as their parameters' types (Spec.convert); names not in the table are left alone.
+
+    Args:
+        specs: a node's table.
+        values: {name: value} as given.
+    Returns:
+        {name: value} converted; raises ValueError naming the first value of a wrong type.
+    """
+    return {name: specs[name].convert(value) if name in specs else value for name, value in values.items()}
+
+
 def check(specs: Mapping[str, Spec], values: Mapping[str, object], n: int) -> None:
     """Refuse values the table's rules do not allow: per-joint lists, choices of strings.
 
-    The types and the ranges of numbers are rclpy's to check, from the descriptors.
+    The types are converted before (converted); the ranges of numbers are rclpy's to check, from
+    the descriptors.
 
     Args:
         specs: a node's table.

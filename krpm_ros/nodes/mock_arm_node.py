@@ -1,7 +1,8 @@
 """mock_arm_node: a simulated arm that integrates joint velocity commands.
 
 Subscribes  velocity_controller/commands (std_msgs/Float64MultiArray, one rate per joint)
-Publishes   joint_states (sensor_msgs/JointState: position and velocity)
+Publishes   joint_states (sensor_msgs/JointState: position and velocity; reliable, volatile, depth 10,
+            as ros2_control's joint_state_broadcaster publishes it)
 Services    ~/reset (krpm_interfaces/ResetJoints)
 It clamps at the reach limits like hard stops and holds still when the
 commands stop coming (command_timeout), as a ros2_control velocity
@@ -20,13 +21,12 @@ import time
 import numpy as np
 from krpm_interfaces.srv import ResetJoints
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from krpm_ros.nodes.message_loop import MessageLoop, take_all
-from krpm_ros.core.parameters import MOCK_ARM_NODE
-from krpm_ros.nodes.support import LoopNode, declare, spin
+from krpm_ros.core.parameters import MOCK_ARM_NODE, converted
+from krpm_ros.nodes.support import LoopNode, declare, spin, take_typed
 
 
 class MockArmNode(LoopNode):
@@ -45,9 +45,11 @@ class MockArmNode(LoopNode):
         self.lock = threading.Lock()  # a reset (executor thread) between the reading and writing of a step
         self.loop = MessageLoop(self, 'integration loop')
         self.command_sub = self.loop.subscribe(Float64MultiArray, 'velocity_controller/commands', 10, wake=False)
-        self.pub = self.create_publisher(JointState, 'joint_states', qos_profile_sensor_data)
+        # Reliable as joint_state_broadcaster (rclcpp::SystemDefaultsQoS): a default subscriber hears it.
+        self.pub = self.create_publisher(JointState, 'joint_states', 10)
         self.msg = JointState(name=list(self.arm.joint_names))
         self.create_service(ResetJoints, '~/reset', self._on_reset)
+        take_typed(self, MOCK_ARM_NODE)
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
         self.loop.start(self._integration_loop)
@@ -63,12 +65,12 @@ class MockArmNode(LoopNode):
         return q
 
     def _check_parameters(self, changes):
-        for change in changes:
-            if change.name == 'initial_positions':
-                try:
-                    self._checked(change.value)
-                except ValueError as e:
-                    return SetParametersResult(successful=False, reason=str(e))
+        try:
+            values = converted(MOCK_ARM_NODE, {c.name: c.value for c in changes})
+            if 'initial_positions' in values:
+                self._checked(values['initial_positions'])
+        except ValueError as e:
+            return SetParametersResult(successful=False, reason=str(e))
         return SetParametersResult(successful=True)
 
     def _apply_parameters(self, changes):

@@ -4,7 +4,8 @@ Subscribes  joint_states (sensor_msgs/JointState), ~/twist_cmd (geometry_msgs/Tw
             ~/pose_cmd (geometry_msgs/PoseStamped)
 Publishes   velocity_controller/commands (std_msgs/Float64MultiArray, ros2_control's
             JointGroupVelocityController), ~/joint_command (sensor_msgs/JointState, velocity),
-            ~/status (krpm_interfaces/Status)
+            ~/status (krpm_interfaces/Status), ~/hand_pose (geometry_msgs/PoseStamped: the forward
+            kinematics of the latest joint_states, each status period)
 Services    ~/move_to (krpm_interfaces/MoveTo), ~/stop (std_srvs/Trigger)
 The parameters are those of krpm_ros.core.parameters (ARM, RRL_NODE), documented in config/rrl_node.yaml.
 The decisions are krpm_ros.core.controller's: this node declares, converts and publishes.
@@ -33,12 +34,13 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 from krpm_ros.core.controller import Controller
-from krpm_ros.core.parameters import RRL_NODE
+from krpm_ros.core.parameters import RRL_NODE, converted
 from krpm_ros.core.status import Code
 from krpm_ros.core.warm_up import warm_up
-from krpm_ros.nodes.conversions import JointStateReader, check_frame, fill_plan_response, pose_from_msg, twist_to_task
+from krpm_ros.nodes.conversions import (JointStateReader, check_frame, fill_plan_response, pose_from_msg, pose_to_msg,
+                                        twist_to_task)
 from krpm_ros.nodes.message_loop import MessageLoop, take_all
-from krpm_ros.nodes.support import LoopNode, declare, spin
+from krpm_ros.nodes.support import LoopNode, declare, spin, take_typed
 
 INTROSPECTION = {name: getattr(ServiceIntrospectionState, name.upper())
                  for name in RRL_NODE['service_introspection'].choices}
@@ -74,6 +76,7 @@ class RRLNode(LoopNode):
                                                  event_callbacks=quiet_pub)
         self.velocity_pub = self.create_publisher(JointState, '~/joint_command', 10, event_callbacks=quiet_pub)
         self.status_pub = self.create_publisher(Status, '~/status', 10, event_callbacks=quiet_pub)
+        self.hand_pose_pub = self.create_publisher(PoseStamped, '~/hand_pose', 10, event_callbacks=quiet_pub)
         # Published every tick: made once, only their values change (building them cost 14 us a tick).
         self.command_msg = Float64MultiArray()
         self.velocity_msg = JointState(name=list(self.arm.joint_names))
@@ -81,6 +84,7 @@ class RRLNode(LoopNode):
         self.move_to_service = self.create_service(MoveTo, '~/move_to', self._on_move_to, callback_group=group)
         self._introspect(p['service_introspection'])
         self.create_service(Trigger, '~/stop', self._on_stop, callback_group=group)
+        take_typed(self, RRL_NODE)
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
         self.loop.start(self._control_loop)
@@ -90,7 +94,9 @@ class RRLNode(LoopNode):
 
     # --- parameters: refused in the first callback, applied in the second (after rclpy set them) --
     def _changed(self, changes):
-        return {**self.controller.parameters, **{c.name: c.value for c in changes if c.name in RRL_NODE}}
+        """Every parameter's value with the changes; ValueError for a change of a wrong type."""
+        return {**self.controller.parameters, **converted(RRL_NODE, {c.name: c.value for c in changes
+                                                                      if c.name in RRL_NODE})}
 
     def _check_parameters(self, changes):
         try:
@@ -197,6 +203,11 @@ class RRLNode(LoopNode):
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.header.frame_id = self.arm.base_frame
         self.status_pub.publish(msg)
+        hand = self.controller.hand_pose()
+        if hand is not None:  # stamped as the joint_states it is the forward kinematics of
+            pose = PoseStamped(pose=pose_to_msg(*hand))
+            pose.header.stamp, pose.header.frame_id = self.q_header_stamp, self.arm.base_frame
+            self.hand_pose_pub.publish(pose)
 
     # --- services -------------------------------------------------------------------------------
     def _on_stop(self, request, response):

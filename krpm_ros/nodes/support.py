@@ -8,6 +8,7 @@ import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -16,9 +17,15 @@ from krpm_ros.core.arm_file import arm_from_urdf, find_arm_file, load_arm
 from krpm_ros.core.parameters import ARM
 
 
-def descriptor(spec):
-    """The ParameterDescriptor of a table entry: description, range of a number, choices, read-only."""
-    described = ParameterDescriptor(description=spec.description, read_only=spec.read_only)
+def descriptor(spec, read_only=None):
+    """The ParameterDescriptor of a table entry: description, range of a number, choices, read-only.
+
+    Dynamically typed, so that rclpy lets an integer for a double through to take_typed's
+    conversion, and a wrong type through to the node's check, which refuses it in our words.
+    read_only: overrides the entry's (declare sets a read-only parameter once, after converting it).
+    """
+    described = ParameterDescriptor(description=spec.description, dynamic_typing=True,
+                                    read_only=spec.read_only if read_only is None else read_only)
     if spec.range is not None and spec.type is int:
         described.integer_range = [IntegerRange(from_value=spec.range[0], to_value=spec.range[1], step=1)]
     elif spec.range is not None and spec.type is float:
@@ -30,9 +37,43 @@ def descriptor(spec):
 
 
 def declare(node, specs, arm=None):
-    """Declare the parameters of a table (per-joint defaults from `arm`); returns {name: value}."""
-    return {name: node.declare_parameter(name, spec.default_for(arm), descriptor(spec)).value
-            for name, spec in specs.items()}
+    """Declare the parameters of a table (per-joint defaults from `arm`); returns {name: value}.
+
+    A value given at start-up (-p, a params file) is taken as a user types it: `-p rate:=50`
+    is 50.0 (Spec.convert); a wrong type raises ValueError naming the parameter, the type and the value.
+    """
+    values = {}
+    for name, spec in specs.items():
+        given = node.declare_parameter(name, spec.default_for(arm), descriptor(spec, read_only=False)).value
+        value = values[name] = spec.convert(given)
+        if Parameter.Type.from_parameter_value(value) != Parameter.Type.from_parameter_value(given):
+            result = node.set_parameters([Parameter(name, value=value)])[0]  # the range check of a double
+            if not result.successful:
+                raise ValueError(result.reason)
+        if spec.read_only:
+            node.set_descriptor(name, descriptor(spec))
+    return values
+
+
+def take_typed(node, specs):
+    """Convert what a user sets at run time (`ros2 param set /rrl_node rate 50`) to the parameter's type.
+
+    A pre-set callback (rclpy calls it before the descriptors and the node's checks): an integer
+    for a double becomes a double, integers in a list doubles; a value it cannot convert is left
+    as given, for the node's check to refuse (krpm_ros.core.parameters.converted).
+    """
+    def convert(parameters):
+        return [_typed(specs.get(p.name), p) for p in parameters]
+    node.add_pre_set_parameters_callback(convert)
+
+
+def _typed(spec, parameter):
+    if spec is None:
+        return parameter
+    try:
+        return Parameter(parameter.name, value=spec.convert(parameter.value))
+    except ValueError:
+        return parameter
 
 
 def declare_arm(node):
