@@ -1,11 +1,14 @@
 # rrl_node parameters: ros2 run krpm_ros rrl_node --ros-args --params-file config/rrl_node.yaml
 # Units: rad, m, s (REP 103). Every parameter can be changed at run time
 # (ros2 param set /rrl_node NAME VALUE) except arm_file, robot_description,
-# base_link and tip_link; a bad value is refused with the reason.
+# robot_description_topic, base_link and tip_link; a bad value is refused with the reason.
+# An integer is taken for a double (rate: 50), integers for a list of doubles.
 rrl_node:
   ros__parameters:
     arm_file: krpm4.yaml          # arm data file; a bare name is looked up in share/krpm_ros/config
     robot_description: ""         # URDF string: when set, used instead of arm_file...
+    robot_description_topic: false  # true: wait for the URDF on the robot_description topic (as
+                                  # robot_state_publisher publishes it), used instead of both...
     base_link: base_link          # ...with the chain from base_link...
     tip_link: tool0               # ...to tip_link
     rate: 100.0                   # control loop, Hz (1..2000): a command per joint_states, at most this often

@@ -104,8 +104,10 @@ PARAMETER_KINDS = {bool: (ParameterType.PARAMETER_BOOL, 'bool_value'),
 
 
 def parameter_msg(name, value):
-    """An rcl_interfaces/Parameter of a Python value (bool, float, str, int, or a list of floats)."""
-    if isinstance(value, list):
+    """An rcl_interfaces/Parameter of a Python value (bool, float, str, int, or a list of floats or of ints)."""
+    if isinstance(value, list) and all(type(v) is int for v in value) and value:
+        value_msg = ParameterValue(type=ParameterType.PARAMETER_INTEGER_ARRAY, integer_array_value=value)
+    elif isinstance(value, list):
         value_msg = ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY, double_array_value=value)
     else:
         kind, field = PARAMETER_KINDS[type(value)]

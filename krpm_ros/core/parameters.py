@@ -130,12 +130,15 @@ def _arm_velocity_limits(arm: Arm) -> list:
     return arm.velocity_limits.tolist()
 
 
-# Both nodes load their arm from these (krpm_ros.nodes.support.declare_arm); fixed at start.
+# Both nodes load their arm from these (krpm_ros.nodes.support.LoopNode); fixed at start.
 ARM = table(
     Spec('arm_file', str, '', 'Arm data file (YAML, see config/README.md); empty: the paper\'s 4-joint arm, '
          f'share/krpm_ros/config/{DEFAULT_ARM}. A bare file name is looked up in that folder.', read_only=True),
     Spec('robot_description', str, '', 'URDF of the robot (as robot_state_publisher takes it); when set it is '
          'used instead of arm_file, with the chain from base_link to tip_link.', read_only=True),
+    Spec('robot_description_topic', bool, False, 'true: wait for the URDF on the robot_description topic '
+         '(std_msgs/String, transient local, as robot_state_publisher publishes it) and use it instead of '
+         'arm_file and robot_description, with the chain from base_link to tip_link.', read_only=True),
     Spec('base_link', str, 'base_link', 'URDF link the chain starts at (robot_description only).', read_only=True),
     Spec('tip_link', str, 'tool0', 'URDF link of the hand (robot_description only).', read_only=True),
 )

@@ -4,6 +4,7 @@ Subscribes  velocity_controller/commands (std_msgs/Float64MultiArray, one rate p
 Publishes   joint_states (sensor_msgs/JointState: position and velocity; reliable, volatile, depth 10,
             as ros2_control's joint_state_broadcaster publishes it)
 Services    ~/reset (krpm_interfaces/ResetJoints)
+With robot_description_topic true it waits for the URDF on robot_description first.
 It clamps at the reach limits like hard stops and holds still when the
 commands stop coming (command_timeout), as a ros2_control velocity
 interface with a watchdog would.
@@ -34,6 +35,10 @@ class MockArmNode(LoopNode):
 
     def __init__(self):
         super().__init__('mock_arm_node')
+        self.when_arm(self._start)
+
+    def _start(self):
+        """Everything that needs the arm (at once, or when robot_description comes); then the loop."""
         p = declare(self, MOCK_ARM_NODE, self.arm)
         self.timeout = p['command_timeout']
         self.initial = self._checked(p['initial_positions'])

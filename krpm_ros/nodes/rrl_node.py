@@ -8,6 +8,8 @@ Publishes   velocity_controller/commands (std_msgs/Float64MultiArray, ros2_contr
             kinematics of the latest joint_states, each status period)
 Services    ~/move_to (krpm_interfaces/MoveTo), ~/stop (std_srvs/Trigger)
 The parameters are those of krpm_ros.core.parameters (ARM, RRL_NODE), documented in config/rrl_node.yaml.
+With robot_description_topic true it waits for the URDF on robot_description (~/status says so,
+the services refuse) and declares the per-joint parameters once the arm is known.
 The decisions are krpm_ros.core.controller's: this node declares, converts and publishes.
 
 The control loop runs in a thread of its own (krpm_ros.nodes.message_loop), off the executor: it
@@ -42,6 +44,7 @@ from krpm_ros.nodes.conversions import (JointStateReader, check_frame, fill_plan
 from krpm_ros.nodes.message_loop import MessageLoop, take_all
 from krpm_ros.nodes.support import LoopNode, declare, spin, take_typed
 
+NO_ARM = 'waiting for robot_description (the URDF topic, transient local, as robot_state_publisher publishes it)'
 INTROSPECTION = {name: getattr(ServiceIntrospectionState, name.upper())
                  for name in RRL_NODE['service_introspection'].choices}
 
@@ -51,6 +54,23 @@ class RRLNode(LoopNode):
 
     def __init__(self):
         super().__init__('rrl_node')
+        self.controller = None  # made with the arm (at once, or when robot_description comes: _start)
+        # The executor runs the services in the main thread; an executing move_to waits there as a
+        # coroutine, not a blocked thread, so the group must be reentrant.
+        group = ReentrantCallbackGroup()
+        # QoS-event handlers would be waitables of the executor's wait set; the loop's entities go without:
+        # a best-effort subscription and volatile reliable publishers are compatible with any peer.
+        self.quiet_pub = PublisherEventCallbacks(use_default_callbacks=False)
+        self.status_pub = self.create_publisher(Status, '~/status', 10, event_callbacks=self.quiet_pub)
+        self.move_to_service = self.create_service(MoveTo, '~/move_to', self._on_move_to, callback_group=group)
+        self.create_service(Trigger, '~/stop', self._on_stop, callback_group=group)
+        self.waiting = None
+        if self.arm is None:  # say so in ~/status until the arm comes
+            self.waiting = self.create_timer(1.0 / RRL_NODE['status_rate'].default, self._publish_waiting)
+        self.when_arm(self._start)
+
+    def _start(self):
+        """Everything that needs the arm: parameters, controller, the loop's topics; then the loop."""
         self.controller = Controller(self.arm, declare(self, RRL_NODE, self.arm), self.now)
         p = self.controller.parameters
         seconds = warm_up(self.arm)  # before any subscription: the loop never waits for the compiler
@@ -60,14 +80,8 @@ class RRLNode(LoopNode):
         self.q_header_stamp = None  # of the last accepted joint_states: the stamp of the commands from it
         self.q_received = self.woke = 0  # ns: the latest joint_states arrived, the loop woke up
 
-        # The executor runs the services in the main thread; an executing move_to waits there as a
-        # coroutine, not a blocked thread, so the group must be reentrant.
-        group = ReentrantCallbackGroup()
         self.loop = MessageLoop(self, 'control loop')
-        # QoS-event handlers would be waitables of the executor's wait set; the loop's entities go without:
-        # a best-effort subscription and volatile reliable publishers are compatible with any peer.
-        quiet_sub = SubscriptionEventCallbacks(use_default_callbacks=False)
-        quiet_pub = PublisherEventCallbacks(use_default_callbacks=False)
+        quiet_sub, quiet_pub = SubscriptionEventCallbacks(use_default_callbacks=False), self.quiet_pub
         self.joint_state_sub = self.loop.subscribe(JointState, 'joint_states', qos_profile_sensor_data,
                                                    event_callbacks=quiet_sub)
         self.twist_sub = self.loop.subscribe(TwistStamped, '~/twist_cmd', 10)
@@ -75,22 +89,26 @@ class RRLNode(LoopNode):
         self.command_pub = self.create_publisher(Float64MultiArray, 'velocity_controller/commands', 10,
                                                  event_callbacks=quiet_pub)
         self.velocity_pub = self.create_publisher(JointState, '~/joint_command', 10, event_callbacks=quiet_pub)
-        self.status_pub = self.create_publisher(Status, '~/status', 10, event_callbacks=quiet_pub)
         self.hand_pose_pub = self.create_publisher(PoseStamped, '~/hand_pose', 10, event_callbacks=quiet_pub)
         # Published every tick: made once, only their values change (building them cost 14 us a tick).
         self.command_msg = Float64MultiArray()
         self.velocity_msg = JointState(name=list(self.arm.joint_names))
         self.velocity_msg.header.frame_id = self.arm.base_frame
-        self.move_to_service = self.create_service(MoveTo, '~/move_to', self._on_move_to, callback_group=group)
         self._introspect(p['service_introspection'])
-        self.create_service(Trigger, '~/stop', self._on_stop, callback_group=group)
         take_typed(self, RRL_NODE)
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
+        if self.waiting is not None:
+            self.destroy_timer(self.waiting)
         self.loop.start(self._control_loop)
         self.get_logger().info(
             f"{self.arm.name}: {self.arm.n} joints {list(self.arm.joint_names)}, {self.arm.kind} task, "
             f"{p['rate']:g} Hz, weighting '{p['algorithm']}'")
+
+    def _publish_waiting(self):
+        msg = Status(mode=Status.MODE_IDLE, code=int(Code.NO_JOINT_STATE), message=NO_ARM)
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.status_pub.publish(msg)
 
     # --- parameters: refused in the first callback, applied in the second (after rclpy set them) --
     def _changed(self, changes):
@@ -211,11 +229,17 @@ class RRLNode(LoopNode):
 
     # --- services -------------------------------------------------------------------------------
     def _on_stop(self, request, response):
+        if self.controller is None:
+            response.success, response.message = False, f'no arm yet: {NO_ARM}'
+            return response
         aborted = self.controller.stop()
         response.success, response.message = True, 'stopped' + (' (move_to aborted)' if aborted else '')
         return response
 
     async def _on_move_to(self, request, response):
+        if self.controller is None:
+            response.code, response.message = int(Code.NO_JOINT_STATE), f'no arm yet: {NO_ARM}'
+            return response
         started = time.perf_counter()
         target, problem = pose_from_msg(request.target)
         result, code, message = self.controller.plan(target, problem, request.steps, request.algorithm,
@@ -251,8 +275,9 @@ class RRLNode(LoopNode):
     def halt(self):
         """Stop the control loop, then command zero velocity once (a velocity controller holds the last command)."""
         super().halt()
-        self._publish(np.zeros(self.arm.n))
-        self.get_logger().info(self.controller.latency_report())
+        if self.loop is not None:
+            self._publish(np.zeros(self.arm.n))
+            self.get_logger().info(self.controller.latency_report())
 
 
 def main(args=None):

@@ -1,4 +1,5 @@
-"""What the nodes share: parameters declared from their tables, the arm from parameters, a loop node, a clean spin."""
+"""What the nodes share: parameters declared from their tables, the arm from parameters or the
+robot_description topic, a loop node, a clean spin."""
 
 import signal
 import sys
@@ -9,9 +10,11 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.signals import SignalHandlerOptions
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from std_msgs.msg import String
 
 from krpm_ros.core.arm_file import arm_from_urdf, find_arm_file, load_arm
 from krpm_ros.core.parameters import ARM
@@ -76,40 +79,68 @@ def _typed(spec, parameter):
         return parameter
 
 
-def declare_arm(node):
-    """Declare the arm parameters of a node and load the arm they name.
-
-    robot_description (a URDF string) wins over arm_file when set.  Raises
-    ArmFileError (a ValueError) with the file, field and problem.
-    """
-    p = declare(node, ARM)
-    if p['robot_description']:
-        return arm_from_urdf(p['robot_description'], p['base_link'], p['tip_link'])
-    return load_arm(find_arm_file(p['arm_file']))
+# As robot_state_publisher publishes robot_description: a late subscriber still gets the last URDF.
+ROBOT_DESCRIPTION_QOS = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 class LoopNode(Node):
     """A node whose hot work runs in a MessageLoop of its own (`self.loop`, made by the subclass).
 
-    Its arm comes from the arm parameters; spin() asks alive() and calls halt() at the end.
+    Its arm comes from the arm parameters: an arm file or a robot_description parameter at once,
+    or the robot_description topic (robot_description_topic: true), in which case `arm` is None
+    until the URDF comes (when_arm).  spin() asks alive() and calls halt() at the end.
     """
 
     def __init__(self, name):
         super().__init__(name)
-        self.arm = declare_arm(self)
         self.clock_handle = self.get_clock().handle
+        self.arm = self.loop = None
+        self.start_failure = None  # why the node could not start with the arm of the topic
+        self.arm_parameters = p = declare(self, ARM)
+        if not p['robot_description_topic']:  # robot_description (a URDF string) wins over arm_file when set
+            # ArmFileError (a ValueError) with the file, field and problem: spin says it and exits 1
+            self.arm = (arm_from_urdf(p['robot_description'], p['base_link'], p['tip_link'])
+                        if p['robot_description'] else load_arm(find_arm_file(p['arm_file'])))
+
+    def when_arm(self, start):
+        """Call start() once the arm is known: now, or when the robot_description topic brings its URDF.
+
+        A URDF the arm cannot be built from is logged and the node waits for the next; the first
+        good one makes the arm for the node's life (the parameters of the arm are fixed at start).
+        """
+        if self.arm is not None:
+            start()
+            return
+        p = self.arm_parameters
+
+        def take(msg):
+            if self.arm is not None:
+                return
+            try:
+                self.arm = arm_from_urdf(msg.data, p['base_link'], p['tip_link'])
+            except ValueError as e:
+                self.get_logger().error(f'robot_description topic: {e}; waiting for another')
+                return
+            try:
+                start()
+            except (ValueError, ParameterException) as e:  # a bad parameter for this arm: as at start-up, exit 1
+                self.start_failure = str(e)
+                self.get_logger().error(self.start_failure)
+        self.create_subscription(String, 'robot_description', take, ROBOT_DESCRIPTION_QOS)
+        self.get_logger().info('waiting for the URDF on the robot_description topic')
 
     def now(self):
         """The node's clock (ROS time), s; without making an rclpy Time (5x the cost, twice a tick)."""
         return self.clock_handle.get_now().nanoseconds * 1e-9
 
     def alive(self):
-        """False once the loop thread has failed (spin then stops the node)."""
-        return not self.loop.failed
+        """False once the loop thread has failed or the node could not start (spin then stops the node)."""
+        return self.start_failure is None and (self.loop is None or not self.loop.failed)
 
     def halt(self):
-        """Stop the loop thread."""
-        self.loop.stop()
+        """Stop the loop thread (if the arm came and it started)."""
+        if self.loop is not None:
+            self.loop.stop()
 
 
 def spin(node_class, executor_class=SingleThreadedExecutor, args=None):
