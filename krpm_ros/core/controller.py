@@ -182,8 +182,11 @@ class Controller:
             problem: why it was unreadable, or None.
             stamp: its header stamp, s (0: unstamped).
         Returns:
-            (accepted, the warning to log or None).
+            (accepted, the warning to log or None); not accepted, and not counted as refused, while
+            the node's clock is at zero (use_sim_time before the first /clock).
         """
+        if self.now() == 0.0:  # sim time before the first /clock: no age to judge it by, not a bad message
+            return False, None
         problem = problem or self.stamp_problem(stamp)
         if problem:
             return False, self.reject('joint_states', problem)

@@ -1,17 +1,23 @@
-"""rrl_node configured as users configure it: a params file, a robot_description, a bad arm file."""
+"""rrl_node configured as users configure it: a params file, a robot_description (parameter or
+topic), a bad arm file, sim time from a bag."""
 
 import subprocess
+from pathlib import Path
 
 import pytest
 import yaml
 
 from conftest import CONFIG
-from ros_support import NodeProcess, RosClient, executable, wait_for
+from ros_support import NodeProcess, RosClient, executable, stamps, wait_for
 
 from geometry_msgs.msg import PoseStamped  # noqa: E402 (ros_support sets the environment)
 from krpm_interfaces.msg import Status
 from krpm_ros.core.controller import Mode
 from rcl_interfaces.srv import GetParameters
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+
+from krpm_ros.nodes.support import ROBOT_DESCRIPTION_QOS
 
 
 @pytest.fixture
@@ -79,3 +85,49 @@ def test_bad_configuration_stops_the_node_with_a_reason(args, message):
 def test_controller_modes_are_the_status_messages():
     assert {f'MODE_{mode.name}': int(mode) for mode in Mode} == {
         name: getattr(Status, name) for name in dir(Status) if name.startswith('MODE_')}
+
+
+def test_arm_from_the_robot_description_topic(client, tmp_path):
+    panda = {'robot_description_topic': True, 'base_link': 'panda_link0', 'tip_link': 'panda_link8'}
+    rrl = NodeProcess('rrl_node', tmp_path, **panda)
+    mock = None
+    try:
+        wait_for(lambda: client.status.last() is not None, 30, 'rrl_node did not start')
+        assert client.status.last().message.startswith('waiting for robot_description')
+        stop = client.call(Trigger, '/rrl_node/stop', Trigger.Request())
+        assert not stop.success and 'no arm yet: waiting for robot_description' in stop.message
+        # As robot_state_publisher: transient local, published before mock_arm_node starts
+        publisher = client.node.create_publisher(String, '/robot_description', ROBOT_DESCRIPTION_QOS)
+        publisher.publish(String(data=(CONFIG / 'panda.urdf').read_text()))
+        mock = NodeProcess('mock_arm_node', tmp_path, **panda)
+        wait_for(lambda: client.status.last().joint_names == [f'panda_joint{i}' for i in range(1, 8)]
+                 and client.status.last().code == Status.OK, 30,
+                 f'no Panda driven from the topic: {client.status.last().message}\n{rrl.output()}')
+        assert client.call(Trigger, '/rrl_node/stop', Trigger.Request()).success
+    finally:
+        assert (rrl.stop(), mock.stop() if mock else 0) == (0, 0), rrl.output()
+
+
+def test_a_bag_replayed_on_clock_is_sim_time(client, tmp_path):
+    # The bag's joint_states are stamped days ago: on the wall clock they are stale and refused.
+    bag = Path(__file__).resolve().parents[2] / 'bags' / 'figure4'
+    start = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    first = start['starting_time']['nanoseconds_since_epoch'] * 1e-9
+    last = first + start['duration']['nanoseconds'] * 1e-9
+    node = NodeProcess('rrl_node', tmp_path, use_sim_time=True, joint_state_timeout=0.5)
+    hand_pose = client.record(PoseStamped, '/rrl_node/hand_pose')
+    play = None
+    try:
+        wait_for(lambda: client.status.last() is not None, 30, 'rrl_node did not start')
+        play = subprocess.Popen([str(executable('bag_play')), str(bag), '--topics', '/joint_states', '--clock', '100'],
+                                stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+        wait_for(lambda: client.status.last().code == Status.OK and hand_pose.last() is not None, 30,
+                 f'joint_states on /clock not taken: {client.status.last().message}')
+        status = client.status.last()
+        assert status.bad_messages == 0
+        assert first <= stamps([status])[0] <= last and first <= stamps([hand_pose.last()])[0] <= last
+    finally:
+        if play is not None:
+            play.terminate()
+            play.wait(10)
+        assert node.stop() == 0, node.output()
