@@ -74,6 +74,8 @@ def test_arm_from_robot_description(client, tmp_path):
     (['-p', 'arm_file:=/nonexistent/arm.yaml'], 'cannot read the arm file'),
     (['-p', 'algorithm:=fastest'], "unknown weighting algorithm 'fastest'"),
     (['-p', 'rate:=100000.0'], 'rate'),
+    (['-p', 'rate:=100000'], 'rate'),  # an integer, converted: the range still holds
+    (['-p', 'rate:=fast'], "rate must be a number (double), got 'fast'"),
 ])
 def test_bad_configuration_stops_the_node_with_a_reason(args, message):
     run = subprocess.run([str(executable('rrl_node')), '--ros-args', *args], capture_output=True, text=True,
