@@ -42,7 +42,7 @@ def arm_and_rrl_node(logs, arm_file, mock_params=(), rrl_params=()):
     rrl = NodeProcess('rrl_node', logs, arm_file=arm_file, **{'joint_state_timeout': 0.5, **dict(rrl_params)})
     client = RosClient()
     client.mock, client.rrl = mock, rrl
-    client.joint_states = client.record_sensor(JointState, '/joint_states')
+    client.joint_states = client.record(JointState, '/joint_states')  # as a default rclpy user subscribes
     client.commands = client.record(Float64MultiArray, '/velocity_controller/commands')
     client.status = client.record(Status, '/rrl_node/status')
     try:
@@ -107,8 +107,10 @@ PARAMETER_KINDS = {bool: (ParameterType.PARAMETER_BOOL, 'bool_value'),
 
 
 def parameter_msg(name, value):
-    """An rcl_interfaces/Parameter of a Python value (bool, float, str, int, or a list of floats)."""
-    if isinstance(value, list):
+    """An rcl_interfaces/Parameter of a Python value (bool, float, str, int, or a list of floats or of ints)."""
+    if isinstance(value, list) and all(type(v) is int for v in value) and value:
+        value_msg = ParameterValue(type=ParameterType.PARAMETER_INTEGER_ARRAY, integer_array_value=value)
+    elif isinstance(value, list):
         value_msg = ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY, double_array_value=value)
     else:
         kind, field = PARAMETER_KINDS[type(value)]

@@ -182,8 +182,11 @@ class Controller:
             problem: why it was unreadable, or None.
             stamp: its header stamp, s (0: unstamped).
         Returns:
-            (accepted, the warning to log or None).
+            (accepted, the warning to log or None); not accepted, and not counted as refused, while
+            the node's clock is at zero (use_sim_time before the first /clock).
         """
+        if self.now() == 0.0:  # sim time before the first /clock: no age to judge it by, not a bad message
+            return False, None
         problem = problem or self.stamp_problem(stamp)
         if problem:
             return False, self.reject('joint_states', problem)
@@ -290,6 +293,15 @@ class Controller:
             (m, rad).
         """
         return hand_errors(self.arm, forward_kinematics(self.arm, self.q), target)
+
+    def hand_pose(self) -> Pose | None:
+        """The hand pose at the latest accepted joint angles (forward kinematics).
+
+        Returns:
+            The Pose in the base frame, or None before the first joint_states.
+        """
+        q = self.q  # read once: the loop writes it
+        return None if q is None else forward_kinematics(self.arm, q)
 
     def _finish(self, code, message, ex=None):
         """End the executing move_to (only `ex`, when given) and tell whoever waits for it."""

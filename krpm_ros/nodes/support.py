@@ -1,4 +1,5 @@
-"""What the nodes share: parameters declared from their tables, the arm from parameters, a loop node, a clean spin."""
+"""What the nodes share: parameters declared from their tables, the arm from parameters or the
+robot_description topic, a loop node, a clean spin."""
 
 import signal
 import sys
@@ -8,17 +9,26 @@ import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.signals import SignalHandlerOptions
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from std_msgs.msg import String
 
 from krpm_ros.core.arm_file import arm_from_urdf, find_arm_file, load_arm
 from krpm_ros.core.parameters import ARM
 
 
-def descriptor(spec):
-    """The ParameterDescriptor of a table entry: description, range of a number, choices, read-only."""
-    described = ParameterDescriptor(description=spec.description, read_only=spec.read_only)
+def descriptor(spec, read_only=None):
+    """The ParameterDescriptor of a table entry: description, range of a number, choices, read-only.
+
+    Dynamically typed, so that rclpy lets an integer for a double through to take_typed's
+    conversion, and a wrong type through to the node's check, which refuses it in our words.
+    read_only: overrides the entry's (declare sets a read-only parameter once, after converting it).
+    """
+    described = ParameterDescriptor(description=spec.description, dynamic_typing=True,
+                                    read_only=spec.read_only if read_only is None else read_only)
     if spec.range is not None and spec.type is int:
         described.integer_range = [IntegerRange(from_value=spec.range[0], to_value=spec.range[1], step=1)]
     elif spec.range is not None and spec.type is float:
@@ -30,45 +40,107 @@ def descriptor(spec):
 
 
 def declare(node, specs, arm=None):
-    """Declare the parameters of a table (per-joint defaults from `arm`); returns {name: value}."""
-    return {name: node.declare_parameter(name, spec.default_for(arm), descriptor(spec)).value
-            for name, spec in specs.items()}
+    """Declare the parameters of a table (per-joint defaults from `arm`); returns {name: value}.
 
-
-def declare_arm(node):
-    """Declare the arm parameters of a node and load the arm they name.
-
-    robot_description (a URDF string) wins over arm_file when set.  Raises
-    ArmFileError (a ValueError) with the file, field and problem.
+    A value given at start-up (-p, a params file) is taken as a user types it: `-p rate:=50`
+    is 50.0 (Spec.convert); a wrong type raises ValueError naming the parameter, the type and the value.
     """
-    p = declare(node, ARM)
-    if p['robot_description']:
-        return arm_from_urdf(p['robot_description'], p['base_link'], p['tip_link'])
-    return load_arm(find_arm_file(p['arm_file']))
+    values = {}
+    for name, spec in specs.items():
+        given = node.declare_parameter(name, spec.default_for(arm), descriptor(spec, read_only=False)).value
+        value = values[name] = spec.convert(given)
+        if Parameter.Type.from_parameter_value(value) != Parameter.Type.from_parameter_value(given):
+            result = node.set_parameters([Parameter(name, value=value)])[0]  # the range check of a double
+            if not result.successful:
+                raise ValueError(result.reason)
+        if spec.read_only:
+            node.set_descriptor(name, descriptor(spec))
+    return values
+
+
+def take_typed(node, specs):
+    """Convert what a user sets at run time (`ros2 param set /rrl_node rate 50`) to the parameter's type.
+
+    A pre-set callback (rclpy calls it before the descriptors and the node's checks): an integer
+    for a double becomes a double, integers in a list doubles; a value it cannot convert is left
+    as given, for the node's check to refuse (krpm_ros.core.parameters.converted).
+    """
+    def convert(parameters):
+        return [_typed(specs.get(p.name), p) for p in parameters]
+    node.add_pre_set_parameters_callback(convert)
+
+
+def _typed(spec, parameter):
+    if spec is None:
+        return parameter
+    try:
+        return Parameter(parameter.name, value=spec.convert(parameter.value))
+    except ValueError:
+        return parameter
+
+
+# As robot_state_publisher publishes robot_description: a late subscriber still gets the last URDF.
+ROBOT_DESCRIPTION_QOS = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 class LoopNode(Node):
     """A node whose hot work runs in a MessageLoop of its own (`self.loop`, made by the subclass).
 
-    Its arm comes from the arm parameters; spin() asks alive() and calls halt() at the end.
+    Its arm comes from the arm parameters: an arm file or a robot_description parameter at once,
+    or the robot_description topic (robot_description_topic: true), in which case `arm` is None
+    until the URDF comes (when_arm).  spin() asks alive() and calls halt() at the end.
     """
 
     def __init__(self, name):
         super().__init__(name)
-        self.arm = declare_arm(self)
         self.clock_handle = self.get_clock().handle
+        self.arm = self.loop = None
+        self.start_failure = None  # why the node could not start with the arm of the topic
+        self.arm_parameters = p = declare(self, ARM)
+        if not p['robot_description_topic']:  # robot_description (a URDF string) wins over arm_file when set
+            # ArmFileError (a ValueError) with the file, field and problem: spin says it and exits 1
+            self.arm = (arm_from_urdf(p['robot_description'], p['base_link'], p['tip_link'])
+                        if p['robot_description'] else load_arm(find_arm_file(p['arm_file'])))
+
+    def when_arm(self, start):
+        """Call start() once the arm is known: now, or when the robot_description topic brings its URDF.
+
+        A URDF the arm cannot be built from is logged and the node waits for the next; the first
+        good one makes the arm for the node's life (the parameters of the arm are fixed at start).
+        """
+        if self.arm is not None:
+            start()
+            return
+        p = self.arm_parameters
+
+        def take(msg):
+            if self.arm is not None:
+                return
+            try:
+                self.arm = arm_from_urdf(msg.data, p['base_link'], p['tip_link'])
+            except ValueError as e:
+                self.get_logger().error(f'robot_description topic: {e}; waiting for another')
+                return
+            try:
+                start()
+            except (ValueError, ParameterException) as e:  # a bad parameter for this arm: as at start-up, exit 1
+                self.start_failure = str(e)
+                self.get_logger().error(self.start_failure)
+        self.create_subscription(String, 'robot_description', take, ROBOT_DESCRIPTION_QOS)
+        self.get_logger().info('waiting for the URDF on the robot_description topic')
 
     def now(self):
         """The node's clock (ROS time), s; without making an rclpy Time (5x the cost, twice a tick)."""
         return self.clock_handle.get_now().nanoseconds * 1e-9
 
     def alive(self):
-        """False once the loop thread has failed (spin then stops the node)."""
-        return not self.loop.failed
+        """False once the loop thread has failed or the node could not start (spin then stops the node)."""
+        return self.start_failure is None and (self.loop is None or not self.loop.failed)
 
     def halt(self):
-        """Stop the loop thread."""
-        self.loop.stop()
+        """Stop the loop thread (if the arm came and it started)."""
+        if self.loop is not None:
+            self.loop.stop()
 
 
 def spin(node_class, executor_class=SingleThreadedExecutor, args=None):
