@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ros_support import JointState, NodeProcess, RosClient, executable, wait_for
+from ros_support import JointState, MoveTo, NodeProcess, RosClient, executable, wait_for
 
 from rosbags.rosbag2 import StoragePlugin, Writer as RosbagsWriter
 
@@ -192,12 +192,14 @@ def test_bag_play_reads_foreign_bags_and_fails_when_nothing_plays(foreign, tmp_p
     client = RosClient('bag_play_foreign_client')
     try:
         heard = client.record(JointState, '/joint_states')
+        events = client.record(MoveTo.Event, '/rrl_node/move_to/_service_event')  # every topic played is heard
         player = NodeProcess('bag_play', tmp_path, cli=[foreign[8][0], '--wait-for-subscribers', '1'])
         with cleaned_up(player):
             assert player.process.wait(30) == 0, player.output()
         output = player.output()
         assert 'not playing /garbled' in output and 'not playing /reading' in output  # types not installed
         wait_for(lambda: len(heard.snapshot()) == COUNT, 5, f'heard {len(heard.snapshot())}:\n{output}')
+        wait_for(lambda: len(events.snapshot()) == 1, 5, f'heard {len(events.snapshot())} service events')
     finally:
         client.close()
     result = run_tool('bag_play', foreign[8][0], '--topics', '/garbled')

@@ -180,8 +180,8 @@ def bad_parameter(rng):
         return parameter_msg(name, float(rng.choice([-1.0, -1e300, 1e300, *NONFINITE]))), 'out of range'
     if kind == 'type':
         name, value = [('rate', 'fast'), ('abig', True), ('algorithm', 2.0), ('hard_limits', 'yes'),
-                       ('nr_max_iterations', 2.5), ('velocity_limits', 'all'), ('damping', 1)][rng.integers(7)]
-        return parameter_msg(name, value), 'Wrong parameter type'
+                       ('nr_max_iterations', 2.5), ('velocity_limits', 'all'), ('damping', 'x')][rng.integers(7)]
+        return parameter_msg(name, value), f'{name} must be'  # (an integer for a double is accepted: test_interop)
     if kind == 'array':
         name = str(rng.choice(['velocity_limits', 'fixed_weights']))
         value = [[], [1.0] * 3, [1.0] * 5, [1.0, 1.0, math.nan, 1.0], [1.0, 0.0, 1.0, 1.0],
