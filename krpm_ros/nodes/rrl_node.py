@@ -90,7 +90,7 @@ class RRLNode(LoopNode):
                                                  event_callbacks=quiet_pub)
         self.velocity_pub = self.create_publisher(JointState, '~/joint_command', 10, event_callbacks=quiet_pub)
         self.hand_pose_pub = self.create_publisher(PoseStamped, '~/hand_pose', 10, event_callbacks=quiet_pub)
-        # Published every tick: made once, only their values change (building them cost 14 us a tick).
+        # Published every tick: made once, only their values change (no message built per tick).
         self.command_msg = Float64MultiArray()
         self.velocity_msg = JointState(name=list(self.arm.joint_names))
         self.velocity_msg.header.frame_id = self.arm.base_frame
