@@ -181,7 +181,7 @@ def bad_parameter(rng):
     if kind == 'type':
         name, value = [('rate', 'fast'), ('abig', True), ('algorithm', 2.0), ('hard_limits', 'yes'),
                        ('nr_max_iterations', 2.5), ('velocity_limits', 'all'), ('damping', 'x')][rng.integers(7)]
-        return parameter_msg(name, value), f'{name} must be'  # (an integer for a double is accepted: test_interop)
+        return parameter_msg(name, value), f'{name} must be'  # (an integer for a double is accepted: test_node_interop)
     if kind == 'array':
         name = str(rng.choice(['velocity_limits', 'fixed_weights']))
         value = [[], [1.0] * 3, [1.0] * 5, [1.0, 1.0, math.nan, 1.0], [1.0, 0.0, 1.0, 1.0],
