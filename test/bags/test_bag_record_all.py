@@ -11,7 +11,7 @@ from ros_support import NodeProcess, RosClient
 
 from std_msgs.msg import String  # noqa: E402 (ros_support sets the environment)
 
-from krpm_ros.bag.reader import bag_info
+from krpm_ros.bag.reader import read_info
 
 HIDDEN = PREFIX + '/rrl_node/move_to/_service_event_stand_in'
 
@@ -44,7 +44,7 @@ def test_record_all_takes_every_topic_and_hidden_ones_only_when_asked(hidden_top
         assert interrupt(recorder) == 0, recorder.output()
     finally:
         recorder.stop()
-    info = bag_info(bag)
+    info = read_info(bag)
     for topic in TOPICS:
         assert info.topics[topic].count == counts[topic], (topic, recorder.output())
     assert counts[JS] > 1000
