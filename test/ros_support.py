@@ -32,6 +32,13 @@ from krpm_ros.core.status import Code  # noqa: E402
 from krpm_ros.core.controller import SLOW_SHARE, WARN_PERIOD  # noqa: E402,F401
 
 
+# The environment of a process a test SIGKILLs: Fast DDS over UDP only.  A process killed while it
+# shares memory with others (Fast DDS's default transport on one host) can leave its peers' shared
+# ports wedged, so that the survivors, this test process among them, stop receiving for a while
+# (eProsima/Fast-DDS#5469): the tests after it then fail for no fault of the code under test.
+KILLABLE = {**os.environ, 'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4'}
+
+
 @contextmanager
 def arm_and_rrl_node(logs, arm_file, mock_params=(), rrl_params=()):
     """mock_arm_node and rrl_node running (timeouts wider than the defaults: a loaded machine

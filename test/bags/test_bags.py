@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 import yaml
 
-from ros_support import NodeProcess, RosClient, executable, wait_for
+from ros_support import KILLABLE, NodeProcess, RosClient, executable, wait_for
 
 from mcap.reader import make_reader  # noqa: E402 (ros_support sets the ROS environment first)
 from mcap_ros2.decoder import DecoderFactory
@@ -186,7 +186,7 @@ def test_refuses_to_overwrite(recorded, tmp_path):
 
 def test_sigkill_leaves_a_bag_readable_to_its_last_chunk(tmp_path):
     bag = tmp_path / 'killed'
-    recorder = NodeProcess('bag_record', tmp_path, cli=['-o', bag, '--flush-interval', '0.2', JS])
+    recorder = NodeProcess('bag_record', tmp_path, cli=['-o', bag, '--flush-interval', '0.2', JS], env=KILLABLE)
     with cleaned_up(recorder):
         publisher = publish_load(duration=3.0, command_rate=0, status_rate=0)
         mcap_file = bag / 'killed_0.mcap'

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from conftest import CONFIG, deg
-from ros_support import NodeProcess, RosClient, move_to, positions, start_move_to, wait_for
+from ros_support import KILLABLE, NodeProcess, RosClient, move_to, positions, start_move_to, wait_for
 
 from krpm_interfaces.msg import Status  # noqa: E402 (ros_support sets the environment)
 from sensor_msgs.msg import JointState
@@ -32,11 +32,11 @@ LOAD_PAUSE = 1.0  # s: the slack for a loaded machine's scheduling pauses (0.5-0
 
 
 def start_mock(logs):
-    return NodeProcess('mock_arm_node', logs, arm_file=ARM_FILE, command_timeout=COMMAND_TIMEOUT)
+    return NodeProcess('mock_arm_node', logs, env=KILLABLE, arm_file=ARM_FILE, command_timeout=COMMAND_TIMEOUT)
 
 
 def start_rrl(logs):
-    return NodeProcess('rrl_node', logs, arm_file=ARM_FILE, joint_state_timeout=JOINT_STATE_TIMEOUT)
+    return NodeProcess('rrl_node', logs, env=KILLABLE, arm_file=ARM_FILE, joint_state_timeout=JOINT_STATE_TIMEOUT)
 
 
 @pytest.fixture
