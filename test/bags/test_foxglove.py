@@ -53,8 +53,8 @@ def test_foxglove_decodes_a_fresh_recording_of_our_topics(tmp_path):
     recorder = NodeProcess('bag_record', tmp_path, cli=['-o', bag, *OUR_TOPICS])
     try:
         with arm_and_rrl_node(tmp_path, str(CONFIG / "krpm4.yaml")) as ros:
-            wait_for(lambda: 'recording /rrl_node/move_to/_service_event' in recorder.output(), 30,
-                     f'the recorder did not subscribe the service events:\n{recorder.output()}')
+            wait_for(lambda: all(f'recording {topic}' in recorder.output() for topic in OUR_TOPICS), 30,
+                     f'the recorder did not subscribe every topic:\n{recorder.output()}')
             response = move_to(ros, planar_pose(2.5, -1.0, 0.0), steps=10, execute=False)
             assert response.code == Code.OK, response.message
             time.sleep(0.5)  # the recorder takes every 5 ms
