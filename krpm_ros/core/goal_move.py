@@ -92,13 +92,29 @@ def path_deviation(path: np.ndarray, start: np.ndarray, end: np.ndarray) -> floa
     return float(np.max(np.linalg.norm(path - (start + t[:, None] * d), axis=1)))
 
 
+# Rounding allowed past a reach bound: FK-generated targets at full stretch land up to ~1e-16 m outside it.
+REACH_ROUNDING = 1e-12  # m
+
+
+def _outside(what: str, distance: float, reach_of: str, inner: float, outer: float) -> Optional[str]:
+    """The reach message when `distance` is outside [inner, outer] by more than REACH_ROUNDING, else None.
+
+    Printed with 15 significant digits and the gap, so that 4 + 1e-9 m never reads as "4.0000 m".
+    """
+    gap = max(inner - distance, distance - outer)
+    if gap <= REACH_ROUNDING:
+        return None
+    return f'{what} {distance:.15g} m, {gap:.3g} m outside the reach of {reach_of} [{inner:.15g}, {outer:.15g}] m'
+
+
 def reach_problem(arm: Arm, target: Pose) -> Optional[str]:
     """Why the hand cannot be at `target` whatever the joint angles, or None if it may be.
 
     Planar arms: the target must lie in the X-Z plane with its rotation about
     +Y, and the wrist (the target less the last link) within the annulus the
     other links reach.  Spatial arms: within the sum of the link offsets of
-    the first joint.  Joint limits are not considered here.
+    the first joint.  Both allow REACH_ROUNDING past a bound.  Joint limits are
+    not considered here.
 
     Args:
         arm: the arm.
@@ -115,17 +131,12 @@ def reach_problem(arm: Arm, target: Pose) -> Optional[str]:
             return 'target of a planar arm must lie in the X-Z plane and rotate about +Y only'
         lengths = [T[0, 3] for T in arm.origins[1:]] + [arm.tip[0, 3]]
         wrist = p[[0, 2]] - lengths[-1] * R[[0, 2], 0]
-        r = np.linalg.norm(wrist - arm.origins[0, [0, 2], 3])
         outer = sum(lengths[:-1])
-        inner = max(0.0, 2.0 * max(lengths[:-1]) - outer)
-        if not inner - 1e-12 <= r <= outer + 1e-12:
-            return (f'wrist point {r:.4f} m from the base, outside the reach of the inner links '
-                    f'[{inner:.4f}, {outer:.4f}] m')
-        return None
-    r = np.linalg.norm(p - arm.origins[0, :3, 3])
-    if r > arm.reach():
-        return f'target {r:.4f} m from the first joint, beyond the arm reach {arm.reach():.4f} m'
-    return None
+        return _outside('wrist point (the target less the last link) from the base:',
+                        float(np.linalg.norm(wrist - arm.origins[0, [0, 2], 3])), 'the inner links',
+                        max(0.0, 2.0 * max(lengths[:-1]) - outer), outer)
+    return _outside('target from the first joint:', float(np.linalg.norm(p - arm.origins[0, :3, 3])),
+                    'the arm', 0.0, arm.reach())
 
 
 @compiled

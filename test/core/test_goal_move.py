@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from conftest import deg
-from krpm_ros.core.goal_move import MAX_STEPS, goal_move, limit_margins, path_deviation
+from krpm_ros.core.goal_move import MAX_STEPS, REACH_ROUNDING, goal_move, limit_margins, path_deviation, reach_problem
 from krpm_ros.core.kinematics import Pose, forward_kinematics, planar_pose, task_vector
 from krpm_ros.core.status import Code
 from krpm_ros.core.weighting import ABIG, make_weighting
@@ -57,7 +57,27 @@ def test_out_of_reach_is_refused_before_moving(krpm4):
 
 def test_spatial_out_of_reach(panda):
     result = goal_move(panda, panda.default_positions, Pose(np.array([1.5, 0, 0.3]), np.eye(3)), 80)
-    assert result.code == Code.OUT_OF_REACH and 'beyond the arm reach' in result.message
+    assert result.code == Code.OUT_OF_REACH and 'outside the reach of the arm' in result.message
+
+
+def test_spatial_reach_tolerates_rounding_and_says_by_how_much(panda):
+    base, reach = panda.origins[0, :3, 3], panda.reach()
+    at = {name: Pose(base + [0.0, 0.0, r], np.eye(3)) for name, r in
+          (('rounded out', np.nextafter(reach, np.inf)), ('tiny in', reach - 1e-15), ('out', reach + 1e-9))}
+    overshoot = np.linalg.norm(at['rounded out'].position - base) - reach
+    assert 0.0 < overshoot < 1e-15  # one ulp of ~1 m: what FK at full stretch rounds to
+    assert reach_problem(panda, at['rounded out']) is None and reach_problem(panda, at['tiny in']) is None
+    message = reach_problem(panda, at['out'])
+    # the numbers visibly disagree: 15 digits each, and the gap
+    assert f'{reach + 1e-9:.15g} m, 1e-09 m outside the reach of the arm [0, {reach:.15g}] m' in message
+    assert f'{reach + 1e-9:.15g}' != f'{reach:.15g}'
+
+
+def test_planar_reach_message_says_by_how_much(krpm4):
+    # 4 + 1e-9 m straight out: the wrist (less the 1 m last link) is 1e-9 m past the inner links' 3 m
+    message = reach_problem(krpm4, planar_pose(4 + 1e-9, 0, 0))
+    assert '3.000000001 m, 1e-09 m outside the reach of the inner links [0, 3] m' in message
+    assert reach_problem(krpm4, planar_pose(4 + REACH_ROUNDING / 2, 0, 0)) is None
 
 
 def test_nan_target_is_out_of_reach_with_a_reason(krpm4):
