@@ -24,9 +24,17 @@ import yaml
 
 from krpm_ros.core.arm import PLANAR, PLANAR_JOINTS, SPATIAL, Arm, planar_arm, transform
 from krpm_ros.core.rotations import rpy_matrix
+from krpm_ros.core.rrl import SINGULAR_CONDITION
+from krpm_ros.core.singularity import condition
 
 DEFAULT_ARM = 'krpm4.yaml'  # the paper's 4-joint arm, in the package's config folder
 ANGLE_UNITS = {'rad': 1.0, 'deg': math.pi / 180.0}
+# A URDF arm's default start must have cond(J J^T) (the RRL's condition with A = I) below
+# this, 1e-4 of the RRL's singular threshold: weights A scale cond(J A^-1 J^T) by at most
+# max(A) / min(A), so the first steps stay far from the straight line's SINGULAR stop.
+START_CONDITION_BOUND = 1e-4 * SINGULAR_CONDITION
+# The nudges tried, in order, as shares of each joint's half-range (pi for a continuous joint).
+START_NUDGES = (0.1, 0.2, 0.3, 0.4, 0.5)
 
 
 class ArmFileError(ValueError):
@@ -215,8 +223,9 @@ def arm_from_urdf(xml: str, base_link: str, tip_link: str, source: str = 'robot_
 
     Fixed joints are folded into the origins; revolute joints keep their URDF
     limits, continuous joints get infinite ones.  The planar task is not
-    inferred: a URDF arm is spatial.  Default angles are the mid-range (0 for
-    continuous joints).
+    inferred: a URDF arm is spatial.  Default angles: see `non_singular_start`.
+    Joints that mimic another (`<mimic>`) are refused: the chain would
+    treat them as independent joints.
 
     Args:
         xml: the URDF text.
@@ -227,7 +236,8 @@ def arm_from_urdf(xml: str, base_link: str, tip_link: str, source: str = 'robot_
         The Arm (kind SPATIAL).
 
     Raises:
-        ArmFileError: bad XML, missing links, or a chain that is not a revolute serial chain.
+        ArmFileError: bad XML, missing links, a mimic joint in the chain, or a chain that is not
+            a revolute serial chain.
     """
     try:
         robot = ET.fromstring(xml)
@@ -264,6 +274,10 @@ def arm_from_urdf(xml: str, base_link: str, tip_link: str, source: str = 'robot_
             continue
         if kind not in ('revolute', 'continuous'):
             fields.fail(f, f"joint type '{kind}' is not supported (revolute, continuous and fixed are)")
+        mimic = joint.find('mimic')
+        if mimic is not None:
+            fields.fail(f, f"mimics joint '{mimic.get('joint')}' (<mimic>): mimic joints are not supported "
+                           f"(it would move independently); make it fixed or leave it out of the chain")
         axis_el = joint.find('axis')
         axis = [1.0, 0.0, 0.0] if axis_el is None else _floats(fields, axis_el.get('xyz', ''), f'{f} axis')
         limit = joint.find('limit')
@@ -284,11 +298,41 @@ def arm_from_urdf(xml: str, base_link: str, tip_link: str, source: str = 'robot_
     if not names:
         fields.fail('tip_link', f"no revolute joint between '{base_link}' and '{tip_link}'")
     lower, upper, velocity = np.array(limits).T
-    finite = np.isfinite(lower) & np.isfinite(upper)
-    mid = np.where(finite, (np.where(finite, lower, 0.0) + np.where(finite, upper, 0.0)) / 2.0, 0.0)
-    return Arm(name=robot.get('name', 'urdf'), kind=SPATIAL, joint_names=tuple(names),
-               origins=np.array(origins), axes=np.array(axes), tip=pending, lower=lower, upper=upper,
-               velocity_limits=velocity, default_positions=mid, base_frame=base_link, tip_frame=tip_link)
+    arm = Arm(name=robot.get('name', 'urdf'), kind=SPATIAL, joint_names=tuple(names),
+              origins=np.array(origins), axes=np.array(axes), tip=pending, lower=lower, upper=upper,
+              velocity_limits=velocity, default_positions=np.zeros(len(names)), base_frame=base_link,
+              tip_frame=tip_link)
+    return dataclasses.replace(arm, default_positions=non_singular_start(arm))
+
+
+def non_singular_start(arm: Arm) -> np.ndarray:
+    """A deterministic default start of a URDF arm: the mid-range, nudged off a singular configuration.
+
+    The mid-range (0 for a continuous joint) is q = 0 for UR5-, iiwa- and Gen3-like arms, where
+    J is singular and the paper's straight line (eq. 13) stops SINGULAR at step 1.  The mid-range
+    is kept when cond(J J^T) (krpm_ros.core.singularity.condition with A = I) is below
+    START_CONDITION_BOUND, 1e-4 of the RRL's singular threshold; otherwise the first below it of
+    q_i = mid_i + s (-1)^i f h_i, for f in START_NUDGES and s = +1, -1, with h_i the half-range
+    (pi when continuous); if none is, the best of them.
+
+    Args:
+        arm: the arm (its limits; its default positions are not used).
+
+    Returns:
+        (n,) joint angles inside the limits, rad.
+    """
+    finite = np.isfinite(arm.lower) & np.isfinite(arm.upper)
+    lower, upper = np.where(finite, arm.lower, -math.pi), np.where(finite, arm.upper, math.pi)
+    mid, half = (lower + upper) / 2.0, (upper - lower) / 2.0
+    alternating = (-1.0) ** np.arange(arm.n)
+    candidates = [mid] + [mid + sign * share * alternating * half
+                          for share in START_NUDGES for sign in (1.0, -1.0)]
+    conditions = []
+    for q in candidates:
+        conditions.append(condition(arm, q, np.ones(arm.n)))
+        if conditions[-1] < START_CONDITION_BOUND:
+            return q
+    return candidates[int(np.argmin(conditions))]
 
 
 def package_config(name: str) -> Path:

@@ -5,8 +5,12 @@ import pytest
 import yaml
 
 from conftest import CONFIG, deg
-from krpm_ros.core.arm_file import ArmFileError, arm_from_dict, arm_from_urdf, load_arm
-from krpm_ros.core.kinematics import forward_kinematics, pose_and_jacobian
+from krpm_ros.core.arm_file import START_CONDITION_BOUND, ArmFileError, arm_from_dict, arm_from_urdf, load_arm
+from krpm_ros.core.goal_move import goal_move
+from krpm_ros.core.kinematics import Pose, forward_kinematics, pose_and_jacobian
+from krpm_ros.core.rrl import SINGULAR_CONDITION
+from krpm_ros.core.singularity import condition
+from krpm_ros.core.status import Code
 
 
 def planar_file(n, **overrides):
@@ -168,3 +172,53 @@ def test_bad_urdf_is_refused_with_a_reason(fields, base, tip, message):
 def test_urdf_that_is_not_xml():
     with pytest.raises(ArmFileError, match='not valid URDF XML'):
         arm_from_urdf('<robot', 'a', 'b')
+
+
+def test_mimic_joint_in_the_chain_is_refused_naming_it_and_its_leader():
+    xml = URDF_CHAIN.format(type1='revolute', axis='0 0 1', lower='-1').replace(
+        '<axis xyz="0 1 0"/>', '<axis xyz="0 1 0"/><mimic joint="j1" multiplier="1"/>')
+    with pytest.raises(ArmFileError, match="joint 'j2': mimics joint 'j1'"):
+        arm_from_urdf(xml, 'base', 'tool')
+    assert arm_from_urdf(xml, 'base', 'l1').joint_names == ('j1',)  # a follower outside the chain is no matter
+
+
+# UR5 (ur_description): every joint +-2 pi, so the mid-range is q = 0, straight up and singular.
+UR5 = """<robot name="ur5">
+  <link name="base"/><link name="l1"/><link name="l2"/><link name="l3"/><link name="l4"/><link name="l5"/>
+  <link name="l6"/><link name="tool"/>
+  {joints}
+  <joint name="tool_joint" type="fixed"><parent link="l6"/><child link="tool"/>
+    <origin xyz="0 0.0823 0" rpy="0 0 1.570796325"/></joint>
+</robot>"""
+UR5_JOINTS = (('base', 'l1', '0 0 0.089159', '0 0 0', '0 0 1'), ('l1', 'l2', '0 0.13585 0', '0 1.570796325 0', '0 1 0'),
+              ('l2', 'l3', '0 -0.1197 0.425', '0 0 0', '0 1 0'), ('l3', 'l4', '0 0 0.39225', '0 1.570796325 0', '0 1 0'),
+              ('l4', 'l5', '0 0.093 0', '0 0 0', '0 0 1'), ('l5', 'l6', '0 0 0.09465', '0 0 0', '0 1 0'))
+
+
+def test_urdf_arm_starts_off_its_singular_mid_range():
+    joints = '\n  '.join(
+        f'<joint name="j{i + 1}" type="revolute"><parent link="{parent}"/><child link="{child}"/>'
+        f'<origin xyz="{xyz}" rpy="{rpy}"/><axis xyz="{axis}"/>'
+        f'<limit lower="-6.283185307" upper="6.283185307" velocity="3.15"/></joint>'
+        for i, (parent, child, xyz, rpy, axis) in enumerate(UR5_JOINTS))
+    ur5 = arm_from_urdf(UR5.format(joints=joints), 'base', 'tool')
+    assert condition(ur5, np.zeros(6), np.ones(6)) > SINGULAR_CONDITION  # the mid-range: singular
+    q = ur5.default_positions
+    assert condition(ur5, q, np.ones(6)) < START_CONDITION_BOUND and np.all((ur5.lower < q) & (q < ur5.upper))
+    # the first nudge, 0.1 of the half-range (2 pi) with alternating signs
+    np.testing.assert_allclose(q, 0.2 * np.pi * np.array([1, -1, 1, -1, 1, -1]), atol=1e-8)
+    # the paper's straight line works from there, no fallback, to 0.1 m in toward the base axis and
+    # 0.1 m up; from the mid-range it stops SINGULAR at step 1
+    start = forward_kinematics(ur5, q)
+    inward = -start.position * [1, 1, 0] / np.linalg.norm(start.position[:2])
+    target = Pose(start.position + 0.1 * inward + [0, 0, 0.1], start.rotation)
+    result = goal_move(ur5, q, target, 80)
+    assert result.code == Code.OK and result.strategy == 'straight_line'
+    assert max(result.position_error, result.orientation_error) <= 1e-9
+    assert goal_move(ur5, np.zeros(6), target, 80).code == Code.SINGULAR
+
+
+def test_panda_urdf_keeps_its_non_singular_mid_range():
+    panda = arm_from_urdf((CONFIG / 'panda.urdf').read_text(), 'world', 'panda_link8')
+    np.testing.assert_allclose(panda.default_positions, (panda.lower + panda.upper) / 2)
+    assert condition(panda, panda.default_positions, np.ones(7)) < START_CONDITION_BOUND
