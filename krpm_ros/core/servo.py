@@ -13,8 +13,9 @@ from typing import Mapping
 
 import numpy as np
 
+from krpm_ros.core.arm import Arm
 from krpm_ros.core.goal_move import limit_margins
-from krpm_ros.core.kinematics import clamp_parts, forward_kinematics, part_norms, task_error
+from krpm_ros.core.kinematics import Pose, clamp_parts, forward_kinematics, part_norms, task_error
 from krpm_ros.core.parameters import RRL_NODE
 from krpm_ros.core.rrl import rrl_step
 from krpm_ros.core.singularity import STOP_AT, approach
@@ -70,8 +71,23 @@ class ServoOutput:
     message: str = ''
 
 
-def scale_to_limits(rates, limits):
-    """Rates scaled by one factor (direction kept) so that |w_i| <= limit_i; returns (rates, factor)."""
+def scale_to_limits(rates: np.ndarray, limits: np.ndarray) -> tuple[np.ndarray, float]:
+    """Joint rates scaled by one factor, so that every |w_i| <= limit_i and the direction is kept.
+
+    w' = w / max(1, max_i |w_i| / limit_i): per-joint clipping would change the direction of w,
+    and so the hand motion J w of eq. 3.
+
+    Args:
+        rates: (n,) joint rates w, rad/s.
+        limits: (n,) largest joint rates, rad/s (> 0).
+    Returns:
+        (the scaled rates, the factor in (0, 1] applied).
+
+    Example:
+        >>> rates, factor = scale_to_limits(np.array([2.0, -1.0]), np.array([1.0, 1.0]))
+        >>> rates, float(factor)
+        (array([ 1. , -0.5]), 0.5)
+    """
     ratio = np.max(np.abs(rates) / limits)
     if ratio <= 1.0:
         return rates, 1.0
@@ -81,24 +97,50 @@ def scale_to_limits(rates, limits):
 class Servo:
     """Joint rates for one control period, remembering the direction each joint last moved."""
 
-    def __init__(self, arm, settings):
+    def __init__(self, arm: Arm, settings: ServoSettings):
         self.arm = arm
         self.settings = settings
         self.direction = np.zeros(arm.n)
 
-    def stop(self, q, code, message):
-        """Zero rates (e.g. stale input), reported with a code."""
+    def stop(self, q: np.ndarray, code: Code, message: str) -> ServoOutput:
+        """Zero rates (e.g. stale input), reported with a code; the last motion directions are forgotten.
+
+        Args:
+            q: (n,) joint angles, rad (for the limit margins).
+            code, message: why the arm stops.
+        Returns:
+            The ServoOutput with zero rates and A = I.
+        """
         self.direction[:] = 0.0
         return ServoOutput(np.zeros(self.arm.n), np.ones(self.arm.n), limit_margins(self.arm, q),
                            code=code, message=message)
 
-    def twist(self, q, v):
-        """Rates for the task velocity v (m/s, rad/s; planar: dX, dZ, dP): eq. 8 with the current weights."""
+    def twist(self, q: np.ndarray, v: np.ndarray) -> ServoOutput:
+        """Rates for a hand velocity: eq. 8, w = A^-1 J^T (J A^-1 J^T)^-1 v, with the weights of the
+        selected algorithm for q, v first cut to the hand speed limits, w then scaled to the joint
+        velocity limits and slowed before a singular configuration.
+
+        Args:
+            q: (n,) joint angles, rad.
+            v: (m,) task velocity, m/s and rad/s (planar: dX, dZ, dP).
+        Returns:
+            The ServoOutput of this period.
+        """
         s = self.settings
         return self._resolve(q, clamp_parts(self.arm, v, s.max_linear_speed, s.max_angular_speed))
 
-    def pose(self, q, target, position_tolerance=1e-6, orientation_tolerance=1e-6):
-        """Rates that servo the hand toward the pose `target`: v = gain * error, limited by the hand speeds."""
+    def pose(self, q: np.ndarray, target: Pose, position_tolerance: float = 1e-6,
+             orientation_tolerance: float = 1e-6) -> ServoOutput:
+        """Rates that servo the hand toward a pose: v = pose_gain * Delta x (the task error of eq. 12),
+        cut to the hand speed limits, then as twist().
+
+        Args:
+            q: (n,) joint angles, rad.
+            target: the hand pose to reach.
+            position_tolerance, orientation_tolerance: m and rad within which the hand is there (zero rates).
+        Returns:
+            The ServoOutput of this period.
+        """
         s = self.settings
         error = task_error(self.arm, forward_kinematics(self.arm, q), target)
         linear, angular = part_norms(self.arm, error)  # (hand_errors, with the error kept for the gain)
@@ -107,8 +149,15 @@ class Servo:
         v = clamp_parts(self.arm, s.pose_gain * error, s.max_linear_speed, s.max_angular_speed)
         return self._resolve(q, v)
 
-    def track(self, q, q_ref, w_ref):
-        """Rates that follow a joint trajectory: w = w_ref + gain (q_ref - q), within the limits."""
+    def track(self, q: np.ndarray, q_ref: np.ndarray, w_ref: np.ndarray) -> ServoOutput:
+        """Rates that follow a joint trajectory: w = w_ref + tracking_gain (q_ref - q), scaled to the limits.
+
+        Args:
+            q: (n,) measured joint angles, rad.
+            q_ref, w_ref: (n,) the trajectory's joint angles and rates at this time.
+        Returns:
+            The ServoOutput of this period (A = I: no weighting in joint space).
+        """
         rates = np.asarray(w_ref, dtype=float) + self.settings.tracking_gain * (np.asarray(q_ref) - q)
         return self._limited(q, rates, np.ones(self.arm.n), 1.0)
 
