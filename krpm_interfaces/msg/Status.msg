@@ -11,19 +11,21 @@ uint8 BUSY = 5               # a move_to is already executing
 uint8 INVALID_REQUEST = 6    # a request or command field is malformed (see message)
 uint8 NO_JOINT_STATE = 7     # no usable joint_states received yet
 uint8 STALE_JOINT_STATE = 8  # the last joint state is older than joint_state_timeout: zero velocity sent
-uint8 STALE_COMMAND = 9      # the last twist/pose command is older than command_timeout: zero velocity sent
-uint8 ABORTED = 10           # an executing move was stopped (~/stop, arm lost, new command)
+uint8 STALE_COMMAND = 9      # a twist/pose stream stopped (older than command_timeout): zero velocity, said once, then idle
+uint8 ABORTED = 10           # an executing move was stopped (~/stop, ~/pause, arm lost, new command)
 uint8 EXECUTION_FAILED = 11  # execution ended without the hand at the target within tolerance
 uint8 VELOCITY_LIMITED = 12  # rates were scaled down uniformly to the joint velocity limits
 uint8 BAD_INPUT = 13         # an incoming message was rejected (counted in bad_messages)
 uint8 NEAR_SINGULAR = 14     # nearing a singular configuration: slowed to a stop (damping 0) or damped (damping > 0)
 uint8 SLOW_LOOP = 15         # the control loop ran below 90% of its rate over the last second (CPU overloaded)
+uint8 PAUSED = 16            # ~/pause is on: nothing published, move_to refused
 
 # Modes.
 uint8 MODE_IDLE = 0          # no command: zero velocity
 uint8 MODE_TWIST = 1         # servoing a hand velocity from ~/twist_cmd
 uint8 MODE_POSE = 2          # servoing toward a hand target from ~/pose_cmd
 uint8 MODE_TRAJECTORY = 3    # executing a move_to trajectory
+uint8 MODE_PAUSED = 4        # paused by ~/pause: nothing published
 
 std_msgs/Header header       # stamp of this status, frame_id = the arm's base frame
 uint8 mode                   # one of MODE_*

@@ -6,7 +6,7 @@ Controller, which keeps the latest joint state and command, judges their stamps 
 runs a move_to plan to its end, counts refused inputs and says which warnings to log, and
 computes each period's ServoOutput (core/servo.py) and the status code.  The control loop
 thread calls joint_state, twist, pose and tick; the executor thread calls configure, plan,
-execute and stop.
+execute, stop and pause.
 """
 
 import threading
@@ -40,6 +40,7 @@ class Mode(IntEnum):
     TWIST = 1
     POSE = 2
     TRAJECTORY = 3
+    PAUSED = 4
 
 
 @dataclass
@@ -97,6 +98,8 @@ class Controller:
         self.execution = None
         self.execution_lock = threading.Lock()  # the loop and ~/stop may both end an execution
         self.mode = Mode.IDLE
+        self.paused = False  # ~/pause: nothing is published, commands and move_to are refused
+        self.stopped = None  # (code, message) of the last stream's end, for the next status to say once
         self.last = self.servo.stop(arm.default_positions, Code.NO_JOINT_STATE, 'no joint_states yet')
         self.bad_messages = 0
         self.last_bad = (-np.inf, '')  # monotonic time and text of the last refused input
@@ -221,28 +224,32 @@ class Controller:
         return self._command(Mode.POSE, target)
 
     def _command(self, mode, value):
+        if self.paused:
+            return self._throttled('pause', 'paused: command ignored (call ~/pause with data false to resume)')
         if self.execution is not None:
             return self._throttled('move_to', 'executing move_to: command ignored (call ~/stop to abort)')
-        self.command = Command(mode, value, self.now())
+        self.command, self.stopped = Command(mode, value, self.now()), None
         return None
 
     # --- control --------------------------------------------------------------------------------
-    def tick(self, tick: float) -> ServoOutput:
+    def tick(self, tick: float) -> ServoOutput | None:
         """The joint rates of this period (also kept as `last` for the status).
 
         Args:
             tick: monotonic time of the tick, s (the loop rate is counted from these).
         Returns:
-            The ServoOutput to publish.
+            The ServoOutput to publish, or None while paused: publish nothing (another controller
+            may drive the arm).
         """
         ticks = self.ticks
         ticks.append(tick)
         while tick - ticks[0] > 1.0:
             ticks.popleft()
-        self.last = self._control(self.now())
-        return self.last
+        paused = self.paused  # read once: ~/pause (executor thread) may change it meanwhile
+        self.last = self._control(self.now(), paused)
+        return None if paused else self.last
 
-    def _control(self, now):
+    def _control(self, now, paused):
         q, p = self.q, self.parameters
         if q is None:
             self.mode = Mode.IDLE
@@ -252,6 +259,9 @@ class Controller:
             self._finish(Code.EXECUTION_FAILED, f'arm lost: {message}')
             self.mode = Mode.IDLE
             return self.servo.stop(q, Code.STALE_JOINT_STATE, f'{message}; zero velocity')
+        if paused:
+            self.mode = Mode.PAUSED
+            return self.servo.stop(q, Code.PAUSED, 'paused by ~/pause: publishing nothing')
         ex = self.execution  # read once: ~/stop (executor thread) may end it meanwhile
         if ex is not None:
             self.mode = Mode.TRAJECTORY
@@ -260,10 +270,12 @@ class Controller:
         if command is None:
             self.mode = Mode.IDLE
             return self.servo.stop(q, Code.OK, 'idle')
+        if now - command.stamp > p['command_timeout']:  # the stream stopped: idle, saying why once
+            self.stopped = (Code.STALE_COMMAND, f'stopped: {command.mode.name.lower()} stale for '
+                                                f"{now - command.stamp:.3f} s > command_timeout {p['command_timeout']} s")
+            self.command, self.mode = None, Mode.IDLE
+            return self.servo.stop(q, Code.OK, 'idle')
         self.mode = command.mode
-        if now - command.stamp > p['command_timeout']:
-            return self.servo.stop(q, Code.STALE_COMMAND, f'command stale for {now - command.stamp:.3f} s > '
-                                                          f"{p['command_timeout']} s; zero velocity")
         if command.mode == Mode.TWIST:
             return self.servo.twist(q, command.value)
         return self.servo.pose(q, command.value, p['goal_position_tolerance'], p['goal_orientation_tolerance'])
@@ -339,8 +351,9 @@ class Controller:
                 f'published: p50 {w50:.3f} ms, p99 {w99:.3f} ms, max {wtop:.3f} ms')
 
     def status(self) -> StatusReport:
-        """Mode, code and message for ~/status: the last output's, unless it is OK and an input was
-        refused in the last BAD_INPUT_TIME (BAD_INPUT) or the loop runs slow (SLOW_LOOP).
+        """Mode, code and message for ~/status: the last output's, unless it is OK and a command stream
+        stopped since the last status (STALE_COMMAND, said once), an input was refused in the last
+        BAD_INPUT_TIME (BAD_INPUT) or the loop runs slow (SLOW_LOOP).
 
         Returns:
             The report.
@@ -350,7 +363,9 @@ class Controller:
         code, message = out.code, out.message
         if code == Code.OK:  # nothing wrong with the control: say what else is
             bad_time, bad_text = self.last_bad
-            if self.monotonic() - bad_time < BAD_INPUT_TIME:
+            if self.stopped is not None and mode == Mode.IDLE:
+                (code, message), self.stopped = self.stopped, None
+            elif self.monotonic() - bad_time < BAD_INPUT_TIME:
                 code, message = Code.BAD_INPUT, f'{bad_text} ({self.bad_messages} since start)'
             elif len(ticks) > 1 and ticks[-1] - ticks[0] > 0.5 and loop_rate < SLOW_SHARE * rate:
                 code, message = Code.SLOW_LOOP, (f'control loop at {loop_rate:.1f} Hz < {SLOW_SHARE:.0%} of '
@@ -371,6 +386,8 @@ class Controller:
             (result, its code and message), or (None, code, message) when it cannot be planned.
         """
         p = self.parameters
+        if self.paused:
+            return None, Code.PAUSED, 'paused: move_to refused (call ~/pause with data false to resume)'
         if problem:
             return None, Code.INVALID_REQUEST, f'target: {problem}'
         if not 1 <= steps <= MAX_STEPS:
@@ -424,3 +441,22 @@ class Controller:
         self._finish(Code.ABORTED, 'stopped by ~/stop')
         self.command = None
         return was
+
+    def pause(self, paused: bool) -> str:
+        """~/pause: stop publishing (aborting an executing move_to) or resume.
+
+        Either way the command is dropped: after a resume only a fresh command moves the arm, its
+        rates computed from the joint_states of then.
+
+        Args:
+            paused: True to pause, False to resume.
+        Returns:
+            What changed, for the service's response.
+        """
+        was = self.paused
+        self.paused, self.command, self.stopped = paused, None, None
+        if paused:
+            self._finish(Code.ABORTED, 'paused')
+        if paused == was:
+            return 'paused already' if paused else 'not paused'
+        return 'paused: publishing nothing' if paused else 'resumed: a fresh command moves the arm'

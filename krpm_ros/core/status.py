@@ -22,3 +22,4 @@ class Code(IntEnum):
     BAD_INPUT = 13
     NEAR_SINGULAR = 14
     SLOW_LOOP = 15
+    PAUSED = 16

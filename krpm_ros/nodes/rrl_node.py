@@ -6,7 +6,8 @@ Publishes   velocity_controller/commands (std_msgs/Float64MultiArray, ros2_contr
             JointGroupVelocityController), ~/joint_command (sensor_msgs/JointState, velocity),
             ~/status (krpm_interfaces/Status), ~/hand_pose (geometry_msgs/PoseStamped: the forward
             kinematics of the latest joint_states, each status period)
-Services    ~/move_to (krpm_interfaces/MoveTo), ~/stop (std_srvs/Trigger)
+Services    ~/move_to (krpm_interfaces/MoveTo), ~/stop (std_srvs/Trigger), ~/pause (std_srvs/SetBool:
+            true publishes no command until false, as moveit_servo's pause_servo)
 The parameters are those of krpm_ros.core.parameters (ARM, RRL_NODE), documented in config/rrl_node.yaml.
 With robot_description_topic true it waits for the URDF on robot_description (~/status says so,
 the services refuse) and declares the per-joint parameters once the arm is known.
@@ -33,7 +34,7 @@ from rclpy.service_introspection import ServiceIntrospectionState
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
-from std_srvs.srv import Trigger
+from std_srvs.srv import SetBool, Trigger
 
 from krpm_ros.core.controller import Controller
 from krpm_ros.core.parameters import RRL_NODE, converted
@@ -64,6 +65,7 @@ class RRLNode(LoopNode):
         self.status_pub = self.create_publisher(Status, '~/status', 10, event_callbacks=self.quiet_pub)
         self.move_to_service = self.create_service(MoveTo, '~/move_to', self._on_move_to, callback_group=group)
         self.create_service(Trigger, '~/stop', self._on_stop, callback_group=group)
+        self.create_service(SetBool, '~/pause', self._on_pause, callback_group=group)
         self.waiting = None
         if self.arm is None:  # say so in ~/status until the arm comes
             self.waiting = self.create_timer(1.0 / RRL_NODE['status_rate'].default, self._publish_waiting)
@@ -191,10 +193,12 @@ class RRLNode(LoopNode):
                 status_due = max(status_due + 1.0 / self.controller.parameters['status_rate'], now)
 
     def _tick(self, tick):
-        self._publish(self.controller.tick(tick).rates, self.q_header_stamp)
-        if self.q_received:  # the first tick of this joint_states message
-            self.controller.record_latency(self.q_received, self.woke, time.time_ns())
-            self.q_received = 0
+        out = self.controller.tick(tick)
+        if out is not None:  # None while paused: another controller may drive the arm
+            self._publish(out.rates, self.q_header_stamp)
+            if self.q_received:  # the first tick of this joint_states message
+                self.controller.record_latency(self.q_received, self.woke, time.time_ns())
+        self.q_received = 0
 
     def _publish(self, rates, stamp=None):
         """Publish joint rates; the JointState carries the stamp of the joint_states they came from."""
@@ -236,6 +240,13 @@ class RRLNode(LoopNode):
         response.success, response.message = True, 'stopped' + (' (move_to aborted)' if aborted else '')
         return response
 
+    def _on_pause(self, request, response):
+        if self.controller is None:
+            response.success, response.message = False, f'no arm yet: {NO_ARM}'
+            return response
+        response.success, response.message = True, self.controller.pause(request.data)
+        return response
+
     async def _on_move_to(self, request, response):
         if self.controller is None:
             response.code, response.message = int(Code.NO_JOINT_STATE), f'no arm yet: {NO_ARM}'
@@ -273,10 +284,12 @@ class RRLNode(LoopNode):
             executor.wake()  # from the loop thread: the executor resumes the waiting move_to now
 
     def halt(self):
-        """Stop the control loop, then command zero velocity once (a velocity controller holds the last command)."""
+        """Stop the control loop, then command zero velocity once (a velocity controller holds the last command),
+        unless paused (another controller may drive the arm)."""
         super().halt()
         if self.loop is not None:
-            self._publish(np.zeros(self.arm.n))
+            if not self.controller.paused:
+                self._publish(np.zeros(self.arm.n))
             self.get_logger().info(self.controller.latency_report())
 
 

@@ -86,14 +86,35 @@ def test_an_unreadable_joint_state_is_refused_with_the_readers_reason(controller
     assert not accepted and warning == 'joint_states ignored: missing joints [joint2]'
 
 
-def test_a_twist_older_than_command_timeout_gives_stale_command_and_zero_rates(controller, clock):
+def test_a_twist_older_than_command_timeout_stops_the_arm_and_says_why_once_then_idle(controller, clock):
     fed(controller, clock)
     assert controller.twist(TWIST, None) is None
     out = controller.tick(clock())
     assert controller.mode == Mode.TWIST and out.code == Code.OK and np.abs(out.rates).max() > 0
     fed(controller, clock, 0.26)  # the joints fresh, the command 0.26 s old > command_timeout 0.25
     out = controller.tick(clock())
-    assert out.code == Code.STALE_COMMAND and not out.rates.any() and controller.mode == Mode.TWIST
+    assert not out.rates.any() and controller.mode == Mode.IDLE and controller.command is None
+    report = controller.status()
+    assert (report.mode, report.code) == (Mode.IDLE, Code.STALE_COMMAND)
+    assert report.message == 'stopped: twist stale for 0.260 s > command_timeout 0.25 s'
+    for _ in range(3):  # 27 s later: idle, not a stale command
+        fed(controller, clock, 9.0)
+        controller.tick(clock())
+        report = controller.status()
+        assert (report.mode, report.code, report.message) == (Mode.IDLE, Code.OK, 'idle')
+
+
+def test_a_new_command_before_the_next_status_drops_the_stop_reason(controller, clock):
+    fed(controller, clock)
+    controller.pose(planar_pose(2.0, -2.0, 0.0), None)
+    fed(controller, clock, 0.26)
+    controller.tick(clock())
+    assert controller.stopped[1].startswith('stopped: pose stale for 0.260 s')
+    controller.twist(TWIST, None)
+    fed(controller, clock, 0.01)
+    controller.tick(clock())
+    report = controller.status()
+    assert (report.mode, report.code) == (Mode.TWIST, Code.OK)
 
 
 def test_a_pose_command_out_of_reach_is_refused(controller, clock):
@@ -238,3 +259,52 @@ def test_latency_report_counts_the_ticks_it_kept(controller):
     controller.record_latency(0, 1_000_000, 2_000_000)
     report = controller.latency_report()
     assert report.startswith('control loop: 2 joint_states computed') and 'max 2.000 ms' in report
+
+
+def test_while_paused_nothing_is_published_and_the_status_says_paused(controller, clock):
+    fed(controller, clock)
+    controller.twist(TWIST, None)
+    assert controller.pause(True) == 'paused: publishing nothing' and controller.command is None
+    for _ in range(10):  # the joint_states still read: a second of them at 10 Hz
+        fed(controller, clock, 0.1)
+        assert controller.tick(clock()) is None
+    report = controller.status()
+    assert (report.mode, report.code) == (Mode.PAUSED, Code.PAUSED) and 'paused' in report.message
+    assert controller.pause(True) == 'paused already'
+    assert controller.twist(TWIST, None).startswith('paused: command ignored')
+    assert controller.command is None and controller.bad_messages == 0
+
+
+def test_after_resume_only_a_fresh_command_moves_the_arm_from_the_joints_of_then(krpm4, controller, clock):
+    fed(controller, clock)
+    controller.pause(True)
+    controller.twist(TWIST, None)  # ignored while paused: not replayed after the resume
+    q = controller.arm.default_positions + 0.2  # another controller moved the arm meanwhile
+    controller.joint_state(q, None, 0.0)
+    assert controller.pause(False) == 'resumed: a fresh command moves the arm'
+    out = controller.tick(clock())
+    assert out is not None and not out.rates.any() and out.message == 'idle'
+    controller.twist(TWIST, None)
+    rates = controller.tick(clock()).rates
+    reference = Controller(krpm4, defaults(RRL_NODE, krpm4), clock, clock)  # eq. 8 at q, no history
+    reference.joint_state(q, None, 0.0)
+    reference.twist(TWIST, None)
+    np.testing.assert_allclose(rates, reference.tick(clock()).rates, rtol=1e-12, atol=1e-15)
+
+
+def test_a_move_to_while_paused_is_refused_with_paused(controller, clock):
+    fed(controller, clock)
+    controller.pause(True)
+    result, code, message = controller.plan(TARGET, None, 80)
+    assert result is None and code == Code.PAUSED and message.startswith('paused: move_to refused')
+    controller.pause(False)
+    assert controller.plan(TARGET, None, 10)[1] == Code.OK
+
+
+def test_pausing_aborts_an_executing_move_to(controller, clock):
+    fed(controller, clock)
+    q, ended = controller.arm.default_positions, []
+    ex = controller.execute(still_path(q, 1.0), forward_kinematics(controller.arm, q), lambda: ended.append(1))
+    controller.pause(True)
+    assert ended == [1] and (ex.code, ex.message) == (Code.ABORTED, 'paused') and controller.execution is None
+    assert controller.tick(clock()) is None and controller.mode == Mode.PAUSED

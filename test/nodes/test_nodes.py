@@ -105,8 +105,10 @@ def test_twist_stops_within_the_command_timeout(fresh):
     # 0.05 s more for the trips of the twist and of the zero command through the transport.
     assert stopped - sent <= timeout + 1.0 / rate + 0.05, f'stopped {stopped - sent:.3f} s after the twist'
     assert stopped - sent >= timeout - 0.05  # ...and not before its time
+    said = [s.message for s in fresh.status.snapshot() if s.code == Code.STALE_COMMAND]
+    assert len(said) == 1 and said[0].startswith('stopped: twist stale for ')  # once, then idle
     status = fresh.status.last()
-    assert status.code == Code.STALE_COMMAND and 'stale' in status.message
+    assert (status.mode, status.code, status.message) == (Status.MODE_IDLE, Code.OK, 'idle')
     assert np.all(np.array(fresh.commands.last().data) == 0.0)
     moving = positions(fresh.joint_states.snapshot()[-20:], ARM.joint_names)
     assert np.ptp(moving, axis=0).max() < 1e-9  # the arm holds still
