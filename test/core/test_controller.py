@@ -115,6 +115,11 @@ def test_a_new_command_before_the_next_status_drops_the_stop_reason(controller, 
     controller.tick(clock())
     report = controller.status()
     assert (report.mode, report.code) == (Mode.TWIST, Code.OK)
+    controller.stop()  # idle by ~/stop: the old stream's end is not said now
+    fed(controller, clock, 0.01)
+    controller.tick(clock())
+    report = controller.status()
+    assert (report.mode, report.code, report.message) == (Mode.IDLE, Code.OK, 'idle')
 
 
 def test_a_pose_command_out_of_reach_is_refused(controller, clock):
