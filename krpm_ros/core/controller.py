@@ -460,3 +460,11 @@ class Controller:
         if paused == was:
             return 'paused already' if paused else 'not paused'
         return 'paused: publishing nothing' if paused else 'resumed: a fresh command moves the arm'
+
+    def last_command(self) -> np.ndarray | None:
+        """The rates to publish once when the node shuts down (a velocity controller holds the last command).
+
+        Returns:
+            Zero rates, (n,) rad/s, or None while paused (another controller may drive the arm).
+        """
+        return None if self.paused else np.zeros(self.arm.n)

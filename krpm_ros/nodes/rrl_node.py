@@ -278,7 +278,7 @@ class RRLNode(LoopNode):
         return response
 
     def _wake(self, done):
-        """An execution ended (in the loop thread, or in ~/stop): resume the move_to waiting for `done`."""
+        """An execution ended (in the loop thread, or in ~/stop or ~/pause): resume the move_to waiting for `done`."""
         done.set_result(True)
         if (executor := self.executor) is not None:
             executor.wake()  # from the loop thread: the executor resumes the waiting move_to now
@@ -288,8 +288,8 @@ class RRLNode(LoopNode):
         unless paused (another controller may drive the arm)."""
         super().halt()
         if self.loop is not None:
-            if not self.controller.paused:
-                self._publish(np.zeros(self.arm.n))
+            if (rates := self.controller.last_command()) is not None:
+                self._publish(rates)
             self.get_logger().info(self.controller.latency_report())
 
 

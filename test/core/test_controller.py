@@ -313,3 +313,9 @@ def test_pausing_aborts_an_executing_move_to(controller, clock):
     controller.pause(True)
     assert ended == [1] and (ex.code, ex.message) == (Code.ABORTED, 'paused') and controller.execution is None
     assert controller.tick(clock()) is None and controller.mode == Mode.PAUSED
+
+
+def test_on_shutdown_zero_is_commanded_unless_paused(controller):
+    np.testing.assert_array_equal(controller.last_command(), np.zeros(4))
+    controller.pause(True)
+    assert controller.last_command() is None
