@@ -49,7 +49,9 @@ def arm_and_rrl_node(logs, arm_file, mock_params=(), rrl_params=()):
     rrl = NodeProcess('rrl_node', logs, arm_file=arm_file, **{'joint_state_timeout': 0.5, **dict(rrl_params)})
     client = RosClient()
     client.mock, client.rrl = mock, rrl
-    client.joint_states = client.record(JointState, '/joint_states')  # as a default rclpy user subscribes
+    # Sensor QoS: at 500 Hz a reliable Python reader only adds acknowledgements to the mock's load;
+    # test_node_interop subscribes as a default rclpy user does (reliable, depth 10) and hears the mock.
+    client.joint_states = client.record_sensor(JointState, '/joint_states')
     client.commands = client.record(Float64MultiArray, '/velocity_controller/commands')
     client.status = client.record(Status, '/rrl_node/status')
     try:
