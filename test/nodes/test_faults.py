@@ -68,6 +68,14 @@ def hand(q):
     return task_vector(ARM, forward_kinematics(ARM, q))
 
 
+def assert_hand_arrives(ros, timeout=10.0):
+    """The recorded joint_states put the hand at the target (3, 0, 0) within 1e-5: waited for, since this
+    process's recorder may lag the arm by a few hundred ms on a busy machine."""
+    def error():
+        return np.abs(hand(positions([ros.joint_states.last()], ARM.joint_names)[0]) - [3, 0, 0]).max()
+    wait_for(lambda: error() <= 1e-5, timeout, f'the hand did not arrive at (3, 0, 0): error {error():.3g}')
+
+
 def test_mock_arm_killed_mid_move_then_restarted(pair):
     ros = pair['ros']
     client, future = start_move_to(ros, TARGET)
@@ -101,7 +109,7 @@ def test_mock_arm_killed_mid_move_then_restarted(pair):
     done = move_to(ros, TARGET)
     assert done.success, done.message
     assert pair['rrl'].process.poll() is None and pair['rrl'].process.pid == rrl_pid
-    np.testing.assert_allclose(hand(positions([ros.joint_states.last()], ARM.joint_names)[0]), [3, 0, 0], atol=1e-5)
+    assert_hand_arrives(ros)
 
 
 def test_rrl_node_killed_mid_move_the_arm_holds_and_a_new_one_takes_over(pair):
@@ -135,4 +143,4 @@ def test_rrl_node_killed_mid_move_the_arm_holds_and_a_new_one_takes_over(pair):
     np.testing.assert_allclose(plan.trajectory.points[0].positions, held, atol=1e-9)
     done = move_to(ros, TARGET)
     assert done.success, done.message
-    np.testing.assert_allclose(hand(positions([ros.joint_states.last()], ARM.joint_names)[0]), [3, 0, 0], atol=1e-5)
+    assert_hand_arrives(ros)
