@@ -32,18 +32,25 @@ def get_parameters(ros, names, node='/rrl_node'):
     return ros.call(GetParameters, f'{node}/get_parameters', GetParameters.Request(names=names)).values
 
 
+def discovered_qos(ros, endpoints, node_name):
+    """The QoS of node_name's endpoints on /joint_states, waiting until the graph shows them (it can lag
+    the first message on a busy machine)."""
+    def qos():
+        return [i.qos_profile for i in endpoints('/joint_states') if i.node_name == node_name]
+    wait_for(qos, 10, f'{node_name} on /joint_states not discovered')
+    return qos()
+
+
 def test_a_default_subscriber_hears_the_mock_arm(ros):
-    # ros.joint_states subscribes reliable, depth 10, as rclpy's default: the fixture waited for it
-    offered = [i.qos_profile for i in ros.node.get_publishers_info_by_topic('/joint_states')
-               if i.node_name == 'mock_arm_node']
+    # ros.joint_states subscribes reliable, depth 10, as rclpy's default
+    offered = discovered_qos(ros, ros.node.get_publishers_info_by_topic, 'mock_arm_node')
     assert [(q.reliability, q.durability) for q in offered] == [(ReliabilityPolicy.RELIABLE,
                                                                  DurabilityPolicy.VOLATILE)]
     heard = len(ros.joint_states.snapshot())
     wait_for(lambda: len(ros.joint_states.snapshot()) > heard + 50, 10, 'the mock arm is not heard')
     # rrl_node takes joint_states best effort: it hears best-effort publishers too
-    taken = [i.qos_profile.reliability for i in ros.node.get_subscriptions_info_by_topic('/joint_states')
-             if i.node_name == 'rrl_node']
-    assert taken == [ReliabilityPolicy.BEST_EFFORT]
+    taken = discovered_qos(ros, ros.node.get_subscriptions_info_by_topic, 'rrl_node')
+    assert [q.reliability for q in taken] == [ReliabilityPolicy.BEST_EFFORT]
 
 
 def test_integers_given_at_start_up_are_doubles(ros):
