@@ -3,11 +3,11 @@
 # joint axes +Y.  Reach limits +-160 deg as in Figures 5 and 6.
 name: krpm4
 kind: planar
-angle_unit: deg          # unit of lower, upper, default (deg) and velocity (deg/s)
+angle_unit: deg          # unit of lower, upper, default (deg), velocity (deg/s), acceleration (deg/s^2)
 base_frame: base_link
 tip_frame: hand
 joints:
-  - {name: joint1, length: 1.0, lower: -160, upper: 160, velocity: 90, default: 90}
-  - {name: joint2, length: 1.0, lower: -160, upper: 160, velocity: 90, default: 0}
-  - {name: joint3, length: 1.0, lower: -160, upper: 160, velocity: 90, default: -90}
-  - {name: joint4, length: 1.0, lower: -160, upper: 160, velocity: 90, default: 0}
+  - {name: joint1, length: 1.0, lower: -160, upper: 160, velocity: 90, acceleration: 900, default: 90}
+  - {name: joint2, length: 1.0, lower: -160, upper: 160, velocity: 90, acceleration: 900, default: 0}
+  - {name: joint3, length: 1.0, lower: -160, upper: 160, velocity: 90, acceleration: 900, default: -90}
+  - {name: joint4, length: 1.0, lower: -160, upper: 160, velocity: 90, acceleration: 900, default: 0}

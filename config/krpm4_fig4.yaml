@@ -6,7 +6,7 @@ angle_unit: deg
 base_frame: base_link
 tip_frame: hand
 joints:
-  - {name: joint1, length: 1.0, lower: -160, upper: 160, velocity: 90, default: 90}
-  - {name: joint2, length: 1.0, lower: -160, upper: 160, velocity: 90, default: 0}
-  - {name: joint3, length: 1.0, lower: -100, upper: 160, velocity: 90, default: -90}
-  - {name: joint4, length: 1.0, lower: -160, upper: 160, velocity: 90, default: 0}
+  - {name: joint1, length: 1.0, lower: -160, upper: 160, velocity: 90, acceleration: 900, default: 90}
+  - {name: joint2, length: 1.0, lower: -160, upper: 160, velocity: 90, acceleration: 900, default: 0}
+  - {name: joint3, length: 1.0, lower: -100, upper: 160, velocity: 90, acceleration: 900, default: -90}
+  - {name: joint4, length: 1.0, lower: -160, upper: 160, velocity: 90, acceleration: 900, default: 0}

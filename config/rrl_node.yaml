@@ -18,6 +18,8 @@ rrl_node:
     tolerance: 0.17453292519943295  # zone near a limit for tolerance / tolerance_release, rad (10 deg)
     # fixed_weights: [1.0, 2.0, 1.0, 1.0]   # A for algorithm none (Figure 3); default all 1
     # velocity_limits: [1.57, 1.57, 1.57, 1.57]  # rad/s; default from the arm file
+    # acceleration_limits: [15.7, 15.7, 15.7, 15.7]  # rad/s^2 (.inf: none); default from the arm file
+    #                              # (a URDF has none: set them here); stops ramp down within them
     max_linear_speed: 0.5         # hand, m/s
     max_angular_speed: 1.0        # hand, rad/s
     pose_gain: 2.0                # pose servoing, 1/s

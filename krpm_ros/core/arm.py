@@ -58,6 +58,8 @@ class Arm:
         velocity_limits: (n,) largest joint rates, rad/s (inf = none).
         default_positions: (n,) a start configuration, rad.
         base_frame, tip_frame: frame names of the base and the hand.
+        acceleration_limits: (n,) largest rates of change of the joint rates, rad/s^2 (inf = none;
+            None: none for every joint).
     """
 
     name: str
@@ -72,6 +74,7 @@ class Arm:
     default_positions: np.ndarray
     base_frame: str = 'base_link'
     tip_frame: str = 'hand'
+    acceleration_limits: np.ndarray = None
 
     @property
     def n(self) -> int:
@@ -99,8 +102,11 @@ class Arm:
         return tuple(getattr(self, name) for name in ARM_LAYOUT)
 
     def __post_init__(self):
+        if self.acceleration_limits is None:
+            object.__setattr__(self, 'acceleration_limits', np.full(len(self.joint_names), np.inf))
         # The compiled kinematics take contiguous float arrays; fix the layout once here.
-        for name in ('origins', 'axes', 'tip', 'lower', 'upper', 'velocity_limits', 'default_positions'):
+        for name in ('origins', 'axes', 'tip', 'lower', 'upper', 'velocity_limits', 'default_positions',
+                     'acceleration_limits'):
             object.__setattr__(self, name, np.ascontiguousarray(getattr(self, name), dtype=float))
         object.__setattr__(self, '_rows', np.array(TASK_ROWS[self.kind]))
 
@@ -113,7 +119,7 @@ class Arm:
 def planar_arm(link_lengths: Sequence[float], lower: Sequence[float], upper: Sequence[float],
                velocity_limits: Sequence[float], default_positions: Sequence[float],
                joint_names: Optional[Sequence[str]] = None, name: str = 'krpm', base_frame: str = 'base_link',
-               tip_frame: str = 'hand') -> Arm:
+               tip_frame: str = 'hand', acceleration_limits: Optional[Sequence[float]] = None) -> Arm:
     """A planar KRPM arm: pitch joints about +Y, link k of length l_k along its x-axis.
 
     With phi_k = q_1 + ... + q_k the hand is at X = sum l_k cos phi_k,
@@ -126,6 +132,7 @@ def planar_arm(link_lengths: Sequence[float], lower: Sequence[float], upper: Seq
         default_positions: (n,) a start configuration, rad.
         joint_names: n names; None for joint1..joint<n>.
         name, base_frame, tip_frame: the arm's label and frame names.
+        acceleration_limits: (n,) largest rates of change of the joint rates, rad/s^2; None for none.
 
     Returns:
         The Arm (kind PLANAR).
@@ -142,4 +149,4 @@ def planar_arm(link_lengths: Sequence[float], lower: Sequence[float], upper: Seq
         lower=np.asarray(lower, dtype=float), upper=np.asarray(upper, dtype=float),
         velocity_limits=np.asarray(velocity_limits, dtype=float),
         default_positions=np.asarray(default_positions, dtype=float),
-        base_frame=base_frame, tip_frame=tip_frame)
+        base_frame=base_frame, tip_frame=tip_frame, acceleration_limits=acceleration_limits)

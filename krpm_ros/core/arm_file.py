@@ -8,8 +8,10 @@ Three kinds of file, one `Arm` behind them (the schema is in config/README.md):
                     and a fixed `tip` origin for the hand;
 - kind: urdf     -- the joints of a URDF file between `base_link` and `tip_link`.
 
-Joints carry `lower`, `upper` (reach limits), `velocity` (rate limit) and
-`default` (start angle), in the file's `angle_unit` (rad, the default, or deg).
+Joints carry `lower`, `upper` (reach limits), `velocity` (rate limit), `acceleration`
+(limit of the rate's change) and `default` (start angle), in the file's `angle_unit`
+(rad, the default, or deg).  URDF has no acceleration tag: a `kind: urdf` file may list
+them (`acceleration`), or rrl_node's `acceleration_limits` parameter sets them.
 Every problem raises ArmFileError naming the file, the field and what is wrong.
 """
 
@@ -78,7 +80,7 @@ class _Fields:
 
 
 def _limits(fields, joints, unit):
-    """lower, upper, velocity, default of each joint, converted to rad."""
+    """lower, upper, velocity, default, acceleration of each joint, converted to rad."""
     rows = []
     for i, joint in enumerate(joints):
         f = f'joints[{i}]'
@@ -86,14 +88,20 @@ def _limits(fields, joints, unit):
         upper = fields.number(fields.get(joint, 'upper', f), f'{f}.upper') * unit
         if not lower < upper:
             fields.fail(f'{f}.lower', f'must be < upper (got {lower:.6g} >= {upper:.6g} rad)')
-        velocity = fields.number(fields.get(joint, 'velocity', f, math.inf), f'{f}.velocity') * unit
-        if not velocity > 0:
-            fields.fail(f'{f}.velocity', f'must be > 0 (got {velocity})')
+        velocity, acceleration = (_positive(fields, fields.get(joint, key, f, math.inf), f'{f}.{key}') * unit
+                                  for key in ('velocity', 'acceleration'))
         default = fields.number(fields.get(joint, 'default', f, 0.0), f'{f}.default') * unit
         if not lower <= default <= upper:
             fields.fail(f'{f}.default', f'{default:.6g} rad is outside the limits [{lower:.6g}, {upper:.6g}]')
-        rows.append((lower, upper, velocity, default))
+        rows.append((lower, upper, velocity, default, acceleration))
     return np.array(rows).T
+
+
+def _positive(fields, value, field):
+    number = fields.number(value, field)
+    if not number > 0:
+        fields.fail(field, f'must be > 0 (got {number})')
+    return number
 
 
 def _origin(fields, value, field):
@@ -143,6 +151,12 @@ def arm_from_dict(data: dict, source: str = '<arm data>') -> Arm:
             if np.any(q < arm.lower) or np.any(q > arm.upper):
                 fields.fail('default', 'outside the joint limits of the URDF')
             arm = dataclasses.replace(arm, default_positions=q)
+        accelerations = data.get('acceleration')
+        if accelerations is not None:
+            if not isinstance(accelerations, list) or len(accelerations) != arm.n:
+                fields.fail('acceleration', f'must be a list of {arm.n} numbers (got {accelerations!r})')
+            arm = dataclasses.replace(arm, acceleration_limits=np.array(
+                [_positive(fields, a, f'acceleration[{i}]') for i, a in enumerate(accelerations)]) * unit)
         return arm
     if kind not in (PLANAR, SPATIAL):
         fields.fail('kind', f"must be 'planar', 'spatial' or 'urdf' (got {kind!r})")
@@ -153,8 +167,8 @@ def arm_from_dict(data: dict, source: str = '<arm data>') -> Arm:
     names = [fields.text(fields.get(j, 'name', f'joints[{i}]'), f'joints[{i}].name') for i, j in enumerate(joints)]
     if len(set(names)) != len(names):
         fields.fail('joints', f'joint names must be unique (got {names})')
-    lower, upper, velocity, default = _limits(fields, joints, unit)
-    common = dict(name=str(data.get('name', Path(source).stem)),
+    lower, upper, velocity, default, acceleration = _limits(fields, joints, unit)
+    common = dict(name=str(data.get('name', Path(source).stem)), acceleration_limits=acceleration,
                   base_frame=fields.text(data.get('base_frame', 'base_link'), 'base_frame'),
                   tip_frame=fields.text(data.get('tip_frame', 'hand'), 'tip_frame'))
     if kind == PLANAR:

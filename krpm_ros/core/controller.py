@@ -22,7 +22,7 @@ from krpm_ros.core.arm import Arm
 from krpm_ros.core.goal_move import MAX_STEPS, GoalMoveResult, goal_move, reach_problem
 from krpm_ros.core.kinematics import Pose, forward_kinematics, hand_errors
 from krpm_ros.core.parameters import RRL_NODE, check
-from krpm_ros.core.servo import Servo, ServoOutput, ServoSettings
+from krpm_ros.core.servo import Servo, ServoOutput, ServoSettings, limit_rate_change
 from krpm_ros.core.status import Code
 from krpm_ros.core.trajectory import TimedPath
 from krpm_ros.core.weighting import make_weighting
@@ -31,6 +31,9 @@ LATENCY_TICKS = 100_000  # ticks whose in-node latency is kept (100 s at 1 kHz; 
 WARN_PERIOD = 2.0  # s: at most one warning per input topic in this time; the next says how many it left out
 SLOW_SHARE = 0.9  # a control loop below this share of `rate` over the last second is reported (SLOW_LOOP)
 BAD_INPUT_TIME = 1.0  # s the status reports BAD_INPUT after a refused input
+# Outputs that stop the arm at once, past acceleration_limits: the arm is lost (no fresh joint_states to
+# ramp from) or the rates computed are not finite.  Every other stop ramps down.
+STOP_AT_ONCE = (Code.NO_JOINT_STATE, Code.STALE_JOINT_STATE, Code.INVALID_REQUEST)
 
 
 class Mode(IntEnum):
@@ -101,6 +104,8 @@ class Controller:
         self.paused = False  # ~/pause: nothing is published, commands and move_to are refused
         self.stopped = None  # (code, message) of the last stream's end, for the next status to say once
         self.last = self.servo.stop(arm.default_positions, Code.NO_JOINT_STATE, 'no joint_states yet')
+        self.commanded = np.zeros(arm.n)  # the rates of the last tick: acceleration_limits bound the next change
+        self.last_tick = None  # monotonic time of the last tick
         self.bad_messages = 0
         self.last_bad = (-np.inf, '')  # monotonic time and text of the last refused input
         self.warned = {}  # input topic -> (monotonic time of its last warning, refusals left unsaid since)
@@ -246,8 +251,28 @@ class Controller:
         while tick - ticks[0] > 1.0:
             ticks.popleft()
         paused = self.paused  # read once: ~/pause (executor thread) may change it meanwhile
-        self.last = self._control(self.now(), paused)
+        self.last = self._accelerated(self._control(self.now(), paused), tick, paused)
         return None if paused else self.last
+
+    def _accelerated(self, out, tick, paused):
+        """`out` with its rates changed from the last tick's by at most acceleration_limits * dt
+        (limit_rate_change: one factor, direction kept), dt the time since the last tick and at most a
+        period (a late tick allows no bigger step).  A STOP_AT_ONCE output is taken as it is, and while
+        paused the next command starts from rest (nothing is published; another controller may drive
+        the arm)."""
+        period = 1.0 / self.parameters['rate']
+        dt = period if self.last_tick is None else min(max(tick - self.last_tick, 1e-9), period)
+        self.last_tick = tick
+        if paused or out.code in STOP_AT_ONCE:
+            self.commanded = np.zeros(self.arm.n)
+            return out
+        rates, share = limit_rate_change(self.commanded, out.rates, self.servo.settings.acceleration_limits, dt)
+        if share < 1.0:
+            what = 'ramping down' if not out.rates.any() else 'rate change limited'
+            out.rates = rates
+            out.message = f"{out.message}{'; ' if out.message else ''}{what} by acceleration_limits"
+        self.commanded = out.rates
+        return out
 
     def _control(self, now, paused):
         q, p = self.q, self.parameters

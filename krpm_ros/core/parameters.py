@@ -27,6 +27,7 @@ class Spec:
     default: the value, or for a per-joint parameter a function of the arm that gives it.
     range: (low, high), inclusive, for a number; for a list, each element must be above low.
     choices: the strings allowed.
+    unlimited: a list whose elements may be .inf (no limit); the others must be finite.
     """
 
     name: str
@@ -36,6 +37,7 @@ class Spec:
     range: tuple = None
     choices: tuple = None
     read_only: bool = False
+    unlimited: bool = False
 
     def default_for(self, arm: Arm):
         """The default value for `arm`.
@@ -115,9 +117,11 @@ def check(specs: Mapping[str, Spec], values: Mapping[str, object], n: int) -> No
             continue
         if spec.type is list:
             low = -np.inf if spec.range is None else spec.range[0]
-            if len(value) != n or not all(np.isfinite(v) and v > low for v in value):
+            allowed = (lambda v: v == np.inf or np.isfinite(v)) if spec.unlimited else np.isfinite
+            if len(value) != n or not all(allowed(v) and v > low for v in value):
                 above = '' if spec.range is None else f' > {low:g}'
-                raise ValueError(f'{name} must be {n} finite numbers{above} (got {list(value)})')
+                kind = 'numbers (.inf: no limit)' if spec.unlimited else 'finite numbers'
+                raise ValueError(f'{name} must be {n} {kind}{above} (got {list(value)})')
         if spec.choices and value not in spec.choices:
             raise ValueError(f"{name} must be one of {', '.join(spec.choices)} (got {value!r})")
 
@@ -128,6 +132,10 @@ def _all_ones(arm: Arm) -> list:
 
 def _arm_velocity_limits(arm: Arm) -> list:
     return arm.velocity_limits.tolist()
+
+
+def _arm_acceleration_limits(arm: Arm) -> list:
+    return arm.acceleration_limits.tolist()
 
 
 # Both nodes load their arm from these (krpm_ros.nodes.support.LoopNode); fixed at start.
@@ -158,6 +166,10 @@ RRL_NODE = table(
          (0.0, np.inf)),
     Spec('velocity_limits', list, _arm_velocity_limits, 'Largest joint rates, rad/s, one per joint; default from '
          'the arm file. Rates are scaled uniformly (direction kept) to stay within them.', (0.0, np.inf)),
+    Spec('acceleration_limits', list, _arm_acceleration_limits, 'Largest change of the joint rates, rad/s^2, one '
+         'per joint (.inf: none); default from the arm file (a URDF has none: set them here). The change of the '
+         'rates is scaled uniformly (direction kept) to stay within them; stopping ramps down, except for a lost '
+         'arm (stale joint_states) or non-finite rates, which stop at once.', (0.0, np.inf), unlimited=True),
     Spec('max_linear_speed', float, 0.5, 'Largest hand speed, m/s (twist and pose commands).', (0.0, 100.0)),
     Spec('max_angular_speed', float, 1.0, 'Largest hand rotation rate, rad/s.', (0.0, 100.0)),
     Spec('pose_gain', float, 2.0, 'Pose servoing: hand velocity per unit of pose error, 1/s.', (0.0, 1000.0)),

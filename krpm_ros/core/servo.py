@@ -29,6 +29,7 @@ class ServoSettings:
 
     weighting: the reach-avoidance algorithm (krpm_ros.core.weighting).
     velocity_limits: (n,) largest joint rates, rad/s.
+    acceleration_limits: (n,) largest change of the joint rates, rad/s^2 (inf: none); None for none.
     max_linear_speed, max_angular_speed: largest hand speeds, m/s and rad/s.
     pose_gain: 1/s, hand velocity per unit of error when servoing to a pose.
     damping, singular_condition: passed to the RRL (krpm_ros.rrl.optimal_rrl).
@@ -43,6 +44,7 @@ class ServoSettings:
     damping: float = RRL_NODE['damping'].default
     singular_condition: float = RRL_NODE['singular_condition'].default
     tracking_gain: float = RRL_NODE['tracking_gain'].default
+    acceleration_limits: np.ndarray = None
 
     @classmethod
     def from_parameters(cls, values: Mapping[str, object]) -> 'ServoSettings':
@@ -54,8 +56,10 @@ class ServoSettings:
             The settings; raises ValueError naming a bad value (make_weighting's checks).
         """
         weighting = make_weighting(values['algorithm'], values['abig'], values['tolerance'], values['fixed_weights'])
-        scalars = {f.name: values[f.name] for f in fields(cls) if f.name not in ('velocity_limits', 'weighting')}
-        return cls(np.array(values['velocity_limits'], dtype=float), weighting, **scalars)
+        arrays = ('velocity_limits', 'acceleration_limits')
+        scalars = {f.name: values[f.name] for f in fields(cls) if f.name not in (*arrays, 'weighting')}
+        return cls(np.array(values['velocity_limits'], dtype=float), weighting, **scalars,
+                   acceleration_limits=np.array(values['acceleration_limits'], dtype=float))
 
 
 @dataclass
@@ -92,6 +96,37 @@ def scale_to_limits(rates: np.ndarray, limits: np.ndarray) -> tuple[np.ndarray, 
     if ratio <= 1.0:
         return rates, 1.0
     return rates / ratio, 1.0 / ratio
+
+
+def limit_rate_change(previous: np.ndarray, desired: np.ndarray, limits: np.ndarray,
+                      dt: float) -> tuple[np.ndarray, float]:
+    """Joint rates on the way from `previous` to `desired`, changed by at most limits_i dt per joint.
+
+    w = w_prev + (w_des - w_prev) / max(1, max_i |w_des,i - w_prev,i| / (limit_i dt)): the whole change
+    is scaled by one factor, so the rates move along the straight line to the desired ones and each
+    joint's share of it is kept (clipping joint by joint would bend it, and so the hand motion J w).
+    This is the first period of ruckig's time-optimal velocity-interface profile with phase
+    synchronisation and no jerk limit (test/core/test_acceleration.py compares them), in closed
+    form: it needs no state, and takes unlimited (inf) joints, which ruckig refuses.
+
+    Args:
+        previous: (n,) the rates commanded last, rad/s.
+        desired: (n,) the rates wanted now, rad/s.
+        limits: (n,) largest |change| / s of each rate, rad/s^2 (> 0; inf: none).
+        dt: s since the last command, > 0.
+    Returns:
+        (the rates to command, the share in [0, 1] of the change made).
+
+    Example:
+        >>> rates, share = limit_rate_change(np.zeros(2), np.array([1.0, -0.5]), np.array([10.0, 10.0]), 0.01)
+        >>> rates, float(share)
+        (array([ 0.1 , -0.05]), 0.1)
+    """
+    change = desired - previous
+    ratio = np.max(np.abs(change) / (limits * dt), initial=0.0)  # an inf limit allows any change
+    if ratio <= 1.0:
+        return desired, 1.0
+    return previous + change / ratio, 1.0 / ratio
 
 
 class Servo:

@@ -290,6 +290,7 @@ def test_after_resume_only_a_fresh_command_moves_the_arm_from_the_joints_of_then
     out = controller.tick(clock())
     assert out is not None and not out.rates.any() and out.message == 'idle'
     controller.twist(TWIST, None)
+    clock.t += 0.01  # a period: within acceleration_limits, as the reference's first tick from rest
     rates = controller.tick(clock()).rates
     reference = Controller(krpm4, defaults(RRL_NODE, krpm4), clock, clock)  # eq. 8 at q, no history
     reference.joint_state(q, None, 0.0)

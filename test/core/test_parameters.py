@@ -85,10 +85,11 @@ def test_servo_settings_defaults_are_the_tables(krpm4):
     settings = ServoSettings.from_parameters(defaults(RRL_NODE, krpm4))
     plain = ServoSettings(krpm4.velocity_limits)
     for field in fields(ServoSettings):
-        if field.name not in ('velocity_limits', 'weighting'):
+        if field.name not in ('velocity_limits', 'acceleration_limits', 'weighting'):
             assert getattr(settings, field.name) == getattr(plain, field.name) == RRL_NODE[field.name].default
     assert settings.weighting == GradedWeights(RRL_NODE['abig'].default)
     np.testing.assert_array_equal(settings.velocity_limits, krpm4.velocity_limits)
+    np.testing.assert_array_equal(settings.acceleration_limits, krpm4.acceleration_limits)
 
 
 def test_servo_settings_refuse_what_make_weighting_refuses(krpm4):
