@@ -3,7 +3,7 @@
 <package format="3">
   <name>krpm_interfaces</name>
   <version>0.1.0</version>
-  <description>Messages and services of krpm_ros: the rrl_node status and the MoveTo goal-move service.</description>
+  <description>Messages, services and actions of krpm_ros: the rrl_node status and the MoveTo goal move (service and action).</description>
   <maintainer email="krpm@example.com">krpm_ros maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -13,6 +13,7 @@
   <depend>std_msgs</depend>
   <depend>geometry_msgs</depend>
   <depend>trajectory_msgs</depend>
+  <depend>action_msgs</depend>
 
   <exec_depend>rosidl_default_runtime</exec_depend>
 

@@ -456,6 +456,20 @@ class Controller:
         self.execution, self.command = ex, None
         return ex
 
+    def progress(self) -> tuple[float, float, float, Code] | None:
+        """How the executing move_to goes, for the feedback of the ~/move_to action.
+
+        Returns:
+            (the share of the plan's duration elapsed, 0..1; the hand's distance, m, and rotation, rad,
+            from the target; the code of the last period), or None when no move_to executes.
+        """
+        ex, q = self.execution, self.q  # read once: the loop may end the execution meanwhile
+        if ex is None or q is None:
+            return None
+        elapsed = self.now() - ex.start
+        share = 1.0 if elapsed >= ex.path.duration else max(elapsed, 0.0) / ex.path.duration
+        return (share, *hand_errors(self.arm, forward_kinematics(self.arm, q), ex.target), self.last.code)
+
     def stop(self) -> bool:
         """~/stop: drop the command and abort an executing move_to.
 

@@ -155,8 +155,13 @@ def test_hand_speed_limits_and_the_planar_twist_components(pair):
         stream(pair.twist_pub, twist(x=3.0, z=-4.0, pitch=5.0), 0.5)
         moving = [(q, w) for q, w in commanded(pair, ARM.joint_names) if np.any(w)]
         assert len(moving) > 10
-        for q, w in moving:
-            np.testing.assert_allclose(jacobian(ARM, q) @ w, [0.12, -0.16, 0.3], atol=1e-9)
+        asked = np.array([0.12, -0.16, 0.3])
+        hand = np.array([jacobian(ARM, q) @ w for q, w in moving])
+        # From rest the rates ramp up within acceleration_limits, the hand on the asked direction.
+        full = np.all(np.abs(hand - asked) <= 1e-9, axis=1)
+        ramp = int(np.argmax(full))
+        assert full[ramp:].all() and ramp <= 3, hand
+        assert np.all(hand[:ramp] @ asked / np.linalg.norm(hand[:ramp], axis=1) > (1 - 1e-6) * np.linalg.norm(asked))
 
 
 def servo_to(ros, msg, seconds):

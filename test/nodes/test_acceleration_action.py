@@ -1,0 +1,187 @@
+"""acceleration_limits and the ~/move_to action, on the running nodes (mock_arm_node + rrl_node, paper's arm).
+
+Rates are read from ~/joint_command (stamped with the joint_states they came from), the arm from
+joint_states; the action is driven by an rclpy ActionClient in this process, as `ros2 action
+send_goal` would.  The kinematic mock integrates every command exactly: the physics-simulated arm
+will replace it here when it comes.
+"""
+
+import threading
+
+import numpy as np
+import pytest
+from conftest import CONFIG, deg
+from ros_support import arm_and_rrl_node, matched, move_to, parameters, positions, stream, twist, wait_for
+
+from action_msgs.msg import GoalStatus  # noqa: E402 (ros_support sets the environment)
+from krpm_interfaces.action import MoveTo as MoveToAction
+from krpm_interfaces.msg import Status
+from krpm_interfaces.srv import ResetJoints
+from rclpy.action import ActionClient
+from ruckig import ControlInterface, InputParameter, Result, Ruckig, Synchronization, Trajectory
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+
+from krpm_ros.core.arm_file import load_arm
+from krpm_ros.core.kinematics import planar_pose
+from krpm_ros.core.status import Code
+from krpm_ros.nodes.conversions import pose_to_msg
+
+ARM_FILE = str(CONFIG / 'krpm4.yaml')
+ARM = load_arm(ARM_FILE)
+START = deg(90, 0, -90, 0)
+NEAR_LIMIT = deg(34, -42, 31, 135)  # on the way of INTO_LIMIT, joint 4 25 deg from its upper limit
+INTO_LIMIT = dict(x=-0.06, z=0.29, pitch=1.0)  # presses joint 4 against its upper limit (planar dX, dZ, dP)
+TARGET = planar_pose(3.0, 0.0, 0.0)  # Figure 4's: a move of about 2.5 s
+RATE = 100.0  # rrl_node's default
+CHATTER_LIMIT = 1.0  # sign changes per second of a joint's rate near its reach limit
+STEP_SLACK = 1e-9
+
+
+@pytest.fixture(scope='module')
+def pair(tmp_path_factory):
+    with arm_and_rrl_node(tmp_path_factory.mktemp('acceleration_logs'), ARM_FILE,
+                          mock_params={'initial_positions': START.tolist()},
+                          rrl_params={'joint_state_timeout': 1.0}) as client:
+        client.joint_command = client.record(JointState, '/rrl_node/joint_command')
+        client.tapped = client.tap(JointState, '/joint_states', reliable=False)
+        client.twist_pub = client.node.create_publisher(type(twist()), '/rrl_node/twist_cmd', 10)
+        client.action = ActionClient(client.node, MoveToAction, '/rrl_node/move_to')
+        assert client.action.wait_for_server(15), 'no /rrl_node/move_to action'
+        yield client
+        client.action.destroy()
+
+
+def reset(ros, q=START):
+    """Stop, wait for the ramp to end, put the mock arm at q, forget what was recorded."""
+    ros.call(Trigger, '/rrl_node/stop', Trigger.Request())
+    wait_for(lambda: not np.any(ros.joint_command.last().velocity), 5, 'the arm did not stop')
+    assert ros.call(ResetJoints, '/mock_arm_node/reset', ResetJoints.Request(positions=list(q))).success
+    for recorder in (ros.joint_states, ros.joint_command, ros.tapped):
+        recorder.clear()
+    ros.tapped.take()
+    wait_for(lambda: ros.joint_command.last() is not None, 5, 'no commands')
+
+
+def commanded(ros):
+    """(q, w) of the commands so far, each with the joint angles it was computed from."""
+    ros.tapped.take()
+    return matched([m for m, *_ in ros.tapped.messages], ros.joint_command.snapshot(), ARM.joint_names)
+
+
+def steps(rates):
+    """|change of each rate| / (acceleration limit / rate) between consecutive commands."""
+    return np.abs(np.diff(rates, axis=0)) / (ARM.acceleration_limits / RATE)
+
+
+def stopping_distance(w0):
+    """Per joint, rad: how far ruckig's time-optimal, phase-synchronised stop within the limits goes from w0."""
+    n = len(w0)
+    inp = InputParameter(n)
+    inp.control_interface, inp.synchronization = ControlInterface.Velocity, Synchronization.Phase
+    inp.current_velocity, inp.target_velocity = list(w0), [0.0] * n
+    inp.max_velocity, inp.max_jerk, inp.max_acceleration = [np.inf] * n, [np.inf] * n, list(ARM.acceleration_limits)
+    trajectory = Trajectory(n)
+    assert Ruckig(n).calculate(inp, trajectory) == Result.Working
+    return np.abs(trajectory.at_time(trajectory.duration)[0]), trajectory.duration
+
+
+def test_a_halt_from_full_speed_keeps_the_limits_and_ends_within_the_stopping_distance(pair):
+    with parameters(pair, max_angular_speed=5.0):  # the hand turns: the joints at their velocity limits
+        reset(pair)
+        stream(pair.twist_pub, twist(pitch=5.0), 1.0)
+        pair.call(Trigger, '/rrl_node/stop', Trigger.Request())
+        wait_for(lambda: not np.any(pair.joint_command.last().velocity), 5, 'the arm did not stop')
+    pairs = commanded(pair)
+    q = np.array([p[0] for p in pairs])
+    rates = np.array([p[1] for p in pairs])
+    worst = steps(rates).max()
+    full = np.flatnonzero(np.abs(rates).max(axis=1) >= ARM.velocity_limits.max() * (1 - 1e-9))
+    assert len(full) > 10, 'never at full speed'
+    last = full[-1]  # the last command at full speed: the ramp starts after it
+    predicted, duration = stopping_distance(rates[last])
+    arm = positions(pair.joint_states.snapshot(), ARM.joint_names)
+    travelled = np.abs(arm[-1] - q[last])
+    # The arm applies each command until the next, one period later (plus the delivery): margin one period.
+    margin = np.abs(rates[last]) / RATE
+    print(f'largest step / (limit / rate) {worst:.6f}; travelled {np.degrees(travelled).round(3)} deg after the '
+          f'last full-speed command, ruckig predicts {np.degrees(predicted).round(3)} deg (+ a period: '
+          f'{np.degrees(margin).round(3)}) in {duration:.3f} s')
+    assert worst <= 1 + STEP_SLACK
+    assert np.all(travelled <= predicted + margin + 1e-6)
+    assert np.all(travelled >= 0.5 * predicted)  # it ramped: a step to zero would travel one period's worth
+
+
+@pytest.mark.parametrize('algorithm', ['none', 'tolerance', 'tolerance_release', 'graded'])
+def test_a_twist_into_a_reach_limit_does_not_chatter(pair, algorithm):
+    with parameters(pair, algorithm=algorithm):
+        reset(pair, NEAR_LIMIT)
+        stream(pair.twist_pub, twist(**INTO_LIMIT), 3.0)
+    pairs = commanded(pair)
+    q = np.array([p[0] for p in pairs])
+    rates = np.array([p[1] for p in pairs])
+    near = np.minimum(q - ARM.lower, ARM.upper - q) < np.radians(10)
+    flips = ((np.sign(rates[1:]) * np.sign(rates[:-1]) < 0) & near[1:]).sum(axis=0)
+    seconds = near.sum(axis=0) / RATE
+    per_second = flips / np.maximum(seconds, 1 / RATE)
+    print(f'{algorithm}: near a limit for {seconds.round(2)} s, sign changes of the rates there {flips}: '
+          f'{per_second.round(2)} per s; largest step / (limit / rate) {steps(rates).max():.6f}')
+    assert seconds.max() > 1.0, 'the twist did not press a joint against its limit'
+    assert per_second.max() <= CHATTER_LIMIT and steps(rates).max() <= 1 + STEP_SLACK
+
+
+def send(ros, target=TARGET, steps_=80, execute=True):
+    """Send a move_to goal; (goal handle, feedback list) once the server has answered it."""
+    feedback = []
+    goal = MoveToAction.Goal(target=pose_to_msg(*target), steps=steps_, algorithm='graded', execute=execute)
+    future = ros.action.send_goal_async(goal, feedback_callback=lambda msg: feedback.append(msg.feedback))
+    wait_for(future.done, 15, 'the goal was not answered')
+    return future.result(), feedback
+
+
+def result_of(handle, timeout=30):
+    """The (status, result) of an accepted goal."""
+    done = threading.Event()
+    future = handle.get_result_async()
+    future.add_done_callback(lambda _: done.set())
+    assert done.wait(timeout), 'no result'
+    return future.result().status, future.result().result
+
+
+def test_the_move_to_action_reaches_the_target_with_feedback(pair):
+    reset(pair)
+    handle, feedback = send(pair)
+    assert handle.accepted
+    status, result = result_of(handle)
+    assert status == GoalStatus.STATUS_SUCCEEDED and result.success and result.code == Code.OK, result.message
+    assert result.position_error <= 1e-6 and result.orientation_error <= 1e-6
+    assert len(result.trajectory.points) == 81 + result.nr_iterations and len(result.hand_path) > 80
+    progress = [f.progress for f in feedback]
+    print(f'{len(feedback)} feedback messages, progress {progress[0]:.2f} .. {progress[-1]:.2f}, hand error '
+          f'{feedback[0].position_error:.3f} .. {feedback[-1].position_error:.2g} m')
+    assert len(feedback) >= 10 and np.all(np.diff(progress) >= 0) and progress[-1] == 1.0
+    assert feedback[0].position_error > 0.5 > 0.01 > feedback[-1].position_error
+
+
+def test_a_second_goal_is_rejected_and_cancel_ramps_the_arm_down(pair):
+    reset(pair)
+    handle, _ = send(pair)
+    assert handle.accepted
+    wait_for(lambda: pair.status.last().mode == Status.MODE_TRAJECTORY, 15, 'the move did not start')
+    second, _ = send(pair)
+    busy = move_to(pair, TARGET)
+    assert not second.accepted and busy.code == Code.BUSY  # one goal at a time, the service says BUSY
+    wait_for(lambda: np.abs(pair.joint_command.last().velocity).max() > 0.5, 10, 'the arm did not speed up')
+    pair.joint_command.clear()
+    cancel = handle.cancel_goal_async()
+    wait_for(cancel.done, 10, 'the cancel was not answered')
+    status, result = result_of(handle)
+    assert status == GoalStatus.STATUS_CANCELED and result.code == Code.ABORTED, result.message
+    wait_for(lambda: not np.any(pair.joint_command.last().velocity), 5, 'the arm did not stop')
+    rates = np.array([m.velocity for m in pair.joint_command.snapshot()])
+    stopped = np.flatnonzero(~rates.any(axis=1))[0]
+    print(f'cancel: the rates ramped to zero over {stopped} commands; largest step / (limit / rate) '
+          f'{steps(rates).max():.6f}')
+    assert stopped >= 3 and steps(rates).max() <= 1 + STEP_SLACK
+    handle, _ = send(pair, execute=False)  # free again
+    assert handle.accepted and result_of(handle)[0] == GoalStatus.STATUS_SUCCEEDED
