@@ -120,22 +120,24 @@ def test_a_move_to_execution_keeps_the_limits_and_reaches_its_target(krpm4):
 @pytest.mark.parametrize('how', ['stale command', '~/stop'])
 def test_a_halt_from_full_speed_ends_within_the_stopping_distance_of_the_limits(krpm4, how):
     sim = KinematicArm(krpm4, max_angular_speed=5.0).run(1.0, SPIN)
-    w0, q0 = sim.rates[-1], sim.q.copy()
-    assert np.abs(w0).max() == pytest.approx(krpm4.velocity_limits.max())  # full speed
+    assert np.abs(sim.rates[-1]).max() == pytest.approx(krpm4.velocity_limits.max())  # full speed
     if how == '~/stop':
         sim.controller.stop()
     else:
-        sim.run(RRL_NODE['command_timeout'].default + PERIOD)  # the command still drives, then goes stale
-        w0, q0 = sim.rates[-1], sim.q.copy()
-    start = len(sim.rates)
+        while sim.controller.stopped is None:  # the command still drives the arm until it goes stale
+            sim.run(PERIOD)
+        assert Code.STALE_COMMAND == sim.controller.status().code
+    last = len(sim.rates) - (1 if how == '~/stop' else 2)  # the last command before the halt
+    w0, q0 = sim.rates[last], sim.positions[last]
     sim.run(1.0)
-    stopped = next(k for k in range(start, len(sim.rates)) if not sim.rates[k].any())
+    stopped = next(k for k in range(last + 1, len(sim.rates)) if not sim.rates[k].any())
     profile = ruckig_profile(w0, np.zeros(krpm4.n), sim.limits)
     predicted = np.abs(profile.at_time(profile.duration)[0])  # ruckig's stopping distance, per joint
     travelled = np.abs(sim.q - q0)
-    print(f'{how}: stopped in {(stopped - start + 1) * PERIOD:.3f} s (ruckig {profile.duration:.3f} s); '
+    print(f'{how}: stopped in {(stopped - last) * PERIOD:.3f} s (ruckig {profile.duration:.3f} s); '
           f'travelled {np.degrees(travelled).round(3)} deg, predicted {np.degrees(predicted).round(3)} deg')
-    assert (stopped - start + 1) * PERIOD <= profile.duration + PERIOD + 1e-9
+    assert np.abs(w0).max() > 0.9 * krpm4.velocity_limits.max()
+    assert (stopped - last) * PERIOD <= profile.duration + PERIOD + 1e-9
     # Each command is held for a period and the first is already slower than w0: the discrete ramp stops
     # up to half a period's travel short of the continuous one (an instant stop would travel nothing).
     assert np.all(travelled <= predicted + 1e-12)

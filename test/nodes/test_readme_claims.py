@@ -40,6 +40,7 @@ from krpm_ros.nodes.conversions import pose_to_msg
 ARM_FILE = str(CONFIG / 'krpm4.yaml')
 ARM = load_arm(ARM_FILE)
 START = deg(90, 0, -90, 0)  # Figure 4's start: hand at X = 2, Z = -2, P = 0
+UNLIMITED = [np.inf] * ARM.n  # acceleration_limits: none (the ramp from rest is test_acceleration_action's)
 MOCK_COMMAND_TIMEOUT = 0.05  # s: the mock arm holds still when rrl_node is silent this long (short: see the pose test)
 PANDA_FILE = str(CONFIG / 'panda.yaml')
 PANDA = load_arm(PANDA_FILE)
@@ -195,7 +196,7 @@ def test_pose_servo_gain_speed_limit_and_goal_tolerances(pair):
     gain, linear_tol, angular_tol = 3.0, 4e-3, 8e-3
     short = 1 - 2 * gain * MOCK_COMMAND_TIMEOUT
     with parameters(pair, pose_gain=gain, max_linear_speed=0.2, goal_position_tolerance=linear_tol,
-                    goal_orientation_tolerance=angular_tol):
+                    goal_orientation_tolerance=angular_tol, acceleration_limits=UNLIMITED):  # no ramp from rest
         reset(pair)
         target = np.array([2.0, -1.0, 0.0])  # 1 m above the start: gain * error = 3 m/s, clamped
         pairs = pose_commands(pair, planar_pose(*target), 15.0)
@@ -406,8 +407,9 @@ def test_panda_follows_a_spatial_twist(panda):
     msg.header.frame_id = PANDA.base_frame
     (msg.twist.linear.x, msg.twist.linear.y, msg.twist.linear.z,
      msg.twist.angular.x, msg.twist.angular.y, msg.twist.angular.z) = v
-    reset(panda, PANDA.default_positions, node='/panda')
-    stream(panda.twist_pub, msg, 0.5)
+    with parameters(panda, node='/panda/rrl_node', acceleration_limits=[np.inf] * PANDA.n):  # no ramp from rest
+        reset(panda, PANDA.default_positions, node='/panda')
+        stream(panda.twist_pub, msg, 0.5)
     moving = [(q, w) for q, w in commanded(panda, PANDA.joint_names) if np.any(w)]
     assert len(moving) > 10
     for q, w in moving:
