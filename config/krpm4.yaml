@@ -1,6 +1,7 @@
 # The paper's kinematically redundant planar manipulator (KRPM), Figure 1:
 # four pitch joints with unit links; task X, Z, P in the X-Z plane of base_link,
 # joint axes +Y.  Reach limits +-160 deg as in Figures 5 and 6.
+# Acceleration 900 deg/s^2 (full speed in 0.1 s) is ours: the paper gives none.
 name: krpm4
 kind: planar
 angle_unit: deg          # unit of lower, upper, default (deg), velocity (deg/s), acceleration (deg/s^2)

@@ -68,13 +68,22 @@ def test_urdf_gives_the_same_arm_as_the_yaml(panda):
         np.testing.assert_allclose(J1, J2, atol=1e-12)
 
 
-def test_urdf_arm_file_kind(tmp_path):
+def test_urdf_arm_file_kind(tmp_path, panda):
     (tmp_path / 'arm.yaml').write_text(yaml.safe_dump({
         'kind': 'urdf', 'urdf': str(CONFIG / 'panda.urdf'), 'base_link': 'panda_link0',
-        'tip_link': 'panda_link8', 'default': [0, -45, 0, -135, 0, 90, 45], 'angle_unit': 'deg'}))
+        'tip_link': 'panda_link8', 'default': [0, -45, 0, -135, 0, 90, 45], 'angle_unit': 'deg',
+        'acceleration': np.degrees(panda.acceleration_limits).tolist()}))
     arm = load_arm(tmp_path / 'arm.yaml')
     assert arm.n == 7
     np.testing.assert_allclose(arm.default_positions, deg(0, -45, 0, -135, 0, 90, 45))
+    np.testing.assert_allclose(arm.acceleration_limits, panda.acceleration_limits)  # URDF has none: the file's
+
+
+def test_acceleration_limits_of_the_arm_files(krpm4, panda):
+    np.testing.assert_allclose(np.degrees(krpm4.acceleration_limits), [900] * 4)
+    np.testing.assert_allclose(panda.acceleration_limits, [15, 7.5, 10, 12.5, 15, 20, 20])  # Franka's
+    urdf = arm_from_urdf((CONFIG / 'panda.urdf').read_text(), 'world', 'panda_link8')
+    assert np.all(urdf.acceleration_limits == np.inf)  # a URDF has no acceleration tag: none
 
 
 BAD_FILES = [
@@ -106,6 +115,9 @@ BAD_FILES += [
     (_mutated(['joints', 0, 'length'], 'one'), "joints[0].length: must be a number (got 'one')"),
     (_mutated(['joints', 3, 'default'], 200), 'joints[3].default: 3.49066 rad is outside the limits'),
     (_mutated(['joints', 3, 'velocity'], -1), 'joints[3].velocity: must be > 0'),
+    (_mutated(['joints', 2, 'acceleration'], 0), 'joints[2].acceleration: must be > 0'),
+    ({'kind': 'urdf', 'urdf': str(CONFIG / 'panda.urdf'), 'base_link': 'panda_link0', 'tip_link': 'panda_link8',
+      'acceleration': [10] * 6}, 'acceleration: must be a list of 7 numbers'),
     (_mutated(['joints', 1, 'name'], 'j0'), 'joints: joint names must be unique'),
     ({'kind': 'spatial', 'joints': [{'name': 'a', 'origin': {}, 'axis': [0, 0, 0], 'lower': -1, 'upper': 1}]},
      'joints[0].axis: must be a non-zero vector'),

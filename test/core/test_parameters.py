@@ -67,12 +67,19 @@ def test_string_choices_are_the_cores():
     ('velocity_limits', [1.0, 0.0, 1.0, 1.0], 'velocity_limits must be 4 finite numbers > 0'),
     ('fixed_weights', [1.0] * 3, 'fixed_weights must be 4 finite numbers > 0'),
     ('fixed_weights', [1.0, np.nan, 1.0, 1.0], 'fixed_weights must be 4 finite numbers > 0'),
+    ('acceleration_limits', [10.0, 0.0, 10.0, 10.0], 'acceleration_limits must be 4 numbers (.inf: no limit) > 0'),
+    ('acceleration_limits', [10.0, np.nan, 10.0, 10.0], 'acceleration_limits must be 4 numbers (.inf: no limit) > 0'),
+    ('acceleration_limits', [10.0, -np.inf, 10.0, 10.0], 'acceleration_limits must be 4 numbers (.inf: no limit)'),
     ('fallback', 'rrt', "fallback must be one of none, joint_space (got 'rrt')"),
     ('service_introspection', 'on', 'service_introspection must be one of off, metadata, contents'),
 ])
 def test_check_refuses_a_bad_value_naming_the_parameter(krpm4, name, value, words):
     with pytest.raises(ValueError, match=re.escape(words)):
         check(RRL_NODE, {**defaults(RRL_NODE, krpm4), name: value}, krpm4.n)
+
+
+def test_acceleration_limits_may_be_unlimited_per_joint(krpm4):
+    check(RRL_NODE, {'acceleration_limits': [15.0, np.inf, 2.5, np.inf]}, 4)
 
 
 def test_mock_initial_positions_may_be_negative_but_finite(krpm4):
