@@ -470,14 +470,16 @@ class Controller:
         share = 1.0 if elapsed >= ex.path.duration else max(elapsed, 0.0) / ex.path.duration
         return (share, *hand_errors(self.arm, forward_kinematics(self.arm, q), ex.target), self.last.code)
 
-    def stop(self) -> bool:
-        """~/stop: drop the command and abort an executing move_to.
+    def stop(self, reason: str = 'stopped by ~/stop') -> bool:
+        """~/stop (or a cancelled move_to action goal): drop the command and abort an executing move_to.
 
+        Args:
+            reason: the aborted move_to's message.
         Returns:
             Whether a move_to was aborted.
         """
         was = self.execution is not None
-        self._finish(Code.ABORTED, 'stopped by ~/stop')
+        self._finish(Code.ABORTED, reason)
         self.command = None
         return was
 

@@ -15,6 +15,7 @@ import numpy as np
 
 from krpm_ros.core.arm import Arm
 from krpm_ros.core.goal_move import limit_margins
+from krpm_ros.core.kernels import compiled
 from krpm_ros.core.kinematics import Pose, clamp_parts, forward_kinematics, part_norms, task_error
 from krpm_ros.core.parameters import RRL_NODE
 from krpm_ros.core.rrl import rrl_step
@@ -98,6 +99,7 @@ def scale_to_limits(rates: np.ndarray, limits: np.ndarray) -> tuple[np.ndarray, 
     return rates / ratio, 1.0 / ratio
 
 
+@compiled
 def limit_rate_change(previous: np.ndarray, desired: np.ndarray, limits: np.ndarray,
                       dt: float) -> tuple[np.ndarray, float]:
     """Joint rates on the way from `previous` to `desired`, changed by at most limits_i dt per joint.
@@ -107,10 +109,11 @@ def limit_rate_change(previous: np.ndarray, desired: np.ndarray, limits: np.ndar
     joint's share of it is kept (clipping joint by joint would bend it, and so the hand motion J w).
     This is the first period of ruckig's time-optimal velocity-interface profile with phase
     synchronisation and no jerk limit (test/core/test_acceleration.py compares them), in closed
-    form: it needs no state, and takes unlimited (inf) joints, which ruckig refuses.
+    form: it needs no state, and takes unlimited (inf) joints, which ruckig refuses.  Compiled: it runs
+    every control period, and numpy's calls on n-vectors cost several times the arithmetic.
 
     Args:
-        previous: (n,) the rates commanded last, rad/s.
+        previous: (n,) the rates commanded last, rad/s (float arrays, as every kernel takes).
         desired: (n,) the rates wanted now, rad/s.
         limits: (n,) largest |change| / s of each rate, rad/s^2 (> 0; inf: none).
         dt: s since the last command, > 0.
@@ -123,9 +126,11 @@ def limit_rate_change(previous: np.ndarray, desired: np.ndarray, limits: np.ndar
         (array([ 0.1 , -0.05]), 0.1)
     """
     change = desired - previous
-    ratio = np.max(np.abs(change) / (limits * dt), initial=0.0)  # an inf limit allows any change
+    ratio = 0.0
+    for i in range(change.shape[0]):
+        ratio = max(ratio, abs(change[i]) / (limits[i] * dt))  # an inf limit allows any change
     if ratio <= 1.0:
-        return desired, 1.0
+        return desired.copy(), 1.0
     return previous + change / ratio, 1.0 / ratio
 
 

@@ -297,7 +297,7 @@ class RRLNode(LoopNode):
 
     def _on_cancel(self, goal_handle):
         """Stop the arm (it ramps down within acceleration_limits); the goal then ends canceled."""
-        self.controller.stop()
+        self.controller.stop('canceled (move_to action)')
         return CancelResponse.ACCEPT
 
     async def _on_move_to_goal(self, goal_handle):
@@ -305,12 +305,12 @@ class RRLNode(LoopNode):
         timer = self.create_timer(1.0 / self.controller.parameters['status_rate'],
                                   lambda: self._publish_feedback(goal_handle), callback_group=self.services_group)
         try:
-            await self._on_move_to(goal_handle.request, result)  # the goal has the request's fields, the result the response's
+            # The goal has the service request's fields, the result the response's.
+            await self._on_move_to(goal_handle.request, result)
         finally:
             self.destroy_timer(timer)
             self.goal_active = False
         if goal_handle.is_cancel_requested:
-            result.message = f'canceled: {result.message}'
             goal_handle.canceled()
         elif result.success:
             goal_handle.succeed()

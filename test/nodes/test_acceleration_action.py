@@ -177,6 +177,7 @@ def test_a_second_goal_is_rejected_and_cancel_ramps_the_arm_down(pair):
     wait_for(cancel.done, 10, 'the cancel was not answered')
     status, result = result_of(handle)
     assert status == GoalStatus.STATUS_CANCELED and result.code == Code.ABORTED, result.message
+    assert result.message == 'canceled (move_to action)'
     wait_for(lambda: not np.any(pair.joint_command.last().velocity), 5, 'the arm did not stop')
     rates = np.array([m.velocity for m in pair.joint_command.snapshot()])
     stopped = np.flatnonzero(~rates.any(axis=1))[0]
