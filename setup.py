@@ -42,6 +42,7 @@ setup(
         'console_scripts': [
             'rrl_node = krpm_ros.nodes.rrl_node:main',
             'mock_arm_node = krpm_ros.nodes.mock_arm_node:main',
+            'sim_arm_node = krpm_ros.nodes.sim_arm_node:main',
             'bag_record = krpm_ros.tools.bag_record:main',
             'bag_play = krpm_ros.tools.bag_play:main',
             'bag_info = krpm_ros.tools.bag_info:main',

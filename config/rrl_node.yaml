@@ -35,3 +35,5 @@ rrl_node:
     tracking_gain: 10.0           # joint feedback while executing, 1/s
     execution_timeout: 5.0        # time to settle after the plan's duration, s
     service_introspection: contents  # move_to events on ~/move_to/_service_event (for bags): off, metadata, contents
+    command_interface: velocity   # (read only) velocity: velocity_controller/commands | position:
+                                  # position_controller/commands | trajectory: joint_trajectory_controller/joint_trajectory

@@ -40,12 +40,12 @@ KILLABLE = {**os.environ, 'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4'}
 
 
 @contextmanager
-def arm_and_rrl_node(logs, arm_file, mock_params=(), rrl_params=()):
-    """mock_arm_node and rrl_node running (timeouts wider than the defaults: a loaded machine
-    pauses processes), and a RosClient recording joint_states, the commands and ~/status
+def arm_and_rrl_node(logs, arm_file, mock_params=(), rrl_params=(), arm_node='mock_arm_node'):
+    """An arm node (mock_arm_node, or sim_arm_node) and rrl_node running (timeouts wider than the defaults:
+    a loaded machine pauses processes), and a RosClient recording joint_states, the commands and ~/status
     (client.joint_states, .commands, .status; the processes as client.mock, client.rrl).
     Both nodes must stop cleanly (exit 0 on SIGTERM) at the end."""
-    mock = NodeProcess('mock_arm_node', logs, arm_file=arm_file, **{'command_timeout': 0.3, **dict(mock_params)})
+    mock = NodeProcess(arm_node, logs, arm_file=arm_file, **{'command_timeout': 0.3, **dict(mock_params)})
     rrl = NodeProcess('rrl_node', logs, arm_file=arm_file, **{'joint_state_timeout': 0.5, **dict(rrl_params)})
     client = RosClient()
     client.mock, client.rrl = mock, rrl

@@ -20,7 +20,8 @@ PACKAGE = REPO / 'krpm_ros'
 ALLOWED = {
     'core': set(),
     'bag': set(),
-    'nodes': {'core', 'bag'},
+    'sim': {'core'},
+    'nodes': {'core', 'bag', 'sim'},
     'demo': {'core', 'nodes', 'bag'},
     'tools': {'core', 'nodes', 'bag', 'demo'},
 }
@@ -28,7 +29,7 @@ ALLOWED = {
 ROS_MODULES = {'rclpy', 'rosidl_runtime_py', 'rcl_interfaces', 'builtin_interfaces', 'std_msgs', 'sensor_msgs',
                'geometry_msgs', 'trajectory_msgs', 'std_srvs', 'krpm_interfaces', 'service_msgs',
                'visualization_msgs', 'action_msgs'}
-ROS_FREE = ('core', 'bag')
+ROS_FREE = ('core', 'bag', 'sim')
 
 
 def modules():

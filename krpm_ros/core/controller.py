@@ -20,6 +20,7 @@ import numpy as np
 
 from krpm_ros.core.arm import Arm
 from krpm_ros.core.goal_move import MAX_STEPS, GoalMoveResult, goal_move, reach_problem
+from krpm_ros.core.joint_commands import CommandShaper, JointCommand
 from krpm_ros.core.kinematics import Pose, forward_kinematics, hand_errors
 from krpm_ros.core.parameters import RRL_NODE, check
 from krpm_ros.core.servo import Servo, ServoOutput, ServoSettings
@@ -468,3 +469,18 @@ class Controller:
             Zero rates, (n,) rad/s, or None while paused (another controller may drive the arm).
         """
         return None if self.paused else np.zeros(self.arm.n)
+
+    def joint_command(self, shaper: CommandShaper, out: ServoOutput | None) -> JointCommand | None:
+        """What to publish this period on the command interface (core/joint_commands.py).
+
+        Args:
+            shaper: the interface's CommandShaper.
+            out: the tick's output (None while paused: nothing, and the motion is forgotten).
+        Returns:
+            The JointCommand, or None: publish nothing.
+        """
+        if out is None:
+            shaper.reset()
+            return None
+        moving = self.mode in (Mode.TWIST, Mode.POSE, Mode.TRAJECTORY)
+        return shaper.shape(out.rates, self.q, moving, self.now(), 1.0 / self.parameters['rate'], self.execution)

@@ -15,6 +15,7 @@ import numpy as np
 from krpm_ros.core.arm import Arm
 from krpm_ros.core.arm_file import DEFAULT_ARM
 from krpm_ros.core.goal_move import FALLBACKS
+from krpm_ros.core.joint_commands import INTERFACES, TOPICS
 from krpm_ros.core.rrl import SINGULAR_CONDITION
 from krpm_ros.core.weighting import ABIG, ALGORITHMS, TOLERANCE
 
@@ -184,6 +185,9 @@ RRL_NODE = table(
          '(for bags): off, metadata or contents.', choices=('off', 'metadata', 'contents')),
     Spec('execution_timeout', float, 5.0, 'Time allowed after the plan\'s duration to settle at the target, s.',
          (0.0, 600.0)),
+    Spec('command_interface', str, 'velocity', 'What rrl_node commands, as ros2_control\'s stock controllers take it: '
+         + '; '.join(f'{name} on {topic}' for name, topic in TOPICS.items()) + '.', choices=INTERFACES,
+         read_only=True),
 )
 
 # mock_arm_node's own parameters, after ARM's.
@@ -193,6 +197,21 @@ MOCK_ARM_NODE = table(
          (0.001, 60.0)),
     Spec('initial_positions', list, lambda arm: arm.default_positions.tolist(),
          'Start joint angles, rad, one per joint; default from the arm file.'),
+)
+
+
+# sim_arm_node's own parameters, after ARM's (command_timeout and initial_positions as mock_arm_node's).
+SIM_ARM_NODE = table(
+    Spec('rate', float, 500.0, 'joint_states rate, Hz.', (1.0, 5000.0), read_only=True),
+    MOCK_ARM_NODE['command_timeout'],
+    MOCK_ARM_NODE['initial_positions'],
+    Spec('physics_rate', float, 1000.0, 'Physics step rate, Hz (MuJoCo timestep = 1 / physics_rate).',
+         (10.0, 20000.0), read_only=True),
+    Spec('velocity_gain', float, 100.0, 'Velocity servo gain, 1/s: torque kv (w - qdot), kv = gain times the '
+         'joint\'s inertia at the start.', (0.1, 10000.0), read_only=True),
+    Spec('position_gain', float, 50.0, 'Position servo bandwidth, 1/s: kp = gain^2, kd = 2 gain, times the '
+         'joint\'s inertia at the start (critically damped).', (0.1, 1000.0), read_only=True),
+    Spec('joint_damping', float, 0.1, 'Viscous damping of every joint, N m s/rad.', (0.0, 1000.0), read_only=True),
 )
 
 

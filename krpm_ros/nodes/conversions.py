@@ -113,6 +113,15 @@ def trajectory_msg(joint_names, timed_path):
     return msg
 
 
+def trajectory_from_msg(msg):
+    """(joint names, times_from_start (k,) s, positions (k, names), header stamp s; 0 = start on receipt)
+    of a trajectory_msgs/JointTrajectory."""
+    times = [p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in msg.points]
+    positions = [list(p.positions) for p in msg.points]
+    stamp = msg.header.stamp
+    return list(msg.joint_names), times, positions, stamp.sec + stamp.nanosec * 1e-9
+
+
 def fill_plan_response(response, arm, result, velocity_limits, speed_scale):
     """Put a goal-move result into a MoveTo response: the timed trajectory, hand path, errors; returns the timing."""
     timed = time_waypoints(result.positions, velocity_limits, speed_scale)

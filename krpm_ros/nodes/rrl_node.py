@@ -2,8 +2,9 @@
 
 Subscribes  joint_states (sensor_msgs/JointState), ~/twist_cmd (geometry_msgs/TwistStamped),
             ~/pose_cmd (geometry_msgs/PoseStamped)
-Publishes   velocity_controller/commands (std_msgs/Float64MultiArray, ros2_control's
-            JointGroupVelocityController), ~/joint_command (sensor_msgs/JointState, velocity),
+Publishes   on command_interface's topic: velocity_controller/commands or position_controller/commands
+            (std_msgs/Float64MultiArray, ros2_control's JointGroupVelocityController, forward_command_controller)
+            or joint_trajectory_controller/joint_trajectory (trajectory_msgs/JointTrajectory), ~/joint_command (sensor_msgs/JointState, velocity),
             ~/status (krpm_interfaces/Status), ~/hand_pose (geometry_msgs/PoseStamped: the forward
             kinematics of the latest joint_states, each status period)
 Services    ~/move_to (krpm_interfaces/MoveTo), ~/stop (std_srvs/Trigger), ~/pause (std_srvs/SetBool:
@@ -35,13 +36,15 @@ from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
+from trajectory_msgs.msg import JointTrajectory
 
 from krpm_ros.core.controller import Controller
+from krpm_ros.core.joint_commands import POSITION, TOPICS, TRAJECTORY, VELOCITY, CommandShaper, JointCommand
 from krpm_ros.core.parameters import RRL_NODE, converted
 from krpm_ros.core.status import Code
 from krpm_ros.core.warm_up import warm_up
 from krpm_ros.nodes.conversions import (JointStateReader, check_frame, fill_plan_response, pose_from_msg, pose_to_msg,
-                                        twist_to_task)
+                                        trajectory_msg, twist_to_task)
 from krpm_ros.nodes.message_loop import MessageLoop, take_all
 from krpm_ros.nodes.support import LoopNode, declare, spin, take_typed
 
@@ -88,8 +91,10 @@ class RRLNode(LoopNode):
                                                    event_callbacks=quiet_sub)
         self.twist_sub = self.loop.subscribe(TwistStamped, '~/twist_cmd', 10)
         self.pose_sub = self.loop.subscribe(PoseStamped, '~/pose_cmd', 10)
-        self.command_pub = self.create_publisher(Float64MultiArray, 'velocity_controller/commands', 10,
-                                                 event_callbacks=quiet_pub)
+        self.interface = p['command_interface']
+        self.shaper = CommandShaper(self.arm, self.interface)
+        self.command_pub = self.create_publisher(JointTrajectory if self.interface == TRAJECTORY else Float64MultiArray,
+                                                 TOPICS[self.interface], 10, event_callbacks=quiet_pub)
         self.velocity_pub = self.create_publisher(JointState, '~/joint_command', 10, event_callbacks=quiet_pub)
         self.hand_pose_pub = self.create_publisher(PoseStamped, '~/hand_pose', 10, event_callbacks=quiet_pub)
         # Published every tick: made once, only their values change (no message built per tick).
@@ -194,22 +199,47 @@ class RRLNode(LoopNode):
 
     def _tick(self, tick):
         out = self.controller.tick(tick)
+        self._send(self.controller.joint_command(self.shaper, out))
         if out is not None:  # None while paused: another controller may drive the arm
             self._publish(out.rates, self.q_header_stamp)
             if self.q_received:  # the first tick of this joint_states message
                 self.controller.record_latency(self.q_received, self.woke, time.time_ns())
         self.q_received = 0
 
-    def _publish(self, rates, stamp=None):
-        """Publish joint rates; the JointState carries the stamp of the joint_states they came from."""
+    def _safe(self, rates):
+        """The rates, or zero (logged) if any is NaN or over its limit: the last line of defence."""
         limits = self.controller.servo.settings.velocity_limits
         if not (np.all(np.isfinite(rates)) and np.all(np.abs(rates) <= limits * (1.0 + 1e-9))):
-            self.get_logger().error(f'refused to publish rates {rates}; zero instead')  # last line of defence
-            rates = np.zeros(self.arm.n)
-        values = rates.tolist()
-        command, velocity = self.command_msg, self.velocity_msg
-        command.data = values
-        self.command_pub.publish(command)
+            self.get_logger().error(f'refused to publish rates {rates}; zero instead')
+            return np.zeros(self.arm.n)
+        return rates
+
+    def _send(self, command):
+        """Publish a JointCommand on the interface's topic (nothing for None; angles NaN or outside the
+        reach limits are refused, logged)."""
+        if command is None:
+            return
+        if command.interface == VELOCITY:
+            self.command_msg.data = self._safe(command.values).tolist()
+            self.command_pub.publish(self.command_msg)
+            return
+        angles = command.values if command.interface == POSITION else command.path.positions
+        if not (np.all(np.isfinite(angles)) and np.all(angles >= self.arm.lower) and np.all(angles <= self.arm.upper)):
+            self.get_logger().error(f'refused to publish joint angles outside the reach limits or NaN: {angles}')
+            return
+        if command.interface == POSITION:
+            self.command_msg.data = angles.tolist()
+            self.command_pub.publish(self.command_msg)
+        else:  # header stamp 0: start on receipt, as moveit_servo sends it
+            msg = trajectory_msg(self.arm.joint_names, command.path)
+            if command.values is not None:  # a servoing point: its rates
+                msg.points[-1].velocities = command.values.tolist()
+            self.command_pub.publish(msg)
+
+    def _publish(self, rates, stamp=None):
+        """Publish joint rates on ~/joint_command, with the stamp of the joint_states they came from."""
+        values = self._safe(rates).tolist()
+        velocity = self.velocity_msg
         velocity.velocity = values
         velocity.header.stamp = stamp or self.get_clock().now().to_msg()
         self.velocity_pub.publish(velocity)
@@ -290,6 +320,8 @@ class RRLNode(LoopNode):
         if self.loop is not None:
             if (rates := self.controller.last_command()) is not None:
                 self._publish(rates)
+                if self.interface == VELOCITY:  # position and trajectory controllers hold the last command
+                    self._send(JointCommand(VELOCITY, rates))
             self.get_logger().info(self.controller.latency_report())
 
 

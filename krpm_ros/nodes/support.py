@@ -95,12 +95,14 @@ class LoopNode(Node):
         super().__init__(name)
         self.clock_handle = self.get_clock().handle
         self.arm = self.loop = None
+        self.urdf = None  # the URDF text the arm came from (robot_description parameter or topic), else None
         self.start_failure = None  # why the node could not start with the arm of the topic
         self.arm_parameters = p = declare(self, ARM)
         if not p['robot_description_topic']:  # robot_description (a URDF string) wins over arm_file when set
             # ArmFileError (a ValueError) with the file, field and problem: spin says it and exits 1
             self.arm = (arm_from_urdf(p['robot_description'], p['base_link'], p['tip_link'])
                         if p['robot_description'] else load_arm(find_arm_file(p['arm_file'])))
+            self.urdf = p['robot_description'] or None
 
     def when_arm(self, start):
         """Call start() once the arm is known: now, or when the robot_description topic brings its URDF.
@@ -118,6 +120,7 @@ class LoopNode(Node):
                 return
             try:
                 self.arm = arm_from_urdf(msg.data, p['base_link'], p['tip_link'])
+                self.urdf = msg.data
             except ValueError as e:
                 self.get_logger().error(f'robot_description topic: {e}; waiting for another')
                 return

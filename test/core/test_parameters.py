@@ -10,12 +10,12 @@ import yaml
 
 from conftest import CONFIG
 from krpm_ros.core.arm_file import DEFAULT_ARM
-from krpm_ros.core.parameters import ARM, MOCK_ARM_NODE, RRL_NODE, check, defaults
+from krpm_ros.core.parameters import ARM, MOCK_ARM_NODE, RRL_NODE, SIM_ARM_NODE, check, defaults
 from krpm_ros.core.servo import ServoSettings
 from krpm_ros.core.weighting import ALGORITHMS, GradedWeights
 
 README = Path(__file__).resolve().parents[2] / 'README.md'
-NODES = {'rrl_node': ARM | RRL_NODE, 'mock_arm_node': ARM | MOCK_ARM_NODE}
+NODES = {'rrl_node': ARM | RRL_NODE, 'mock_arm_node': ARM | MOCK_ARM_NODE, 'sim_arm_node': ARM | SIM_ARM_NODE}
 
 
 @pytest.mark.parametrize('node', NODES)
@@ -44,7 +44,7 @@ def test_readme_lists_every_rrl_node_parameter():
     assert quoted - set(specs) - choices == {'config/rrl_node.yaml', 'ros2 param describe'}
 
 
-@pytest.mark.parametrize('name, spec', list((ARM | RRL_NODE | MOCK_ARM_NODE).items()))
+@pytest.mark.parametrize('name, spec', list((ARM | RRL_NODE | MOCK_ARM_NODE | SIM_ARM_NODE).items()))
 def test_defaults_keep_the_tables_rules(name, spec, krpm4, panda):
     for arm in (krpm4, panda):
         value = spec.default_for(arm)

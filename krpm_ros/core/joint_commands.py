@@ -1,0 +1,154 @@
+"""The command interfaces of ros2_control's stock controllers, both sides: what rrl_node sends, what an arm takes.
+
+- velocity:   rates (rad/s) on velocity_controller/commands, a JointGroupVelocityController;
+- position:   joint angles (rad) on position_controller/commands, a forward_command_controller
+              (JointGroupPositionController);
+- trajectory: a JointTrajectory on joint_trajectory_controller/joint_trajectory, which
+              joint_trajectory_controller follows from where it is, its points linearly interpolated here.
+
+rrl_node's side is CommandShaper: position integrates the RRL rates into commanded angles; trajectory
+sends, while servoing, one point a period ahead as moveit_servo does (its composeTrajectoryMessage: header
+stamp 0 = start on receipt, time_from_start = the publish period), and for an executed move_to the whole
+timed plan in one message.  The arm's side (mock_arm_node, sim_arm_node) is received_trajectory.
+"""
+
+from typing import NamedTuple, Sequence
+
+import numpy as np
+
+from krpm_ros.core.arm import Arm
+from krpm_ros.core.status import Code
+from krpm_ros.core.trajectory import TimedPath
+
+VELOCITY, POSITION, TRAJECTORY = 'velocity', 'position', 'trajectory'
+INTERFACES = (VELOCITY, POSITION, TRAJECTORY)
+# The topic each interface's controller reads (relative: remappable, or pushed into a namespace).
+TOPICS = {VELOCITY: 'velocity_controller/commands', POSITION: 'position_controller/commands',
+          TRAJECTORY: 'joint_trajectory_controller/joint_trajectory'}
+
+
+MAX_STEP_PERIODS = 3  # the longest time a position command is integrated over, in control periods
+
+
+class JointCommand(NamedTuple):
+    """One message for the arm: rates (velocity), angles (position) or a timed path (trajectory, its
+    times from receipt; values: the rates at a servoing point, None for a plan)."""
+
+    interface: str
+    values: np.ndarray | None = None
+    path: TimedPath | None = None
+
+
+def received_trajectory(joint_names: Sequence[str], names: Sequence[str], times: Sequence[float],
+                        positions: Sequence[Sequence[float]], current: np.ndarray) -> tuple[TimedPath | None, str]:
+    """The path an arm follows for a JointTrajectory, as joint_trajectory_controller does: from the current
+    reference to the first point, then point to point, each joint matched by name.
+
+    Args:
+        joint_names: the arm's joints, in its order.
+        names: the message's joint_names (every joint of the arm once, in any order).
+        times: each point's time_from_start, s, increasing.
+        positions: each point's positions, in the order of `names`.
+        current: (n,) where the arm's reference is now, rad (the start when the first point is later than 0).
+    Returns:
+        (the TimedPath in the arm's order, times from the trajectory's start, None) or (None, why it is refused).
+    """
+    if sorted(names) != sorted(joint_names):
+        return None, f'joint_names must be the arm\'s joints {list(joint_names)} once each (got {list(names)})'
+    if len(times) == 0:
+        return None, 'no points'
+    times = np.asarray(times, dtype=float)
+    order = [list(names).index(name) for name in joint_names]
+    try:
+        q = np.asarray(positions, dtype=float)[:, order]
+    except (ValueError, IndexError):
+        return None, f'every point needs {len(joint_names)} positions'
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(times))):
+        return None, 'positions and times must be finite'
+    if times[0] < 0 or np.any(np.diff(times) <= 0):
+        return None, f'time_from_start must be >= 0 and increasing (got {times.tolist()})'
+    if times[0] > 0:
+        q, times = np.vstack([current, q]), np.concatenate([[0.0], times])
+    return TimedPath(q, times), ''
+
+
+def reference(path: TimedPath, t: float) -> tuple[np.ndarray, np.ndarray]:
+    """The angles and rates of a received path `t` s after its start (before the start: its first point).
+
+    Args:
+        path: from received_trajectory.
+        t: s since the trajectory's start (may be negative: a start stamp in the future).
+    Returns:
+        (positions (n,) rad, rates (n,) rad/s).
+    """
+    if t < 0.0:
+        return path.positions[0], np.zeros(path.positions.shape[1])
+    return path.sample(t)
+
+
+class CommandShaper:
+    """What rrl_node publishes each period on its command interface, from the rates the controller computed.
+
+    velocity: the rates, every period.  position and trajectory: while the arm is driven (moving), the
+    commanded angles, integrated from the rates from where the arm was when the motion began; once it
+    stops, one last command that holds them, then nothing (the controllers hold the last command; a
+    position command every idle period would fight whoever else moves the arm).  An executed move_to
+    on the trajectory interface is its whole plan, sent once; if it ends in anything but success
+    (stopped, failed) the arm is held where it is.
+    """
+
+    def __init__(self, arm: Arm, interface: str):
+        self.arm, self.interface = arm, interface
+        self.commanded = None  # (n,) the angles commanded last while moving; None when idle
+        self.last_time = None  # node clock at the last integration, s
+        self.plan = None  # the execution whose plan was sent (trajectory)
+
+    def shape(self, rates: np.ndarray, q: np.ndarray | None, moving: bool, now: float, period: float,
+              execution=None) -> JointCommand | None:
+        """This period's command, or None: publish nothing.
+
+        Args:
+            rates: (n,) the controller's joint rates, rad/s.
+            q: (n,) the latest measured angles, rad (None before the first joint_states).
+            moving: the controller drives the arm (twist, pose, or an executing move_to).
+            now: the node's clock, s.
+            period: the control period, 1 / rate, s (a trajectory point's time ahead).
+            execution: the executing move_to (core.controller.Execution: its path, code), or None.
+        Returns:
+            The JointCommand.
+        """
+        if self.interface == VELOCITY:
+            return JointCommand(VELOCITY, rates)
+        if not moving or q is None or (self.plan is not None and execution is not self.plan):
+            return self._hold(q, period)  # stopped, or the plan sent has ended
+        if self.interface == TRAJECTORY and execution is not None:
+            if self.plan is execution:
+                return None  # the arm follows the plan sent
+            self.plan, self.commanded = execution, None
+            return JointCommand(TRAJECTORY, path=execution.path)
+        if self.commanded is None:
+            self.commanded, self.last_time = q.copy(), now - period
+        # The time that passed (a late tick must not slow the arm), but no leap after a stall
+        dt = min(max(now - self.last_time, 0.0), MAX_STEP_PERIODS * period)
+        self.commanded = np.clip(self.commanded + rates * dt, self.arm.lower, self.arm.upper)
+        self.last_time = now
+        return self._command(self.commanded, rates, period)
+
+    def reset(self) -> None:
+        """Forget the motion (paused: another controller may move the arm); the next starts from where it is."""
+        self.plan = self.commanded = None
+
+    def _command(self, angles, rates, period):
+        if self.interface == POSITION:
+            return JointCommand(POSITION, angles)
+        return JointCommand(TRAJECTORY, rates, TimedPath((angles + rates * period)[None], np.array([period])))
+
+    def _hold(self, q, period):
+        """The last command of a motion that ended: the angles commanded, or after a plan that did not
+        succeed, where the arm is; None when it was held already (or a plan succeeded: its end holds)."""
+        plan, commanded = self.plan, self.commanded
+        self.plan = self.commanded = None
+        still = np.zeros(self.arm.n)
+        if plan is not None:
+            return None if plan.code == Code.OK or q is None else self._command(q, still, period)
+        return None if commanded is None else self._command(commanded, still, period)

@@ -1,0 +1,144 @@
+"""What mock_arm_node and sim_arm_node share: the arm's side of the three command interfaces, ~/reset,
+joint_states, and a step loop on a fixed schedule.
+
+Subscribes  velocity_controller/commands, position_controller/commands (std_msgs/Float64MultiArray, one
+            value per joint in the arm's order), joint_trajectory_controller/joint_trajectory
+            (trajectory_msgs/JointTrajectory, joints by name), all reliable, depth 10
+Publishes   joint_states (sensor_msgs/JointState; reliable, volatile, depth 10, as ros2_control's
+            joint_state_broadcaster publishes it)
+Services    ~/reset (krpm_interfaces/ResetJoints)
+The latest command, of any interface, drives the arm.  The loop runs in a thread of its own
+(krpm_ros.nodes.message_loop), off the executor: it sleeps until the next step, takes the commands that
+came meanwhile and publishes joint_states; the reset service and parameters run in the executor.
+A subclass makes the arm move: _velocity, _position, _trajectory, _reset and _advance.
+"""
+
+import threading
+import time
+
+import numpy as np
+from krpm_interfaces.srv import ResetJoints
+from rcl_interfaces.msg import SetParametersResult
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from trajectory_msgs.msg import JointTrajectory
+
+from krpm_ros.core.joint_commands import POSITION, TOPICS, TRAJECTORY, VELOCITY, received_trajectory
+from krpm_ros.core.parameters import converted
+from krpm_ros.nodes.conversions import trajectory_from_msg
+from krpm_ros.nodes.message_loop import MessageLoop, take_all
+from krpm_ros.nodes.support import LoopNode, declare, take_typed
+
+
+class ArmNode(LoopNode):
+    """An arm that takes ros2_control's command interfaces and publishes joint_states at `rate`.
+
+    name: the node's name.  specs: its parameter table (rate, command_timeout, initial_positions and its own).
+    """
+
+    def __init__(self, name, specs):
+        super().__init__(name)
+        self.specs = specs
+        self.when_arm(self._start)
+
+    def _start(self):
+        """Everything that needs the arm (at once, or when robot_description comes); then the loop."""
+        self.parameters = p = declare(self, self.specs, self.arm)
+        self.initial = self._checked(p['initial_positions'])
+        self.dt = 1.0 / p['rate']
+        self.lock = threading.Lock()  # a reset (executor thread) between the reading and writing of a step
+        self._make(self.initial)
+        self.loop = MessageLoop(self, 'step loop')
+        self.command_subs = {
+            self.loop.subscribe(Float64MultiArray, TOPICS[VELOCITY], 10, wake=False): self._on_velocity,
+            self.loop.subscribe(Float64MultiArray, TOPICS[POSITION], 10, wake=False): self._on_position,
+            self.loop.subscribe(JointTrajectory, TOPICS[TRAJECTORY], 10, wake=False): self._on_trajectory}
+        # Reliable as joint_state_broadcaster (rclcpp::SystemDefaultsQoS): a default subscriber hears it.
+        self.pub = self.create_publisher(JointState, 'joint_states', 10)
+        self.msg = JointState(name=list(self.arm.joint_names))
+        self.create_service(ResetJoints, '~/reset', self._on_reset)
+        take_typed(self, self.specs)
+        self.add_on_set_parameters_callback(self._check_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+        self.loop.start(self._step_loop)
+        self.get_logger().info(f"{self.arm.name}: {self.arm.n} joints at {p['rate']:g} Hz from "
+                               f'{np.degrees(self.initial).round(3).tolist()} deg')
+
+    def _checked(self, positions):
+        q = np.asarray(positions, dtype=float)
+        if q.shape != (self.arm.n,) or not np.all(np.isfinite(q)):
+            raise ValueError(f'initial_positions must be {self.arm.n} finite angles (got {list(positions)})')
+        if np.any(q < self.arm.lower) or np.any(q > self.arm.upper):
+            raise ValueError(f'positions {list(positions)} are outside the joint limits')
+        return q
+
+    def _check_parameters(self, changes):
+        try:
+            values = converted(self.specs, {c.name: c.value for c in changes})
+            if 'initial_positions' in values:
+                self._checked(values['initial_positions'])
+        except ValueError as e:
+            return SetParametersResult(successful=False, reason=str(e))
+        return SetParametersResult(successful=True)
+
+    def _apply_parameters(self, changes):
+        self.parameters.update(converted(self.specs, {c.name: c.value for c in changes if c.name in self.specs}))
+
+    def _values(self, msg, what):
+        """The message's n finite values, or None (warned)."""
+        values = np.asarray(msg.data, dtype=float)
+        if values.shape != (self.arm.n,) or not np.all(np.isfinite(values)):
+            self.get_logger().warning(f'command ignored: need {self.arm.n} finite {what}, got {list(msg.data)}',
+                                      throttle_duration_sec=2.0)
+            return None
+        return values
+
+    def _on_velocity(self, msg):
+        if (w := self._values(msg, 'rates')) is not None:
+            self._velocity(w, self.now())
+
+    def _on_position(self, msg):
+        if (q := self._values(msg, 'angles')) is not None:
+            self._position(q)
+
+    def _on_trajectory(self, msg):
+        names, times, positions, stamp = trajectory_from_msg(msg)
+        path, problem = received_trajectory(self.arm.joint_names, names, times, positions, self._reference())
+        if path is None:
+            self.get_logger().warning(f'trajectory ignored: {problem}', throttle_duration_sec=2.0)
+            return
+        self._trajectory(path, stamp or self.now())  # stamp 0: start now, as joint_trajectory_controller
+
+    def _step_loop(self, loop):
+        """The body of the loop thread: a step every dt, on a fixed schedule."""
+        due = time.monotonic()
+        while not loop.closing:
+            loop.wait(due - time.monotonic())
+            if loop.closing:
+                break
+            with self.lock:
+                for subscription, handler in self.command_subs.items():
+                    for msg, _ in take_all(subscription):
+                        handler(msg)
+                now_ns = self.clock_handle.get_now().nanoseconds  # one clock read a step, without an rclpy Time
+                q, velocity, effort = self._advance(now_ns * 1e-9)
+            msg = self.msg
+            msg.position, msg.velocity = q.tolist(), velocity.tolist()
+            if effort is not None:
+                msg.effort = effort.tolist()
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(now_ns, 1_000_000_000)
+            self.pub.publish(msg)
+            due = max(due + self.dt, time.monotonic() - self.dt)  # after a pause: on again, no burst
+
+    def _on_reset(self, request, response):
+        try:
+            q = self._checked(request.positions) if len(request.positions) else self._checked(
+                self.get_parameter('initial_positions').value)
+        except ValueError as e:
+            response.success, response.message = False, str(e)
+            return response
+        with self.lock:
+            self._reset(q)
+        response.success = True
+        response.message = f'joints set to {np.degrees(q).round(6).tolist()} deg'
+        return response

@@ -1,0 +1,97 @@
+"""rrl_node driving the physics-simulated arm (sim_arm_node) through each command interface of
+ros2_control's stock controllers: the paper's Figure 4 and Figure 6 maneuvers reach their targets and
+keep the reach limits, the hand stays near the straight line, and a constant twist holds its speed.
+
+One session (sim_arm_node + rrl_node) per interface and arm file: Figure 4's arm has joint 3 limited
+at -100 deg, Figure 6's the +-160 deg of config/krpm4.yaml.  Everything is measured from the
+simulated joint_states.
+"""
+
+import time
+
+import numpy as np
+import pytest
+
+from conftest import CONFIG
+from ros_support import arm_and_rrl_node, move_to, positions, stamps, twist, wait_for
+
+from geometry_msgs.msg import TwistStamped  # noqa: E402 (ros_support sets the environment)
+from krpm_interfaces.srv import ResetJoints
+from std_srvs.srv import Trigger
+
+from krpm_ros.core.arm_file import load_arm
+from krpm_ros.core.goal_move import path_deviation
+from krpm_ros.core.joint_commands import INTERFACES
+from krpm_ros.core.kinematics import forward_kinematics, planar_pose, task_vector
+from krpm_ros.demo.maneuvers import BY_NAME
+
+MANEUVERS = [BY_NAME['figure4_graded'], BY_NAME['figure6_graded']]
+# The hand's largest distance from the straight line to the target during execution, m: the plan's own
+# (8 and 10 mm for these) plus the drives' lag behind it: without acceleration limits the plan starts and
+# stops at full speed, and the arm overshoots its end by a few cm before the feedback brings it back.
+PATH_DEVIATION = 0.1
+SETTLED = 1e-6  # m and rad: where the hand is after settling (rrl_node's goal tolerances)
+
+
+@pytest.fixture(scope='module', params=[(i, m) for i in INTERFACES for m in MANEUVERS],
+                ids=lambda p: f'{p[0]}-{p[1].name}')
+def session(request, tmp_path_factory):
+    interface, maneuver = request.param
+    with arm_and_rrl_node(tmp_path_factory.mktemp('sim_logs'), str(CONFIG / maneuver.arm_file),
+                          rrl_params={'command_interface': interface, 'algorithm': maneuver.algorithm},
+                          arm_node='sim_arm_node') as client:
+        client.arm, client.maneuver = load_arm(str(CONFIG / maneuver.arm_file)), maneuver
+        client.twist_pub = client.node.create_publisher(TwistStamped, '/rrl_node/twist_cmd', 10)
+        yield client
+
+
+def start_at(ros, q):
+    """Stop rrl_node, put the simulated arm at rest at q, forget old messages."""
+    ros.call(Trigger, '/rrl_node/stop', Trigger.Request())
+    assert ros.call(ResetJoints, '/sim_arm_node/reset', ResetJoints.Request(positions=list(q))).success
+    ros.joint_states.clear()
+    wait_for(lambda: len(ros.joint_states.snapshot()) > 5 and np.allclose(
+        positions([ros.joint_states.last()], ros.arm.joint_names)[0], q, atol=1e-9), 5, 'the arm did not reset')
+    time.sleep(0.1)  # rrl_node has these joint_states too
+    ros.joint_states.clear()  # from here on: the arm at rest at q
+
+
+def hand(arm, q):
+    """(k, 3) X, Z, P of joint angles (k, n)."""
+    return np.array([task_vector(arm, forward_kinematics(arm, row)) for row in q])
+
+
+def test_maneuver_reaches_the_target_within_the_limits_near_the_line(session):
+    m, arm = session.maneuver, session.arm
+    start_at(session, np.radians(m.start))
+    X, Z, P = m.target
+    response = move_to(session, planar_pose(X, Z, np.radians(P)), steps=m.steps, algorithm=m.algorithm)
+    assert response.success, response.message
+    wait_for(lambda: len(session.joint_states.snapshot()) > 0 and np.max(np.abs(
+        hand(arm, positions([session.joint_states.last()], arm.joint_names))[0] - [X, Z, np.radians(P)])) < SETTLED,
+        5, 'the simulated hand did not settle at the target')
+    q = positions(session.joint_states.snapshot(), arm.joint_names)
+    x = hand(arm, q)
+    assert np.all(q >= arm.lower) and np.all(q <= arm.upper), 'a reach limit was passed'
+    deviation = path_deviation(np.c_[x[:, 0], np.zeros(len(x)), x[:, 1]], np.r_[x[0, 0], 0.0, x[0, 1]],
+                               np.array([X, 0.0, Z]))
+    print(f'{m.name}: largest path deviation {deviation * 1e3:.3f} mm (plan: {response.max_path_deviation * 1e3:.3f} mm)')
+    assert deviation < PATH_DEVIATION
+
+
+def test_constant_twist_holds_its_speed(session):
+    if session.maneuver is not MANEUVERS[0]:
+        pytest.skip('once per interface: in the Figure 4 session')
+    arm = session.arm
+    start_at(session, np.radians(session.maneuver.start))
+    t_end = time.monotonic() + 1.5
+    while time.monotonic() < t_end:
+        session.twist_pub.publish(twist(x=0.1))
+        time.sleep(0.02)
+    msgs = session.joint_states.snapshot()
+    t, x = stamps(msgs), hand(arm, positions(msgs, arm.joint_names))
+    steady = (t > t[0] + 0.5) & (t < t[-1] - 0.3)  # after the start, before the stream's end
+    vx, vz, vp = (np.polyfit(t[steady], x[steady, i], 1)[0] for i in range(3))
+    print(f'{session.maneuver.arm_file}: hand speed {vx:.5f} m/s for 0.1 (z {vz:.2g}, pitch {vp:.2g})')
+    assert vx == pytest.approx(0.1, rel=0.02)
+    assert abs(vz) < 0.002 and abs(vp) < 0.002
