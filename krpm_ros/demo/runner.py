@@ -1,8 +1,8 @@
 """demo: the paper's maneuvers on the running nodes, recorded to a bag, then plotted.
 
-    demo [-o OUT] [--quick] [--only figure4]
+    demo [-o OUT] [--quick] [--only figure4] [--arm sim]
 
-Starts mock_arm_node and rrl_node as separate processes (the paper's 4-joint
+Starts mock_arm_node (or with --arm sim the physics-simulated sim_arm_node) and rrl_node as separate processes (the paper's 4-joint
 arm of config/, then its Figure 4 variant), drives them through Figures 2 to 6
 and the step-size study with the ~/move_to service as a user's node would,
 records everything with bag_record, and makes the figures and table.md from
@@ -20,16 +20,18 @@ import numpy as np
 
 from krpm_ros.demo.maneuvers import MANEUVERS
 
-# What the bag records, and which node publishes it.
+# What the bag records, and which node publishes it (joint_states: the arm node).
 PUBLISHERS = {'/joint_states': 'mock_arm_node', '/velocity_controller/commands': 'rrl_node',
               '/rrl_node/status': 'rrl_node', '/rrl_node/joint_command': 'rrl_node',
               '/rrl_node/move_to/_service_event': 'rrl_node', '/krpm_demo/maneuver': 'krpm_demo'}
 TOPICS = list(PUBLISHERS)
+ARM_NODES = {'mock': 'mock_arm_node', 'sim': 'sim_arm_node'}  # --arm
 DOMAINS = range(150, 230)  # the demo's ROS domains: none of the tests' or the benchmarks'
 
 
-def run_maneuvers(client, maneuvers, log_dir, speed_scale):
-    """Drive the nodes through the maneuvers, one node pair per arm file; returns (name, response) pairs."""
+def run_maneuvers(client, maneuvers, log_dir, speed_scale, arm_node='mock_arm_node'):
+    """Drive the nodes (rrl_node and `arm_node`) through the maneuvers, one node pair per arm file; returns
+    (name, response) pairs."""
     from krpm_interfaces.msg import Status
     from krpm_interfaces.srv import MoveTo, ResetJoints
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
@@ -47,7 +49,7 @@ def run_maneuvers(client, maneuvers, log_dir, speed_scale):
     status = client.record(Status, '/rrl_node/status')
     results = []
     for arm_file in dict.fromkeys(m.arm_file for m in maneuvers):
-        mock = NodeProcess('mock_arm_node', log_dir, arm_file=arm_file)
+        mock = NodeProcess(arm_node, log_dir, arm_file=arm_file)
         # fallback none: the paper's straight line, also where it passes a limit (planned only then)
         rrl = NodeProcess('rrl_node', log_dir, arm_file=arm_file, trajectory_speed_scale=speed_scale,
                           fallback='none')
@@ -55,13 +57,14 @@ def run_maneuvers(client, maneuvers, log_dir, speed_scale):
             for topic in TOPICS:  # nothing moves before the recorder hears every topic...
                 wait_for(lambda: subscribed(client.node, topic, 'bag_record'), 30,
                          f'bag_record did not subscribe to {topic}')
-            for topic, node in PUBLISHERS.items():  # ...of these nodes: from the second arm on, the
+            publishers = {**PUBLISHERS, '/joint_states': arm_node}
+            for topic, node in publishers.items():  # ...of these nodes: from the second arm on, the
                 wait_for(lambda: published(client.node, topic, node), 30,  # recorder's subscriptions exist
                          f'{node} does not publish {topic}')
             time.sleep(0.5)  # the recorder discovers them as this client did, give it as long again
             status.clear()  # ...and before rrl_node has the mock arm's joint_states (discovery can take seconds)
             wait_for(lambda: status.last() is not None and status.last().code != Code.NO_JOINT_STATE, 30,
-                     'rrl_node has no joint_states from mock_arm_node')
+                     f'rrl_node has no joint_states from {arm_node}')
             for m in (m for m in maneuvers if m.arm_file == arm_file):
                 print(f'[demo] {m.figure:9} {m.name:26} algorithm {m.algorithm:17} steps {m.steps:3} '
                       f'{"execute" if m.execute else "plan only"}', flush=True)
@@ -73,7 +76,7 @@ def run_maneuvers(client, maneuvers, log_dir, speed_scale):
                 if not result.successful:
                     raise RuntimeError(f'fixed_weights refused: {result.reason}')
                 start = np.radians(m.start).tolist()
-                reset = client.call(ResetJoints, '/mock_arm_node/reset', ResetJoints.Request(positions=start))
+                reset = client.call(ResetJoints, f'/{arm_node}/reset', ResetJoints.Request(positions=start))
                 if not reset.success:
                     raise RuntimeError(f'reset refused: {reset.message}')
                 joint_states.clear()
@@ -106,6 +109,8 @@ def main(argv=None):
     parser.add_argument('-o', '--output', default=None, help='output folder (default out/demo-DATE-TIME)')
     parser.add_argument('--quick', action='store_true', help='arm driven at full speed, for a short run')
     parser.add_argument('--only', default='', help='run only maneuvers whose name contains this (e.g. figure4)')
+    parser.add_argument('--arm', choices=ARM_NODES, default='mock',
+                        help='mock: the kinematic mock_arm_node (default); sim: the MuJoCo sim_arm_node')
     args = parser.parse_args(argv)
     from krpm_ros.demo.report import plot
     from krpm_ros.nodes.processes import NodeProcess, RosClient, isolate_ros
@@ -125,7 +130,7 @@ def main(argv=None):
     recorder = NodeProcess('bag_record', logs, cli=['-o', str(out / 'bag'), *TOPICS])
     try:
         time.sleep(1.0)  # let the recorder subscribe before anything moves
-        results = run_maneuvers(client, maneuvers, logs, 1.0 if args.quick else 0.5)
+        results = run_maneuvers(client, maneuvers, logs, 1.0 if args.quick else 0.5, ARM_NODES[args.arm])
     except KeyboardInterrupt:
         print('[demo] interrupted: stopping the nodes', file=sys.stderr)
         return 130

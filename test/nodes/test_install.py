@@ -9,7 +9,7 @@ from ros_support import executable  # sets the ROS environment before rclpy is i
 
 from krpm_ros.core.status import Code
 
-EXECUTABLES = ['rrl_node', 'mock_arm_node']
+EXECUTABLES = ['rrl_node', 'mock_arm_node', 'sim_arm_node']
 
 
 @pytest.mark.parametrize('name', EXECUTABLES)

@@ -30,7 +30,10 @@ MANEUVERS = [BY_NAME['figure4_graded'], BY_NAME['figure6_graded']]
 # (8 and 10 mm for these) plus the drives' lag behind it: without acceleration limits the plan starts and
 # stops at full speed, and the arm overshoots its end by a few cm before the feedback brings it back.
 PATH_DEVIATION = 0.1
-SETTLED = 1e-6  # m and rad: where the hand is after settling (rrl_node's goal tolerances)
+SETTLED = 1e-6  # m and rad: where the hand is after settling
+# rrl_node ends an execution when the hand is this close: a velocity servo has no position to hold, and the
+# arm coasts on for a moment after the last command (well under SETTLED from here).
+GOAL_TOLERANCE = 1e-7
 
 
 @pytest.fixture(scope='module', params=[(i, m) for i in INTERFACES for m in MANEUVERS],
@@ -38,7 +41,9 @@ SETTLED = 1e-6  # m and rad: where the hand is after settling (rrl_node's goal t
 def session(request, tmp_path_factory):
     interface, maneuver = request.param
     with arm_and_rrl_node(tmp_path_factory.mktemp('sim_logs'), str(CONFIG / maneuver.arm_file),
-                          rrl_params={'command_interface': interface, 'algorithm': maneuver.algorithm},
+                          rrl_params={'command_interface': interface, 'algorithm': maneuver.algorithm,
+                                      'goal_position_tolerance': GOAL_TOLERANCE,
+                                      'goal_orientation_tolerance': GOAL_TOLERANCE},
                           arm_node='sim_arm_node') as client:
         client.arm, client.maneuver = load_arm(str(CONFIG / maneuver.arm_file)), maneuver
         client.twist_pub = client.node.create_publisher(TwistStamped, '/rrl_node/twist_cmd', 10)
@@ -67,9 +72,12 @@ def test_maneuver_reaches_the_target_within_the_limits_near_the_line(session):
     X, Z, P = m.target
     response = move_to(session, planar_pose(X, Z, np.radians(P)), steps=m.steps, algorithm=m.algorithm)
     assert response.success, response.message
-    wait_for(lambda: len(session.joint_states.snapshot()) > 0 and np.max(np.abs(
-        hand(arm, positions([session.joint_states.last()], arm.joint_names))[0] - [X, Z, np.radians(P)])) < SETTLED,
-        5, 'the simulated hand did not settle at the target')
+    def error():
+        return np.abs(hand(arm, positions([session.joint_states.last()], arm.joint_names))[0] - [X, Z, np.radians(P)])
+
+    wait_for(lambda: np.max(error()) < SETTLED, 5, 'the simulated hand did not settle at the target')
+    time.sleep(0.3)
+    assert np.max(error()) < SETTLED, f'the hand left the target: {error()}'
     q = positions(session.joint_states.snapshot(), arm.joint_names)
     x = hand(arm, q)
     assert np.all(q >= arm.lower) and np.all(q <= arm.upper), 'a reach limit was passed'

@@ -1,0 +1,99 @@
+"""The command interfaces without processes: what rrl_node sends on each, and how an arm reads a trajectory."""
+
+import numpy as np
+import pytest
+
+from krpm_ros.core.controller import Execution
+from krpm_ros.core.joint_commands import POSITION, TRAJECTORY, VELOCITY, CommandShaper, received_trajectory, reference
+from krpm_ros.core.status import Code
+from krpm_ros.core.trajectory import TimedPath
+
+PERIOD = 0.01
+W = np.array([0.1, -0.2, 0.3, 0.0])
+
+
+def drive(shaper, q, ticks, start=0.0, rates=W):
+    """The commands of `ticks` moving periods from joint angles q, one period apart."""
+    return [shaper.shape(rates, q, True, start + k * PERIOD, PERIOD) for k in range(ticks)]
+
+
+def test_velocity_sends_the_rates_every_period_moving_or_not(krpm4):
+    shaper = CommandShaper(krpm4, VELOCITY)
+    assert np.array_equal(shaper.shape(W, krpm4.default_positions, True, 0.0, PERIOD).values, W)
+    assert np.array_equal(shaper.shape(np.zeros(4), krpm4.default_positions, False, 0.1, PERIOD).values, np.zeros(4))
+
+
+def test_position_integrates_the_rates_from_where_the_arm_was(krpm4):
+    shaper, q = CommandShaper(krpm4, POSITION), krpm4.default_positions
+    commands = drive(shaper, q + 0.5, 1) + drive(shaper, q, 9, start=PERIOD)  # later measurements do not count
+    assert np.allclose(commands[-1].values, q + 0.5 + 10 * PERIOD * W)
+    late = shaper.shape(W, q, True, 9 * PERIOD + 2.5 * PERIOD, PERIOD)  # a late tick: the time that passed
+    assert np.allclose(late.values, q + 0.5 + 12.5 * PERIOD * W)
+    stalled = shaper.shape(W, q, True, 100.0, PERIOD)  # a stall: no leap
+    assert np.allclose(stalled.values - late.values, 3 * PERIOD * W)
+
+
+def test_position_holds_once_when_the_motion_stops_then_sends_nothing(krpm4):
+    shaper, q = CommandShaper(krpm4, POSITION), krpm4.default_positions
+    last = drive(shaper, q, 5)[-1]
+    hold = shaper.shape(np.zeros(4), q, False, 1.0, PERIOD)
+    assert np.array_equal(hold.values, last.values)
+    assert shaper.shape(np.zeros(4), q, False, 1.01, PERIOD) is None
+    again = shaper.shape(W, q - 0.1, True, 2.0, PERIOD)  # a new motion starts from where the arm is now
+    assert np.allclose(again.values, q - 0.1 + PERIOD * W)
+
+
+def test_position_commands_stay_inside_the_reach_limits(krpm4):
+    shaper = CommandShaper(krpm4, POSITION)
+    commands = drive(shaper, krpm4.upper - 0.001, 10, rates=np.ones(4))
+    assert np.all(commands[-1].values <= krpm4.upper)
+
+
+def test_trajectory_servoing_is_one_point_a_period_ahead_with_its_rates(krpm4):
+    shaper, q = CommandShaper(krpm4, TRAJECTORY), krpm4.default_positions
+    command = drive(shaper, q, 1)[0]
+    assert command.path.times.tolist() == [PERIOD]
+    assert np.allclose(command.path.positions[0], q + 2 * PERIOD * W) and np.array_equal(command.values, W)
+
+
+def execution(krpm4):
+    path = TimedPath(np.array([krpm4.default_positions, krpm4.default_positions + 0.1]), np.array([0.0, 1.0]))
+    return Execution(path, None, 0.0, 10.0, lambda: None)
+
+
+def test_trajectory_sends_an_executed_plan_once_and_no_hold_after_success(krpm4):
+    shaper, q, ex = CommandShaper(krpm4, TRAJECTORY), krpm4.default_positions, execution(krpm4)
+    first = shaper.shape(W, q, True, 0.0, PERIOD, ex)
+    assert first.path is ex.path and first.values is None
+    assert shaper.shape(W, q, True, PERIOD, PERIOD, ex) is None
+    assert shaper.shape(np.zeros(4), q + 0.1, True, 1.0, PERIOD, None) is None  # reached: the plan's end holds
+    assert shaper.shape(np.zeros(4), q + 0.1, False, 1.01, PERIOD) is None
+
+
+def test_trajectory_holds_where_the_arm_is_when_a_plan_is_aborted(krpm4):
+    shaper, q, ex = CommandShaper(krpm4, TRAJECTORY), krpm4.default_positions, execution(krpm4)
+    shaper.shape(W, q, True, 0.0, PERIOD, ex)
+    ex.code = Code.ABORTED
+    hold = shaper.shape(np.zeros(4), q + 0.05, False, 0.5, PERIOD)
+    assert np.allclose(hold.path.positions[0], q + 0.05) and np.array_equal(hold.values, np.zeros(4))
+
+
+def test_received_trajectory_matches_joints_by_name_and_starts_from_the_reference():
+    names = ('a', 'b')
+    path, problem = received_trajectory(names, ['b', 'a'], [1.0, 2.0], [[1.0, 10.0], [2.0, 20.0]], np.zeros(2))
+    assert problem == '' and path.times.tolist() == [0.0, 1.0, 2.0]
+    assert path.positions.tolist() == [[0.0, 0.0], [10.0, 1.0], [20.0, 2.0]]
+    assert np.allclose(reference(path, 0.5)[0], [5.0, 0.5]) and np.allclose(reference(path, 0.5)[1], [10.0, 1.0])
+    assert np.allclose(reference(path, -1.0)[0], [0.0, 0.0]) and np.allclose(reference(path, 9.0)[0], [20.0, 2.0])
+
+
+@pytest.mark.parametrize('names, times, positions, words', [
+    (['a'], [1.0], [[0.0]], 'joint_names'),
+    (['a', 'b'], [], [], 'no points'),
+    (['a', 'b'], [1.0], [[0.0]], 'positions'),
+    (['a', 'b'], [1.0], [[np.nan, 0.0]], 'finite'),
+    (['a', 'b'], [2.0, 1.0], [[0.0, 0.0], [0.0, 0.0]], 'increasing'),
+])
+def test_received_trajectory_refuses_what_an_arm_cannot_follow(names, times, positions, words):
+    path, problem = received_trajectory(('a', 'b'), names, times, positions, np.zeros(2))
+    assert path is None and words in problem
