@@ -9,6 +9,7 @@ base_frame: panda_link0
 tip_frame: panda_link8
 joints:
   - name: panda_joint1
+    link: panda_link1
     origin: {xyz: [0, 0, 0.333], rpy: [0, 0, 0]}
     axis: [0, 0, 1]
     lower: -2.8973
@@ -16,6 +17,7 @@ joints:
     velocity: 2.1750
     default: 0.0
   - name: panda_joint2
+    link: panda_link2
     origin: {xyz: [0, 0, 0], rpy: [-1.5707963267948966, 0, 0]}
     axis: [0, 0, 1]
     lower: -1.7628
@@ -23,6 +25,7 @@ joints:
     velocity: 2.1750
     default: -0.7853981633974483
   - name: panda_joint3
+    link: panda_link3
     origin: {xyz: [0, -0.316, 0], rpy: [1.5707963267948966, 0, 0]}
     axis: [0, 0, 1]
     lower: -2.8973
@@ -30,6 +33,7 @@ joints:
     velocity: 2.1750
     default: 0.0
   - name: panda_joint4
+    link: panda_link4
     origin: {xyz: [0.0825, 0, 0], rpy: [1.5707963267948966, 0, 0]}
     axis: [0, 0, 1]
     lower: -3.0718
@@ -37,6 +41,7 @@ joints:
     velocity: 2.1750
     default: -2.356194490192345
   - name: panda_joint5
+    link: panda_link5
     origin: {xyz: [-0.0825, 0.384, 0], rpy: [-1.5707963267948966, 0, 0]}
     axis: [0, 0, 1]
     lower: -2.8973
@@ -44,6 +49,7 @@ joints:
     velocity: 2.6100
     default: 0.0
   - name: panda_joint6
+    link: panda_link6
     origin: {xyz: [0, 0, 0], rpy: [1.5707963267948966, 0, 0]}
     axis: [0, 0, 1]
     lower: -0.0175
@@ -51,6 +57,7 @@ joints:
     velocity: 2.6100
     default: 1.5707963267948966
   - name: panda_joint7
+    link: panda_link7
     origin: {xyz: [0.088, 0, 0], rpy: [1.5707963267948966, 0, 0]}
     axis: [0, 0, 1]
     lower: -2.8973

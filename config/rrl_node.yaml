@@ -22,6 +22,7 @@ rrl_node:
     max_angular_speed: 1.0        # hand, rad/s
     pose_gain: 2.0                # pose servoing, 1/s
     command_timeout: 0.25         # twist / pose commands older than this stop the arm, s
+    latch_pose: false             # true: a pose_cmd is a goal servoed to until reached or replaced, no stream
     joint_state_timeout: 0.2      # joint_states older than this stop the arm, s
     nr_tolerance: 1.0e-9          # Newton-Raphson trim tolerance, m and rad
     nr_max_iterations: 50

@@ -26,6 +26,7 @@ uint8 MODE_TWIST = 1         # servoing a hand velocity from ~/twist_cmd
 uint8 MODE_POSE = 2          # servoing toward a hand target from ~/pose_cmd
 uint8 MODE_TRAJECTORY = 3    # executing a move_to trajectory
 uint8 MODE_PAUSED = 4        # paused by ~/pause: nothing published
+uint8 MODE_JOINT_JOG = 5     # jogging joints from ~/joint_jog
 
 std_msgs/Header header       # stamp of this status, frame_id = the arm's base frame
 uint8 mode                   # one of MODE_*

@@ -58,6 +58,7 @@ class Arm:
         velocity_limits: (n,) largest joint rates, rad/s (inf = none).
         default_positions: (n,) a start configuration, rad.
         base_frame, tip_frame: frame names of the base and the hand.
+        link_names: n names of the frame each joint moves (a URDF joint's child link); empty: link1..link<n>.
     """
 
     name: str
@@ -72,6 +73,7 @@ class Arm:
     default_positions: np.ndarray
     base_frame: str = 'base_link'
     tip_frame: str = 'hand'
+    link_names: tuple = ()
 
     @property
     def n(self) -> int:
@@ -103,6 +105,12 @@ class Arm:
         for name in ('origins', 'axes', 'tip', 'lower', 'upper', 'velocity_limits', 'default_positions'):
             object.__setattr__(self, name, np.ascontiguousarray(getattr(self, name), dtype=float))
         object.__setattr__(self, '_rows', np.array(TASK_ROWS[self.kind]))
+        object.__setattr__(self, 'link_names', tuple(self.link_names or (f'link{i + 1}' for i in range(self.n))))
+
+    @property
+    def frames(self) -> tuple:
+        """The frames of the chain, in the order of kinematics.chain_frames: base, each joint's link, tip."""
+        return (self.base_frame, *self.link_names, self.tip_frame)
 
     def reach(self) -> float:
         """An upper bound of the distance from the first joint to the hand: the sum of the link offsets, m."""
@@ -113,7 +121,7 @@ class Arm:
 def planar_arm(link_lengths: Sequence[float], lower: Sequence[float], upper: Sequence[float],
                velocity_limits: Sequence[float], default_positions: Sequence[float],
                joint_names: Optional[Sequence[str]] = None, name: str = 'krpm', base_frame: str = 'base_link',
-               tip_frame: str = 'hand') -> Arm:
+               tip_frame: str = 'hand', link_names: Optional[Sequence[str]] = None) -> Arm:
     """A planar KRPM arm: pitch joints about +Y, link k of length l_k along its x-axis.
 
     With phi_k = q_1 + ... + q_k the hand is at X = sum l_k cos phi_k,
@@ -126,6 +134,7 @@ def planar_arm(link_lengths: Sequence[float], lower: Sequence[float], upper: Seq
         default_positions: (n,) a start configuration, rad.
         joint_names: n names; None for joint1..joint<n>.
         name, base_frame, tip_frame: the arm's label and frame names.
+        link_names: n names of the links the joints move; None for link1..link<n>.
 
     Returns:
         The Arm (kind PLANAR).
@@ -142,4 +151,4 @@ def planar_arm(link_lengths: Sequence[float], lower: Sequence[float], upper: Seq
         lower=np.asarray(lower, dtype=float), upper=np.asarray(upper, dtype=float),
         velocity_limits=np.asarray(velocity_limits, dtype=float),
         default_positions=np.asarray(default_positions, dtype=float),
-        base_frame=base_frame, tip_frame=tip_frame)
+        base_frame=base_frame, tip_frame=tip_frame, link_names=tuple(link_names or ()))

@@ -154,7 +154,8 @@ def arm_from_dict(data: dict, source: str = '<arm data>') -> Arm:
     if len(set(names)) != len(names):
         fields.fail('joints', f'joint names must be unique (got {names})')
     lower, upper, velocity, default = _limits(fields, joints, unit)
-    common = dict(name=str(data.get('name', Path(source).stem)),
+    links = [fields.text(j.get('link', f'link{i + 1}'), f'joints[{i}].link') for i, j in enumerate(joints)]
+    common = dict(name=str(data.get('name', Path(source).stem)), link_names=tuple(links),
                   base_frame=fields.text(data.get('base_frame', 'base_link'), 'base_frame'),
                   tip_frame=fields.text(data.get('tip_frame', 'hand'), 'tip_frame'))
     if kind == PLANAR:
@@ -261,7 +262,7 @@ def arm_from_urdf(xml: str, base_link: str, tip_link: str, source: str = 'robot_
         link = by_child[link].find('parent').get('link')
     chain.reverse()
 
-    names, origins, axes, limits, pending = [], [], [], [], np.eye(4)
+    names, links, origins, axes, limits, pending = [], [], [], [], [], np.eye(4)
     for joint in chain:
         name, kind = joint.get('name'), joint.get('type')
         f = f"joint '{name}'"
@@ -291,6 +292,7 @@ def arm_from_urdf(xml: str, base_link: str, tip_link: str, source: str = 'robot_
                 fields.fail(f'{f} limit', f'lower must be < upper (got {lower} >= {upper})')
         velocity = math.inf if limit is None else _floats(fields, limit.get('velocity', 'inf'), f'{f} velocity')[0]
         names.append(name)
+        links.append(joint.find('child').get('link'))
         origins.append(T)
         axes.append(_unit_axis(fields, axis, f'{f} axis'))
         limits.append((lower, upper, velocity if velocity > 0 else math.inf))
@@ -301,7 +303,7 @@ def arm_from_urdf(xml: str, base_link: str, tip_link: str, source: str = 'robot_
     arm = Arm(name=robot.get('name', 'urdf'), kind=SPATIAL, joint_names=tuple(names),
               origins=np.array(origins), axes=np.array(axes), tip=pending, lower=lower, upper=upper,
               velocity_limits=velocity, default_positions=np.zeros(len(names)), base_frame=base_link,
-              tip_frame=tip_link)
+              tip_frame=tip_link, link_names=tuple(links))
     return dataclasses.replace(arm, default_positions=non_singular_start(arm))
 
 

@@ -19,6 +19,7 @@ from typing import Callable, Mapping
 import numpy as np
 
 from krpm_ros.core.arm import Arm
+from krpm_ros.core.frames import BASE, frame_index, pose_to_base, twist_to_base
 from krpm_ros.core.goal_move import MAX_STEPS, GoalMoveResult, goal_move, reach_problem
 from krpm_ros.core.kinematics import Pose, forward_kinematics, hand_errors
 from krpm_ros.core.parameters import RRL_NODE, check
@@ -41,15 +42,17 @@ class Mode(IntEnum):
     POSE = 2
     TRAJECTORY = 3
     PAUSED = 4
+    JOINT_JOG = 5
 
 
 @dataclass
 class Command:
-    """The latest hand command: a task velocity (TWIST) or a target Pose (POSE)."""
+    """The latest command: a task velocity (TWIST), a target Pose (POSE) or joint rates (JOINT_JOG)."""
 
     mode: Mode
     value: object
     stamp: float  # node clock, s
+    frame: int = BASE  # TWIST: the index in Arm.frames of the frame of value, turned into the base frame each tick
 
 
 @dataclass
@@ -196,39 +199,79 @@ class Controller:
         self.q, self.q_stamp, self.q_header_time = q, self.now(), stamp
         return True, None
 
-    def twist(self, v: np.ndarray | None, problem: str | None) -> str | None:
+    def twist(self, v: np.ndarray | None, problem: str | None, frame_id: str = '') -> str | None:
         """Take a hand velocity command.
 
         Args:
             v: the task velocity (m/s, rad/s), or None when the message was refused.
             problem: why it was refused, or None.
+            frame_id: the frame of v, one of the chain's (core.frames); '' is the base frame.
         Returns:
             The warning to log, or None.
         """
+        frame = None
+        if not problem:
+            frame, problem = frame_index(self.arm, frame_id)
         if problem:
             return self.reject('twist_cmd', problem)
-        return self._command(Mode.TWIST, v)
+        return self._command(Mode.TWIST, v, frame)
 
-    def pose(self, target: Pose | None, problem: str | None) -> str | None:
+    def pose(self, target: Pose | None, problem: str | None, frame_id: str = '') -> str | None:
         """Take a hand target to servo to (refused when no joint angles could reach it).
 
         Args:
             target: the hand pose, or None when the message was refused.
             problem: why it was refused, or None.
+            frame_id: the frame of target, one of the chain's (core.frames), placed at the latest
+                joint angles; '' is the base frame.
         Returns:
             The warning to log, or None.
         """
+        frame, q = None, self.q  # read once: the loop writes it
+        if not problem:
+            frame, problem = frame_index(self.arm, frame_id)
+        if not problem and frame != BASE:
+            if q is None:
+                problem = f"no joint_states yet to place frame '{frame_id}'"
+            else:
+                target = pose_to_base(self.arm, q, frame, target)
         problem = problem or reach_problem(self.arm, target)
         if problem:
             return self.reject('pose_cmd', problem)
         return self._command(Mode.POSE, target)
 
-    def _command(self, mode, value):
+    def joint_jog(self, names: list[str], velocities: np.ndarray) -> str | None:
+        """Take joint rates for named joints (MoveIt Servo's JointJog): the joints not named hold.
+
+        Args:
+            names: joint names, each one of the arm's.
+            velocities: their rates, rad/s, one per name.
+        Returns:
+            The warning to log, or None; refused are unknown or repeated names, a count of rates
+            other than of names, and NaN or infinite rates.
+        """
+        rates, problem = np.zeros(self.arm.n), None
+        unknown = [name for name in names if name not in self.arm.joint_names]
+        if unknown:
+            problem = f"unknown joints {unknown} (the arm's: {', '.join(self.arm.joint_names)})"
+        elif len(set(names)) != len(names):
+            problem = f'repeated joint names {sorted({n for n in names if names.count(n) > 1})}'
+        elif len(velocities) != len(names):
+            problem = f'{len(names)} names but {len(velocities)} velocities'
+        elif not np.all(np.isfinite(velocities)):
+            problem = 'NaN or infinite velocity'
+        if problem:
+            return self.reject('joint_jog', problem)
+        rates[[self.arm.joint_names.index(name) for name in names]] = velocities
+        return self._command(Mode.JOINT_JOG, rates)
+
+    def _command(self, mode, value, frame=BASE):
         if self.paused:
             return self._throttled('pause', 'paused: command ignored (call ~/pause with data false to resume)')
         if self.execution is not None:
-            return self._throttled('move_to', 'executing move_to: command ignored (call ~/stop to abort)')
-        self.command, self.stopped = Command(mode, value, self.now()), None
+            return self._throttled('move_to', f'executing move_to: command ignored ({mode.name.lower()}; '
+                                              'call ~/stop to abort)')
+        self.command, self.stopped = Command(mode, value, self.now(), frame), None
         return None
 
     # --- control --------------------------------------------------------------------------------
@@ -270,15 +313,22 @@ class Controller:
         if command is None:
             self.mode = Mode.IDLE
             return self.servo.stop(q, Code.OK, 'idle')
-        if now - command.stamp > p['command_timeout']:  # the stream stopped: idle, saying why once
+        latched = command.mode == Mode.POSE and p['latch_pose']  # a goal until reached: no stream needed
+        if now - command.stamp > p['command_timeout'] and not latched:  # the stream stopped: idle, saying why once
             self.stopped = (Code.STALE_COMMAND, f'stopped: {command.mode.name.lower()} stale for '
                                                 f"{now - command.stamp:.3f} s > command_timeout {p['command_timeout']} s")
             self.command, self.mode = None, Mode.IDLE
             return self.servo.stop(q, Code.OK, 'idle')
         self.mode = command.mode
         if command.mode == Mode.TWIST:
-            return self.servo.twist(q, command.value)
-        return self.servo.pose(q, command.value, p['goal_position_tolerance'], p['goal_orientation_tolerance'])
+            return self.servo.twist(q, twist_to_base(self.arm, q, command.frame, command.value))
+        if command.mode == Mode.JOINT_JOG:
+            return self.servo.jog(q, command.value, 1.0 / p['rate'])
+        out = self.servo.pose(q, command.value, p['goal_position_tolerance'], p['goal_orientation_tolerance'])
+        if latched and out.at_target:  # reached: idle, the next status says so once
+            self.stopped = (Code.OK, f'pose goal reached in {now - command.stamp:.3f} s')
+            self.command, self.mode = None, Mode.IDLE
+        return out
 
     def _execute(self, ex, q, now):
         t = now - ex.start

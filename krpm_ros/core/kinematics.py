@@ -96,6 +96,24 @@ def joint_positions(arm: Arm, q: np.ndarray) -> np.ndarray:
     return np.vstack([points, points[-1] + rotations[-1] @ arm.tip[:3, 3]])
 
 
+def chain_frames(arm: Arm, q: np.ndarray) -> tuple:
+    """The frames of the chain (Arm.frames) at joint angles q, in the base frame: the base, the link
+    each joint moves (its frame after the joint's motion, eq. 1's product of transforms up to it), the tip.
+
+    Args:
+        arm: the arm.
+        q: (n,) joint angles, rad.
+
+    Returns:
+        (rotations (n + 2, 3, 3), origins (n + 2, 3) in m), in the order of arm.frames.
+    """
+    rotations, points = _joint_frames(arm.origins, arm.axes, *as_floats(q))
+    tip_rotation = rotations[-1] @ arm.tip[:3, :3]
+    tip_origin = points[-1] + rotations[-1] @ arm.tip[:3, 3]
+    return (np.concatenate([np.eye(3)[None], rotations, tip_rotation[None]]),
+            np.vstack([np.zeros(3), points, tip_origin]))
+
+
 def forward_kinematics(arm: Arm, q: np.ndarray) -> Pose:
     """The hand pose for joint angles q (eq. 1, x = f(theta)).
 

@@ -163,6 +163,8 @@ RRL_NODE = table(
     Spec('pose_gain', float, 2.0, 'Pose servoing: hand velocity per unit of pose error, 1/s.', (0.0, 1000.0)),
     Spec('command_timeout', float, 0.25, 'A twist or pose command older than this, s, stops the arm.',
          (0.001, 60.0)),
+    Spec('latch_pose', bool, False, 'A pose_cmd is a goal servoed to until reached (status: "pose goal '
+         'reached") or replaced, without a stream; false: it stops after command_timeout as a twist.'),
     Spec('joint_state_timeout', float, 0.2, 'joint_states older than this, s, stop the arm.', (0.001, 60.0)),
     Spec('nr_tolerance', float, 1e-9, 'Newton-Raphson trim tolerance, m and rad.', (1e-15, 1.0)),
     Spec('nr_max_iterations', int, 50, 'Newton-Raphson iteration cap.', (0, 10000)),

@@ -69,6 +69,7 @@ class ServoOutput:
     scale: float = 1.0
     code: Code = Code.OK
     message: str = ''
+    at_target: bool = False  # pose(): the hand is within the tolerances of the target
 
 
 def scale_to_limits(rates: np.ndarray, limits: np.ndarray) -> tuple[np.ndarray, float]:
@@ -145,7 +146,9 @@ class Servo:
         error = task_error(self.arm, forward_kinematics(self.arm, q), target)
         linear, angular = part_norms(self.arm, error)  # (hand_errors, with the error kept for the gain)
         if linear <= position_tolerance and angular <= orientation_tolerance:
-            return self.stop(q, Code.OK, 'at the pose target')
+            out = self.stop(q, Code.OK, 'at the pose target')
+            out.at_target = True
+            return out
         v = clamp_parts(self.arm, s.pose_gain * error, s.max_linear_speed, s.max_angular_speed)
         return self._resolve(q, v)
 
@@ -160,6 +163,30 @@ class Servo:
         """
         rates = np.asarray(w_ref, dtype=float) + self.settings.tracking_gain * (np.asarray(q_ref) - q)
         return self._limited(q, rates, np.ones(self.arm.n), 1.0)
+
+    def jog(self, q: np.ndarray, rates: np.ndarray, period: float) -> ServoOutput:
+        """Rates of a joint jog (MoveIt Servo's JointJog), held at the reach limits, scaled to the limits.
+
+        Each rate is cut so that one period at it ends at most on the joint's reach limit,
+        min(0, (lower_i - q_i) / T) <= w_i <= max(0, (upper_i - q_i) / T): a jog into a limit stops
+        on it, a jog away from it (or back from past it) is free; then as every other command, one
+        scale to the velocity limits (direction kept).
+
+        Args:
+            q: (n,) joint angles, rad.
+            rates: (n,) the rates asked, rad/s (0 for a joint that holds).
+            period: T, s, the control period.
+        Returns:
+            The ServoOutput of this period (A = I: no weighting in joint space), saying which joints
+            were held at a limit.
+        """
+        arm = self.arm
+        held = np.clip(rates, np.minimum(0.0, (arm.lower - q) / period), np.maximum(0.0, (arm.upper - q) / period))
+        out = self._limited(q, held, np.ones(arm.n), 1.0)
+        stopped = [arm.joint_names[i] for i in np.flatnonzero(held != rates)]
+        if stopped and out.code == Code.OK:
+            out.message = f'joint_jog: {", ".join(stopped)} held at the reach limit'
+        return out
 
     def _resolve(self, q, v):
         s = self.settings

@@ -51,18 +51,8 @@ class JointStateReader:
         return q, None
 
 
-def check_frame(header, arm):
-    """None when the header's frame is the arm's base frame (or empty), else why not."""
-    if header.frame_id not in ('', arm.base_frame):
-        return f"frame '{header.frame_id}' is not the base frame '{arm.base_frame}' (no tf here)"
-    return None
-
-
 def twist_to_task(arm, msg):
-    """The task velocity of a geometry_msgs/TwistStamped (planar: linear.x, linear.z, angular.y)."""
-    problem = check_frame(msg.header, arm)
-    if problem:
-        return None, problem
+    """The task velocity of a geometry_msgs/TwistStamped in its own frame (planar: linear.x, linear.z, angular.y)."""
     t = msg.twist
     v = np.array([t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z])
     if not np.all(np.isfinite(v)):
@@ -73,6 +63,11 @@ def twist_to_task(arm, msg):
             return None, 'a planar arm follows only linear.x, linear.z and angular.y (others must be 0)'
         return v[list(PLANAR_TWIST)], None
     return v, None
+
+
+def jog_from_msg(msg):
+    """(names, velocities) of a sensor_msgs/JointState used as MoveIt Servo's JointJog (positions ignored)."""
+    return list(msg.name), np.asarray(msg.velocity, dtype=float)
 
 
 def pose_from_msg(msg):

@@ -1,7 +1,8 @@
 """rrl_node: the optimal resolved rate law (eq. 8) driving an arm over ROS 2.
 
 Subscribes  joint_states (sensor_msgs/JointState), ~/twist_cmd (geometry_msgs/TwistStamped),
-            ~/pose_cmd (geometry_msgs/PoseStamped)
+            ~/pose_cmd (geometry_msgs/PoseStamped), in a frame of the arm's chain (krpm_ros.core.frames),
+            ~/joint_jog (sensor_msgs/JointState: names + velocity, as control_msgs/JointJog)
 Publishes   velocity_controller/commands (std_msgs/Float64MultiArray, ros2_control's
             JointGroupVelocityController), ~/joint_command (sensor_msgs/JointState, velocity),
             ~/status (krpm_interfaces/Status), ~/hand_pose (geometry_msgs/PoseStamped: the forward
@@ -40,8 +41,8 @@ from krpm_ros.core.controller import Controller
 from krpm_ros.core.parameters import RRL_NODE, converted
 from krpm_ros.core.status import Code
 from krpm_ros.core.warm_up import warm_up
-from krpm_ros.nodes.conversions import (JointStateReader, check_frame, fill_plan_response, pose_from_msg, pose_to_msg,
-                                        twist_to_task)
+from krpm_ros.nodes.conversions import (JointStateReader, fill_plan_response, jog_from_msg, pose_from_msg,
+                                        pose_to_msg, twist_to_task)
 from krpm_ros.nodes.message_loop import MessageLoop, take_all
 from krpm_ros.nodes.support import LoopNode, declare, spin, take_typed
 
@@ -88,6 +89,7 @@ class RRLNode(LoopNode):
                                                    event_callbacks=quiet_sub)
         self.twist_sub = self.loop.subscribe(TwistStamped, '~/twist_cmd', 10)
         self.pose_sub = self.loop.subscribe(PoseStamped, '~/pose_cmd', 10)
+        self.jog_sub = self.loop.subscribe(JointState, '~/joint_jog', 10)
         self.command_pub = self.create_publisher(Float64MultiArray, 'velocity_controller/commands', 10,
                                                  event_callbacks=quiet_pub)
         self.velocity_pub = self.create_publisher(JointState, '~/joint_command', 10, event_callbacks=quiet_pub)
@@ -150,13 +152,13 @@ class RRLNode(LoopNode):
         return accepted
 
     def _on_twist(self, msg):
-        self._warn(self.controller.twist(*twist_to_task(self.arm, msg)))
+        self._warn(self.controller.twist(*twist_to_task(self.arm, msg), msg.header.frame_id))
 
     def _on_pose(self, msg):
-        target, problem = None, check_frame(msg.header, self.arm)
-        if not problem:
-            target, problem = pose_from_msg(msg.pose)
-        self._warn(self.controller.pose(target, problem))
+        self._warn(self.controller.pose(*pose_from_msg(msg.pose), msg.header.frame_id))
+
+    def _on_joint_jog(self, msg):
+        self._warn(self.controller.joint_jog(*jog_from_msg(msg)))
 
     # --- control loop ---------------------------------------------------------------------------
     def _control_loop(self, loop):
@@ -168,7 +170,7 @@ class RRLNode(LoopNode):
         """
         clock = time.monotonic
         due = status_due = clock()
-        handlers = {self.twist_sub: self._on_twist, self.pose_sub: self._on_pose}
+        handlers = {self.twist_sub: self._on_twist, self.pose_sub: self._on_pose, self.jog_sub: self._on_joint_jog}
         while not loop.closing:
             slack = 0.5 / self.controller.parameters['rate']
             ready = loop.wait(min(due + slack, status_due) - clock())

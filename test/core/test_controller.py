@@ -202,7 +202,7 @@ def test_commands_are_ignored_while_executing_and_a_second_execution_is_busy(con
     fed(controller, clock)
     q = controller.arm.default_positions
     controller.execute(still_path(q, 1.0), forward_kinematics(controller.arm, q), lambda: None)
-    assert controller.twist(TWIST, None) == 'executing move_to: command ignored (call ~/stop to abort)'
+    assert controller.twist(TWIST, None) == 'executing move_to: command ignored (twist; call ~/stop to abort)'
     assert controller.twist(TWIST, None) is None  # throttled
     assert controller.command is None and controller.bad_messages == 0
     assert controller.execute(still_path(q, 1.0), forward_kinematics(controller.arm, q), lambda: None) is None

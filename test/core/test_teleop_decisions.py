@@ -1,0 +1,156 @@
+"""The teleoperation decisions of core.controller.Controller without processes: command frames, joint jog,
+the latched pose goal."""
+
+import numpy as np
+import pytest
+
+from test_controller import Clock, fed, still_path
+from krpm_ros.core.controller import Controller, Mode
+from krpm_ros.core.kinematics import forward_kinematics, jacobian, planar_pose, task_vector
+from krpm_ros.core.parameters import RRL_NODE, defaults
+from krpm_ros.core.status import Code
+
+
+@pytest.fixture
+def clock():
+    return Clock()
+
+
+def make(arm, clock, **values):
+    return Controller(arm, {**defaults(RRL_NODE, arm), **values}, clock, clock)
+
+
+@pytest.fixture
+def controller(krpm4, clock):
+    return make(krpm4, clock)
+
+
+# --- frames ------------------------------------------------------------------------------------
+def test_a_twist_in_a_frame_outside_the_chain_is_refused_naming_the_frames(controller):
+    warning = controller.twist(np.array([0.1, 0.0, 0.0]), None, 'world')
+    assert warning == ("twist_cmd ignored: frame 'world' is not a frame of the arm's chain (no tf here); "
+                       "accepted: base_link, link1, link2, link3, link4, hand")
+    assert controller.command is None and controller.bad_messages == 1
+
+
+def test_a_tool_frame_twist_is_turned_with_the_tool_each_tick(controller, clock):
+    fed(controller, clock)  # the defaults (90, 0, -90, 0) deg: the hand's x along base +X
+    assert controller.twist(np.array([0.1, 0.0, 0.0]), None, 'hand') is None
+    out = controller.tick(clock())
+    np.testing.assert_allclose(jacobian(controller.arm, controller.q) @ out.rates, [0.1, 0.0, 0.0], atol=1e-9)
+    # The hand pitched by 90 deg (joint 4): the same command now moves the hand along base -Z.
+    controller.joint_state(controller.arm.default_positions + np.radians([0, 0, 0, 90]), None, 0.0)
+    out = controller.tick(clock())
+    np.testing.assert_allclose(jacobian(controller.arm, controller.q) @ out.rates, [0.0, -0.1, 0.0], atol=1e-9)
+
+
+def test_a_pose_in_the_tool_frame_is_placed_where_the_tool_is_when_it_comes(controller, clock):
+    assert controller.pose(planar_pose(0.5, 0.0, 0.0), None, 'hand') == (
+        "pose_cmd ignored: no joint_states yet to place frame 'hand'")
+    fed(controller, clock)
+    assert controller.pose(planar_pose(0.5, 0.0, 0.0), None, 'hand') is None
+    np.testing.assert_allclose(task_vector(controller.arm, controller.command.value), [2.5, -2.0, 0.0], atol=1e-12)
+    controller.pose(planar_pose(0.5, 0.0, 0.0), None, 'base')  # its warning throttled: the text is kept
+    assert controller.last_bad[1].startswith("pose_cmd ignored: frame 'base' is not a frame of the arm's chain")
+
+
+# --- joint jog ---------------------------------------------------------------------------------
+@pytest.mark.parametrize('names, velocities, words', [
+    (['joint9'], [0.1], "unknown joints ['joint9'] (the arm's: joint1, joint2, joint3, joint4)"),
+    (['joint1', 'joint1'], [0.1, 0.1], "repeated joint names ['joint1']"),
+    (['joint1', 'joint2'], [0.1], '2 names but 1 velocities'),
+    (['joint1'], [np.nan], 'NaN or infinite velocity'),
+])
+def test_a_bad_joint_jog_is_refused_in_words(controller, clock, names, velocities, words):
+    fed(controller, clock)
+    assert controller.joint_jog(names, np.array(velocities)) == f'joint_jog ignored: {words}'
+    assert controller.command is None and controller.bad_messages == 1
+    controller.tick(clock())
+    assert controller.status().code == Code.BAD_INPUT
+
+
+def test_a_joint_jog_moves_the_named_joints_the_others_hold_until_it_goes_stale(controller, clock):
+    fed(controller, clock)
+    assert controller.joint_jog(['joint3', 'joint1'], np.array([0.2, -0.1])) is None
+    out = controller.tick(clock())
+    assert controller.mode == Mode.JOINT_JOG and out.code == Code.OK
+    np.testing.assert_allclose(out.rates, [-0.1, 0.0, 0.2, 0.0])
+    fed(controller, clock, 0.26)  # older than command_timeout 0.25
+    out = controller.tick(clock())
+    assert not out.rates.any() and controller.mode == Mode.IDLE
+    assert controller.status().message == 'stopped: joint_jog stale for 0.260 s > command_timeout 0.25 s'
+
+
+def test_a_joint_jog_is_scaled_to_the_velocity_limits_direction_kept(controller, clock):
+    fed(controller, clock)
+    limit = controller.arm.velocity_limits[0]
+    controller.joint_jog(['joint1', 'joint2'], np.array([4 * limit, 2 * limit]))
+    out = controller.tick(clock())
+    np.testing.assert_allclose(out.rates, [limit, limit / 2, 0.0, 0.0])
+    assert out.code == Code.VELOCITY_LIMITED
+
+
+def test_jogging_into_a_reach_limit_stops_on_it_and_away_is_free(controller, clock):
+    arm, period = controller.arm, 1.0 / controller.parameters['rate']
+    q = arm.default_positions.copy()
+    q[1] = arm.upper[1] - 0.001  # 1 mrad below joint 2's upper limit
+    controller.joint_state(q, None, 0.0)
+    controller.joint_jog(['joint2'], np.array([1.0]))
+    out = controller.tick(clock())
+    assert out.rates[1] == pytest.approx(0.001 / period)  # one period ends on the limit
+    assert out.message == 'joint_jog: joint2 held at the reach limit'
+    q[1] = arm.upper[1]
+    controller.joint_state(q, None, 0.0)
+    assert controller.tick(clock()).rates[1] == 0.0
+    controller.joint_jog(['joint2'], np.array([-1.0]))
+    out = controller.tick(clock())
+    assert out.rates[1] == -1.0 and out.message == ''
+
+
+def test_a_joint_jog_while_a_move_to_executes_is_ignored_in_words(controller, clock):
+    fed(controller, clock)
+    q = controller.arm.default_positions
+    controller.execute(still_path(q, 1.0), forward_kinematics(controller.arm, q), lambda: None)
+    assert controller.joint_jog(['joint1'], np.array([0.1])) == (
+        'executing move_to: command ignored (joint_jog; call ~/stop to abort)')
+    assert controller.command is None and controller.mode != Mode.JOINT_JOG
+
+
+def test_a_joint_jog_while_paused_is_ignored(controller, clock):
+    fed(controller, clock)
+    controller.pause(True)
+    assert controller.joint_jog(['joint1'], np.array([0.1])).startswith('paused: command ignored')
+    assert controller.tick(clock()) is None
+
+
+# --- the latched pose goal -------------------------------------------------------------------
+def servo_to(controller, clock, seconds, dt=0.01):
+    """Integrate the controller's rates (a perfect arm) for `seconds`; the statuses each tick."""
+    q, reports = controller.q.copy(), []
+    for _ in range(int(round(seconds / dt))):
+        clock.t += dt
+        controller.joint_state(q, None, 0.0)
+        q = q + controller.tick(clock()).rates * dt
+        reports.append(controller.status())
+    return q, reports
+
+
+def test_a_latched_pose_is_servoed_to_without_a_stream_and_the_status_says_reached_once(krpm4, clock):
+    controller = fed(make(krpm4, clock, latch_pose=True), clock)
+    target = planar_pose(2.2, -1.8, 0.1)
+    assert controller.pose(target, None) is None
+    q, reports = servo_to(controller, clock, 10.0)  # 40 x command_timeout, one message
+    linear, angular = controller.hand_errors(target)
+    assert linear <= controller.parameters['goal_position_tolerance']
+    reached = [i for i, r in enumerate(reports) if r.message.startswith('pose goal reached in ')]
+    assert len(reached) == 1 and (reports[reached[0]].code, reports[reached[0]].mode) == (Code.OK, Mode.IDLE)
+    assert reports[-1].message == 'idle' and controller.command is None
+    assert reached[0] > 100 and all(r.mode == Mode.POSE for r in reports[:reached[0]])
+
+
+def test_without_latch_a_single_pose_goes_stale(controller, clock):
+    fed(controller, clock)
+    controller.pose(planar_pose(2.2, -1.8, 0.1), None)
+    _, reports = servo_to(controller, clock, 1.0)
+    assert reports[-1].mode == Mode.IDLE
+    assert any(r.message.startswith('stopped: pose stale for') for r in reports)
