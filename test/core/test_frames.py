@@ -1,10 +1,14 @@
 """Commands in the frames of the arm's own chain (core.frames), checked against the forward kinematics."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from conftest import CONFIG
+from krpm_ros.core.arm import transform
 from krpm_ros.core.arm_file import arm_from_urdf
+from krpm_ros.core.rotations import rpy_matrix
 from krpm_ros.core.frames import BASE, frame_index, pose_to_base, twist_to_base
 from krpm_ros.core.kinematics import Pose, chain_frames, forward_kinematics, jacobian, planar_pose, task_vector
 from krpm_ros.core.rrl import optimal_rrl
@@ -19,9 +23,11 @@ def test_the_frames_are_the_base_each_moved_link_and_the_tip_as_the_urdf_names_t
 def test_chain_frames_end_at_the_hand_and_each_link_turns_about_its_joint_axis(panda):
     q = panda.default_positions + 0.3
     rotations, origins = chain_frames(panda, q)
-    hand = forward_kinematics(panda, q)
-    np.testing.assert_allclose(rotations[-1], hand.rotation, atol=1e-12)
-    np.testing.assert_allclose(origins[-1], hand.position, atol=1e-12)
+    tool = dataclasses.replace(panda, tip=transform(rpy_matrix([0.3, -0.2, 0.7]), [0.01, 0.02, 0.107]))
+    for arm in (panda, tool):
+        hand = forward_kinematics(arm, q)
+        np.testing.assert_allclose(chain_frames(arm, q)[0][-1], hand.rotation, atol=1e-12)
+        np.testing.assert_allclose(chain_frames(arm, q)[1][-1], hand.position, atol=1e-12)
     np.testing.assert_allclose(rotations[0], np.eye(3))
     # The angular column i of J is link i's joint axis (z of panda_link<i>) in the base frame.
     np.testing.assert_allclose(jacobian(panda, q)[3:], rotations[1:-1, :, 2].T, atol=1e-12)

@@ -1,0 +1,162 @@
+"""Teleoperation commands through rrl_node's ROS interface (processes, on the 7-joint Panda): twists and poses
+in the frames of the arm's chain, ~/joint_jog, the latched pose goal, and bad ones refused in words."""
+
+import numpy as np
+import pytest
+
+from conftest import CONFIG
+from ros_support import arm_and_rrl_node, parameters, positions, start_move_to, stream, wait_for
+
+from geometry_msgs.msg import PoseStamped, TwistStamped  # noqa: E402 (ros_support sets the environment)
+from krpm_interfaces.msg import Status
+from krpm_interfaces.srv import ResetJoints
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+
+from krpm_ros.core.arm_file import load_arm
+from krpm_ros.core.kinematics import forward_kinematics
+from krpm_ros.core.status import Code
+from krpm_ros.nodes.conversions import pose_to_msg
+
+ARM_FILE = str(CONFIG / 'panda.yaml')
+ARM = load_arm(ARM_FILE)
+# The tool tilted off every base axis (Franka's ready pose points it straight down).
+TILTED = ARM.default_positions + np.array([0.3, 0.2, -0.3, 0.3, 0.4, -0.2, 0.5])
+J4 = ARM.joint_names.index('panda_joint4')
+
+
+@pytest.fixture(scope='module')
+def ros(tmp_path_factory):
+    with arm_and_rrl_node(tmp_path_factory.mktemp('node_logs'), ARM_FILE) as client:
+        client.joint_commands = client.record(JointState, '/rrl_node/joint_command')
+        client.twist_pub = client.node.create_publisher(TwistStamped, '/rrl_node/twist_cmd', 10)
+        client.pose_pub = client.node.create_publisher(PoseStamped, '/rrl_node/pose_cmd', 10)
+        client.jog_pub = client.node.create_publisher(JointState, '/rrl_node/joint_jog', 10)
+        wait_for(lambda: all(p.get_subscription_count() > 0 for p in (client.twist_pub, client.pose_pub,
+                                                                      client.jog_pub)), 15, 'commands not subscribed')
+        yield client
+
+
+def at(ros, q):
+    """rrl_node stopped, the mock arm at q, old messages forgotten; the joints once they are there."""
+    ros.call(Trigger, '/rrl_node/stop', Trigger.Request())
+    assert ros.call(ResetJoints, '/mock_arm_node/reset', ResetJoints.Request(positions=list(q))).success
+    wait_for(lambda: ros.status.last().mode == Status.MODE_IDLE, 5, 'rrl_node not idle')
+    for recorder in (ros.joint_states, ros.commands, ros.joint_commands, ros.status):
+        recorder.clear()
+    wait_for(lambda: ros.joint_states.last() is not None and ros.status.last() is not None, 5, 'no joint_states')
+    return joints(ros)
+
+
+def joints(ros):
+    return positions([ros.joint_states.last()], ARM.joint_names)[0]
+
+
+def said(ros, text, publish, seconds=5.0):
+    """Publish (publish()) until ~/status says `text`; the status that said it."""
+    wait_for(lambda: publish() or (ros.status.last() is not None and text in ros.status.last().message), seconds,
+             f'the status did not say {text!r}: {ros.status.last().message!r}')
+    return ros.status.last()
+
+
+def angle_deg(a, b):
+    return np.degrees(np.arccos(np.clip(a @ b / np.linalg.norm(a) / np.linalg.norm(b), -1.0, 1.0)))
+
+
+def jog(names, velocities):
+    return JointState(name=names, velocity=[float(v) for v in velocities])
+
+
+def test_a_tool_frame_twist_along_tool_z_moves_the_hand_along_the_tools_z_axis(ros):
+    q0 = at(ros, TILTED)
+    start = forward_kinematics(ARM, q0)
+    msg = TwistStamped()
+    msg.header.frame_id = ARM.tip_frame
+    msg.twist.linear.z = 0.05
+    stream(ros.twist_pub, msg, 1.0)
+    wait_for(lambda: ros.status.last().mode == Status.MODE_IDLE, 5, 'the twist did not stop')
+    end = forward_kinematics(ARM, joints(ros))
+    moved = end.position - start.position
+    assert np.linalg.norm(moved) > 0.03  # about 1 s at 0.05 m/s
+    assert angle_deg(moved, start.rotation[:, 2]) < 1.0
+    assert angle_deg(end.rotation[:, 2], start.rotation[:, 2]) < 1.0  # no turn was asked
+
+
+def test_a_frame_outside_the_chain_is_refused_with_the_frames_accepted(ros):
+    at(ros, TILTED)
+    msg = TwistStamped()
+    msg.header.frame_id = 'world'
+    msg.twist.linear.z = 0.05
+    status = said(ros, "frame 'world' is not a frame of the arm's chain", lambda: ros.twist_pub.publish(msg))
+    assert status.code == Code.BAD_INPUT
+    assert 'accepted: panda_link0, panda_link1, panda_link2, panda_link3, panda_link4, panda_link5, panda_link6, ' \
+           'panda_link7, panda_link8' in status.message
+    assert not any(np.any(m.data) for m in ros.commands.snapshot())
+
+
+def test_a_pose_in_the_tool_frame_is_reached_from_where_the_tool_was(ros):
+    q0 = at(ros, TILTED)
+    start = forward_kinematics(ARM, q0)
+    msg = PoseStamped(pose=pose_to_msg(np.array([0.0, 0.0, 0.04]), np.eye(3)))  # 4 cm ahead of the tool
+    msg.header.frame_id = ARM.tip_frame
+    with parameters(ros, latch_pose=True):
+        ros.pose_pub.publish(msg)  # once: latched
+        wait_for(lambda: any(s.message.startswith('pose goal reached in ') for s in ros.status.snapshot()), 15,
+                 f'not reached: {ros.status.last().message!r}')
+        end = forward_kinematics(ARM, joints(ros))
+    target = start.position + 0.04 * start.rotation[:, 2]
+    assert np.linalg.norm(end.position - target) < 1e-3
+    reached = [s for s in ros.status.snapshot() if s.message.startswith('pose goal reached in ')]
+    assert len(reached) == 1 and (reached[0].mode, reached[0].code) == (Status.MODE_IDLE, Code.OK)
+
+
+def test_a_joint_jog_moves_the_named_joint_and_the_others_hold(ros):
+    q0 = at(ros, TILTED)
+    stream(ros.jog_pub, jog(['panda_joint4'], [0.3]), 0.5)
+    assert any(s.mode == Status.MODE_JOINT_JOG for s in ros.status.snapshot())
+    wait_for(lambda: ros.status.last().mode == Status.MODE_IDLE, 5, 'the jog did not stop')
+    q = joints(ros)
+    assert q[J4] - q0[J4] > 0.1
+    np.testing.assert_allclose(np.delete(q, J4), np.delete(q0, J4), atol=1e-9)
+
+
+def test_jogging_into_a_reach_limit_stops_on_it_and_jogging_away_is_free(ros):
+    upper = ARM.upper[J4]
+    q0 = TILTED.copy()
+    q0[J4] = upper - 0.15
+    at(ros, q0)
+    stream(ros.jog_pub, jog(['panda_joint4'], [0.6]), 1.0)  # 0.6 rad in 1 s: four times the way to the limit
+    commanded = [c.velocity[J4] for c in ros.joint_commands.snapshot()]
+    assert max(commanded) == pytest.approx(0.6)
+    assert commanded[-1] == pytest.approx(0.0, abs=1e-6)  # rrl_node itself stops the joint at the limit
+    assert joints(ros)[J4] == pytest.approx(upper, abs=1e-3)
+    stream(ros.jog_pub, jog(['panda_joint4'], [-0.6]), 0.5)
+    wait_for(lambda: ros.status.last().mode == Status.MODE_IDLE, 5, 'the jog did not stop')
+    assert joints(ros)[J4] < upper - 0.15
+
+
+@pytest.mark.parametrize('msg, words', [
+    (jog(['panda_joint9'], [0.1]), "joint_jog ignored: unknown joints ['panda_joint9'] (the arm's: panda_joint1, "),
+    (jog(['panda_joint2'], [float('nan')]), 'joint_jog ignored: NaN or infinite velocity'),
+    (jog(['panda_joint2', 'panda_joint3'], [0.1]), 'joint_jog ignored: 2 names but 1 velocities'),
+])
+def test_a_bad_joint_jog_is_refused_in_words_and_nothing_moves(ros, msg, words):
+    at(ros, TILTED)
+    status = said(ros, words, lambda: ros.jog_pub.publish(msg))
+    assert status.code == Code.BAD_INPUT
+    assert not any(np.any(m.data) for m in ros.commands.snapshot())
+
+
+def test_a_joint_jog_while_a_move_to_executes_is_ignored_in_words(ros):
+    q0 = at(ros, TILTED)
+    hand = forward_kinematics(ARM, q0)
+    client, future = start_move_to(ros, (hand.position + [0.0, 0.0, 0.1], hand.rotation))
+    wait_for(lambda: ros.jog_pub.publish(jog(['panda_joint1'], [0.5])) or future.done()
+             or 'executing move_to: command ignored (joint_jog; call ~/stop to abort)' in ros.rrl.output(), 15,
+             'the jog was not refused in the log')
+    assert not future.done() or future.result().success
+    wait_for(future.done, 30, 'move_to did not end')
+    ros.node.destroy_client(client)
+    assert future.result().success, future.result().message
+    assert 'executing move_to: command ignored (joint_jog; call ~/stop to abort)' in ros.rrl.output()
+    assert not any(s.mode == Status.MODE_JOINT_JOG for s in ros.status.snapshot())
