@@ -107,11 +107,20 @@ def chain_frames(arm: Arm, q: np.ndarray) -> tuple:
     Returns:
         (rotations (n + 2, 3, 3), origins (n + 2, 3) in m), in the order of arm.frames.
     """
-    rotations, points = _joint_frames(arm.origins, arm.axes, *as_floats(q))
-    tip_rotation = rotations[-1] @ arm.tip[:3, :3]
-    tip_origin = points[-1] + rotations[-1] @ arm.tip[:3, 3]
-    return (np.concatenate([np.eye(3)[None], rotations, tip_rotation[None]]),
-            np.vstack([np.zeros(3), points, tip_origin]))
+    return _chain_frames(arm.origins, arm.axes, arm.tip, *as_floats(q))
+
+
+@compiled
+def _chain_frames(origins, axes, tip, q):
+    n = len(q)
+    rotations, origins_out = np.empty((n + 2, 3, 3)), np.zeros((n + 2, 3))
+    rotations[0] = np.eye(3)
+    rotations[1:n + 1], origins_out[1:n + 1] = _joint_frames(origins, axes, q)
+    R = rotations[n]
+    _mul3(R, tip, rotations[n + 1])
+    for r in range(3):
+        origins_out[n + 1, r] = origins_out[n, r] + R[r, 0] * tip[0, 3] + R[r, 1] * tip[1, 3] + R[r, 2] * tip[2, 3]
+    return rotations, origins_out
 
 
 def forward_kinematics(arm: Arm, q: np.ndarray) -> Pose:

@@ -12,6 +12,7 @@ import numpy as np
 
 from krpm_ros.core.arm import Arm
 from krpm_ros.core.arm_file import find_arm_file, load_arm
+from krpm_ros.core.frames import pose_to_base
 from krpm_ros.core.goal_move import goal_move
 from krpm_ros.core.ik import limited_ik
 from krpm_ros.core.kinematics import forward_kinematics
@@ -41,6 +42,7 @@ def warm_up(arm: Arm) -> float:
     servo = Servo(arm, ServoSettings(arm.velocity_limits, graded))
     servo.twist(arm.default_positions, np.full(arm.m, 0.01))
     servo.pose(arm.default_positions, target)
+    pose_to_base(arm, arm.default_positions, len(arm.frames) - 1, target)  # the chain's frames (twist_to_base too)
     matrix_quaternion(target.rotation)  # the poses a node publishes
     matrix_quaternions(target.rotation[None])
     return time.perf_counter() - start
