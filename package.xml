@@ -17,6 +17,7 @@
   <depend>geometry_msgs</depend>
   <depend>trajectory_msgs</depend>
   <depend>std_srvs</depend>
+  <depend>visualization_msgs</depend>
   <depend>krpm_interfaces</depend>
   <!-- imported directly by the nodes (parameter descriptors, stamps) -->
   <depend>rcl_interfaces</depend>

@@ -6,13 +6,19 @@ count and report, not an exception in a callback.
 
 import numpy as np
 from geometry_msgs.msg import Point, Pose as PoseMsg, Quaternion
+from std_msgs.msg import ColorRGBA
+from visualization_msgs.msg import Marker, MarkerArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from builtin_interfaces.msg import Duration
 
 from krpm_ros.core.arm import PLANAR
 from krpm_ros.core.kinematics import Pose
+from krpm_ros.core.markers import LINE_STRIP, SPHERES, TRIANGLES
 from krpm_ros.core.rotations import matrix_quaternions, quaternion_matrix
 from krpm_ros.core.trajectory import time_waypoints
+
+MARKER_TYPES = {LINE_STRIP: Marker.LINE_STRIP, SPHERES: Marker.SPHERE_LIST, TRIANGLES: Marker.TRIANGLE_LIST}
+MARKER_MIN_POINTS = {LINE_STRIP: 2, SPHERES: 1, TRIANGLES: 3}  # fewer: the marker is deleted (nothing to draw)
 
 # Components of a TwistStamped that a planar arm can follow: linear.x, linear.z, angular.y.
 PLANAR_TWIST = (0, 2, 4)
@@ -120,3 +126,25 @@ def fill_plan_response(response, arm, result, velocity_limits, speed_scale):
     response.limit_margins = result.limit_margins.tolist()
     response.success = result.reached
     return timed
+
+
+def marker_array(shapes, header):
+    """A visualization_msgs/MarkerArray of core.markers Shapes (namespace = the shape's name, id = its index)."""
+    markers = []
+    for i, shape in enumerate(shapes):
+        marker = Marker(header=header, ns=shape.name, id=i, type=MARKER_TYPES[shape.kind])
+        if len(shape.points) < MARKER_MIN_POINTS[shape.kind]:
+            marker.action = Marker.DELETE
+            markers.append(marker)
+            continue
+        marker.pose.orientation.w = 1.0
+        marker.scale.x = marker.scale.y = marker.scale.z = float(shape.size)
+        marker.points = [Point(x=x, y=y, z=z) for x, y, z in shape.points.tolist()]
+        if shape.colors.ndim == 2:
+            marker.colors = [ColorRGBA(r=r, g=g, b=b, a=a) for r, g, b, a in shape.colors.tolist()]
+            marker.color.a = 1.0
+        else:
+            r, g, b, a = shape.colors.tolist()
+            marker.color = ColorRGBA(r=r, g=g, b=b, a=a)
+        markers.append(marker)
+    return MarkerArray(markers=markers)

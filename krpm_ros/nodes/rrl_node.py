@@ -6,7 +6,8 @@ Subscribes  joint_states (sensor_msgs/JointState), ~/twist_cmd (geometry_msgs/Tw
 Publishes   velocity_controller/commands (std_msgs/Float64MultiArray, ros2_control's
             JointGroupVelocityController), ~/joint_command (sensor_msgs/JointState, velocity),
             ~/status (krpm_interfaces/Status), ~/hand_pose (geometry_msgs/PoseStamped: the forward
-            kinematics of the latest joint_states, each status period)
+            kinematics of the latest joint_states, each status period), ~/markers
+            (visualization_msgs/MarkerArray, krpm_ros.core.markers' shapes, `marker_rate` a second)
 Services    ~/move_to (krpm_interfaces/MoveTo), ~/stop (std_srvs/Trigger), ~/pause (std_srvs/SetBool:
             true publishes no command until false, as moveit_servo's pause_servo)
 The parameters are those of krpm_ros.core.parameters (ARM, RRL_NODE), documented in config/rrl_node.yaml.
@@ -34,15 +35,17 @@ from rclpy.qos import qos_profile_sensor_data, qos_profile_services_default
 from rclpy.service_introspection import ServiceIntrospectionState
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, Header
+from visualization_msgs.msg import MarkerArray
 from std_srvs.srv import SetBool, Trigger
 
 from krpm_ros.core.controller import Controller
+from krpm_ros.core.markers import Trail, scene
 from krpm_ros.core.parameters import RRL_NODE, converted
 from krpm_ros.core.status import Code
 from krpm_ros.core.warm_up import warm_up
-from krpm_ros.nodes.conversions import (JointStateReader, fill_plan_response, jog_from_msg, pose_from_msg,
-                                        pose_to_msg, twist_to_task)
+from krpm_ros.nodes.conversions import (JointStateReader, fill_plan_response, jog_from_msg, marker_array,
+                                        pose_from_msg, pose_to_msg, twist_to_task)
 from krpm_ros.nodes.message_loop import MessageLoop, take_all
 from krpm_ros.nodes.support import LoopNode, declare, spin, take_typed
 
@@ -99,6 +102,9 @@ class RRLNode(LoopNode):
         self.velocity_msg = JointState(name=list(self.arm.joint_names))
         self.velocity_msg.header.frame_id = self.arm.base_frame
         self._introspect(p['service_introspection'])
+        self.markers_pub = self.create_publisher(MarkerArray, '~/markers', 10)
+        self.trail, self.shown_plan, self.marker_timer = Trail(), (None, ()), None  # shown_plan: (target, hand path)
+        self._time_markers(p['marker_rate'])
         take_typed(self, RRL_NODE)
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
@@ -131,6 +137,8 @@ class RRLNode(LoopNode):
         self.controller.configure(self._changed(changes))  # the loop reads rate and status_rate each period
         if any(c.name == 'service_introspection' for c in changes):
             self._introspect(self.controller.parameters['service_introspection'])
+        if any(c.name == 'marker_rate' for c in changes):
+            self._time_markers(self.controller.parameters['marker_rate'])
 
     def _introspect(self, state):
         self.move_to_service.configure_introspection(self.get_clock(), qos_profile_services_default,
@@ -233,6 +241,23 @@ class RRLNode(LoopNode):
             pose.header.stamp, pose.header.frame_id = self.q_header_stamp, self.arm.base_frame
             self.hand_pose_pub.publish(pose)
 
+    # --- markers (executor thread) --------------------------------------------------------------
+    def _time_markers(self, rate):
+        if self.marker_timer is not None:
+            self.destroy_timer(self.marker_timer)
+        self.marker_timer = self.create_timer(1.0 / rate, self._publish_markers) if rate > 0 else None
+
+    def _publish_markers(self):
+        q, out = self.controller.q, self.controller.last  # read once: the loop writes them
+        if q is None:
+            return
+        self.trail.add(self.controller.hand_pose().position)
+        target, plan = self.shown_plan
+        shapes = scene(self.arm, q, out.weights, out.limit_margins, self.controller.parameters['tolerance'],
+                       np.array(self.trail.points), target, plan)
+        header = Header(stamp=self.get_clock().now().to_msg(), frame_id=self.arm.base_frame)
+        self.markers_pub.publish(marker_array(shapes, header))
+
     # --- services -------------------------------------------------------------------------------
     def _on_stop(self, request, response):
         if self.controller is None:
@@ -261,6 +286,7 @@ class RRLNode(LoopNode):
         if result is None:
             return response  # success False
         planned_at = time.perf_counter()
+        self.shown_plan = (target.position, result.hand_path)  # for ~/markers
         timed = fill_plan_response(response, self.arm, result, self.controller.servo.settings.velocity_limits,
                                    self.controller.parameters['trajectory_speed_scale'])
         self.get_logger().debug(f'move_to: planned in {(planned_at - started) * 1e3:.3f} ms, response filled in '

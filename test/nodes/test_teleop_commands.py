@@ -5,12 +5,13 @@ import numpy as np
 import pytest
 
 from conftest import CONFIG
-from ros_support import arm_and_rrl_node, parameters, positions, start_move_to, stream, wait_for
+from ros_support import arm_and_rrl_node, move_to, parameters, positions, stamps, start_move_to, stream, wait_for
 
 from geometry_msgs.msg import PoseStamped, TwistStamped  # noqa: E402 (ros_support sets the environment)
 from krpm_interfaces.msg import Status
 from krpm_interfaces.srv import ResetJoints
 from sensor_msgs.msg import JointState
+from visualization_msgs.msg import Marker, MarkerArray
 from std_srvs.srv import Trigger
 
 from krpm_ros.core.arm_file import load_arm
@@ -32,6 +33,7 @@ def ros(tmp_path_factory):
         client.twist_pub = client.node.create_publisher(TwistStamped, '/rrl_node/twist_cmd', 10)
         client.pose_pub = client.node.create_publisher(PoseStamped, '/rrl_node/pose_cmd', 10)
         client.jog_pub = client.node.create_publisher(JointState, '/rrl_node/joint_jog', 10)
+        client.markers = client.record(MarkerArray, '/rrl_node/markers')
         wait_for(lambda: all(p.get_subscription_count() > 0 for p in (client.twist_pub, client.pose_pub,
                                                                       client.jog_pub)), 15, 'commands not subscribed')
         yield client
@@ -42,7 +44,7 @@ def at(ros, q):
     ros.call(Trigger, '/rrl_node/stop', Trigger.Request())
     assert ros.call(ResetJoints, '/mock_arm_node/reset', ResetJoints.Request(positions=list(q))).success
     wait_for(lambda: ros.status.last().mode == Status.MODE_IDLE, 5, 'rrl_node not idle')
-    for recorder in (ros.joint_states, ros.commands, ros.joint_commands, ros.status):
+    for recorder in (ros.joint_states, ros.commands, ros.joint_commands, ros.status, ros.markers):
         recorder.clear()
     wait_for(lambda: ros.joint_states.last() is not None and ros.status.last() is not None, 5, 'no joint_states')
     return joints(ros)
@@ -160,3 +162,41 @@ def test_a_joint_jog_while_a_move_to_executes_is_ignored_in_words(ros):
     assert future.result().success, future.result().message
     assert 'executing move_to: command ignored (joint_jog; call ~/stop to abort)' in ros.rrl.output()
     assert not any(s.mode == Status.MODE_JOINT_JOG for s in ros.status.snapshot())
+
+
+def marker_stamps(arrays):
+    return stamps([a.markers[0] for a in arrays])
+
+
+def marker(array, name):
+    return next(m for m in array.markers if m.ns == name)
+
+
+def test_markers_draw_the_arm_its_joints_by_limit_margin_and_the_move_to_plan_at_marker_rate(ros):
+    q0 = TILTED.copy()
+    q0[J4] = ARM.upper[J4] - 0.01  # 0.01 rad from its limit: red; the others are far from theirs
+    at(ros, q0)
+    hand = forward_kinematics(ARM, q0)
+    target = hand.position + [0.0, 0.05, 0.0]
+    assert move_to(ros, (target, hand.rotation), execute=False).success
+    wait_for(lambda: len(ros.markers.snapshot()) > 1 and np.ptp(marker_stamps(ros.markers.snapshot())) > 2.0, 10,
+             'not 2 s of markers')
+    arrays = ros.markers.snapshot()
+    rate = (len(arrays) - 1) / np.ptp(marker_stamps(arrays))
+    assert 7.0 < rate < 12.0  # marker_rate 10 Hz
+    last = arrays[-1]
+    assert {m.header.frame_id for m in last.markers} == {ARM.base_frame}
+    joints_marker = marker(last, 'joints')
+    assert joints_marker.type == Marker.SPHERE_LIST and len(joints_marker.colors) == ARM.n
+    red = np.array([c.r for c in joints_marker.colors])
+    margins = np.minimum(q0 - ARM.lower, ARM.upper - q0)
+    tolerance = np.radians(10.0)
+    np.testing.assert_allclose(red, np.clip(1.0 - margins / tolerance, 0.0, 1.0), atol=1e-3)  # A = I: by margin
+    assert red[J4] > 0.9
+    chain = marker(last, 'links')
+    np.testing.assert_allclose([chain.points[-1].x, chain.points[-1].y, chain.points[-1].z], hand.position, atol=1e-6)
+    goal = marker(last, 'target').points[0]
+    np.testing.assert_allclose([goal.x, goal.y, goal.z], target, atol=1e-9)
+    plan = marker(last, 'plan').points
+    np.testing.assert_allclose([plan[-1].x, plan[-1].y, plan[-1].z], target, atol=1e-6)
+    assert marker(last, 'limit_zones').action == Marker.DELETE  # a spatial arm: none drawn
