@@ -20,7 +20,7 @@ TRAIL_BLUE = (0.2, 0.5, 1.0, 0.8)
 PATH_VIOLET = (0.7, 0.3, 0.9, 0.9)
 TARGET_ORANGE = (1.0, 0.6, 0.0, 1.0)
 ZONE_RED = (1.0, 0.1, 0.1, 0.35)
-ZONE_SEGMENTS = 24  # triangles of a limit zone's fan
+ZONE_SEGMENTS = 12  # triangles of a limit zone's fan
 
 
 @dataclass
@@ -84,7 +84,7 @@ def limit_zones(arm: Arm, q: np.ndarray, radius: float) -> np.ndarray:
 class Trail:
     """The hand's recent positions, one kept per `spacing` of motion, at most `length`."""
 
-    def __init__(self, length: int = 500, spacing: float = 0.005):
+    def __init__(self, length: int = 200, spacing: float = 0.01):
         self.points, self.spacing = deque(maxlen=length), spacing
 
     def add(self, position: np.ndarray) -> None:

@@ -1,10 +1,12 @@
-"""Figures drawn as the paper draws them (matplotlib, no ROS): stick figures, joint traces, hand paths."""
+"""Figures drawn as the paper draws them (matplotlib, no ROS): stick figures, joint traces, hand paths, and
+rrl_node's ~/markers as a 3D panel would show them (from a bag's decoded messages)."""
 
 import matplotlib
 
 matplotlib.use('Agg')  # files only: no display needed
 
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.patches import Polygon  # noqa: E402
 import numpy as np  # noqa: E402
 
 from krpm_ros.core.kinematics import joint_positions  # noqa: E402
@@ -92,3 +94,55 @@ def time_series(path, t, series, names, ylabel, title=''):
     for column, name in zip(np.asarray(series).T, names):
         ax.plot(t, column, lw=1.2, label=name)
     _save(fig, ax, path, 'time (s)', ylabel, title)
+
+
+def _marker_colours(marker, k):
+    """(k, 4) RGBA of a decoded visualization_msgs/Marker: its per-point colours, else its one colour."""
+    if len(marker.colors) == k:
+        return np.array([(c.r, c.g, c.b, c.a) for c in marker.colors])
+    c = marker.color
+    return np.tile((c.r, c.g, c.b, c.a), (k, 1))
+
+
+def draw_markers(ax, markers, columns):
+    """Draw decoded visualization_msgs/Marker messages (line strips, sphere lists, triangle lists) on `ax`,
+    projected on the base-frame axes `columns`."""
+    for marker in markers:
+        if marker.action == marker.DELETE or not len(marker.points):
+            continue
+        points = np.array([(p.x, p.y, p.z) for p in marker.points])[:, list(columns)]
+        colours = _marker_colours(marker, len(points))
+        if marker.type == marker.LINE_STRIP:
+            ax.plot(points[:, 0], points[:, 1], '-', color=colours[0], lw=2 if marker.ns == 'links' else 1.2,
+                    label=marker.ns)
+        elif marker.type == marker.SPHERE_LIST:
+            ax.scatter(points[:, 0], points[:, 1], c=colours, s=60 if marker.ns == 'target' else 30,
+                       marker='*' if marker.ns == 'target' else 'o', edgecolors='k', linewidths=0.5, zorder=3,
+                       label=marker.ns)
+        elif marker.type == marker.TRIANGLE_LIST:
+            for i in range(0, len(points) - 2, 3):
+                ax.add_patch(Polygon(points[i:i + 3], closed=True, facecolor=colours[i], edgecolor='none'))
+            ax.plot([], [], 's', color=colours[0], label=marker.ns)
+
+
+def marker_views(path, snapshots, view, suptitle):
+    """Panels of recorded ~/markers [(time s, MarkerArray)] in one view ((columns, axis names)), saved to `path`."""
+    columns, names = view
+    rows = (len(snapshots) + 2) // 3
+    fig, axes = plt.subplots(rows, min(3, len(snapshots)), figsize=(4.2 * min(3, len(snapshots)), 3.8 * rows),
+                             squeeze=False)
+    for ax in axes.flat[len(snapshots):]:
+        ax.set_visible(False)
+    for ax, (t, array) in zip(axes.flat, snapshots):
+        draw_markers(ax, array.markers, columns)
+        ax.set_title(f't = {t:.1f} s', fontsize=9)
+        ax.set_aspect('equal')
+        ax.autoscale_view()
+        ax.set_xlabel(f'{names[0]} (m)')
+        ax.set_ylabel(f'{names[1]} (m)')
+        ax.grid(alpha=0.3)
+    axes[0][0].legend(fontsize=6, loc='best')
+    fig.suptitle(suptitle, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

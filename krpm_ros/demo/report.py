@@ -1,7 +1,8 @@
 """Figures and a table from a bag recorded from krpm_ros nodes (the library behind plot_bag).
 
-Any bag with joint_states gives joint traces, the hand path and (with
-rrl_node's ~/status) the weights A over time.  A bag of the demo (maneuvers
+Any bag with joint_states gives joint traces, the hand path, (with
+rrl_node's ~/status) the weights A over time and (with its ~/markers) what
+RViz or Foxglove showed, drawn offscreen.  A bag of the demo (maneuvers
 labelled on /krpm_demo/maneuver) also gives the paper's Figures 2 to 6, the
 step-size study and table.md, judged from the recorded data.
 """
@@ -20,6 +21,7 @@ from krpm_ros.demo.maneuvers import BY_NAME, Trace
 
 LABEL_TOPIC = '/krpm_demo/maneuver'
 REQUEST_RECEIVED, RESPONSE_SENT = 1, 2  # service_msgs/msg/ServiceEventInfo
+MARKER_SNAPSHOTS = 6  # panels of markers.png, evenly spaced over the bag
 # The hand path drawn per arm kind: (file, title, position columns x, y, their axis names).
 HAND_VIEWS = {PLANAR: [('hand_path.png', 'hand path in the X-Z plane', (0, 2), ('X', 'Z'))],
               SPATIAL: [('hand_path_xy.png', 'hand path seen from above (X-Y)', (0, 1), ('X', 'Y')),
@@ -50,6 +52,7 @@ class Run:
     weights: list = field(default_factory=list)
     segments: dict = field(default_factory=dict)
     moves: list = field(default_factory=list)  # per answered move_to: (hand position at the start, target), m
+    markers: list = field(default_factory=list)  # rrl_node's ~/markers: (log time s, MarkerArray)
     skipped: dict = field(default_factory=dict)  # topic -> why its messages could not be decoded
 
 
@@ -72,6 +75,8 @@ def load_run(path):
             run.positions.append(np.asarray(msg.position, dtype=float))
             if segment is not None and segment.response is None:  # from the label to the answer
                 segment.joints.append((tuple(msg.name), np.asarray(msg.position, dtype=float)))
+        elif msgtype == 'visualization_msgs/msg/MarkerArray':
+            run.markers.append((t, msg))
         elif msgtype == 'krpm_interfaces/msg/Status':
             run.status_times.append(t)
             run.weights.append(np.asarray(msg.weights, dtype=float))
@@ -211,6 +216,13 @@ def run_figures(run, out, arm):
             lines = [(start[columns], target[columns]) for start, target in run.moves]
             figures.hand_paths(out / filename, [('hand', hand[:, columns])], lines, title, axes)
             files.append(out / filename)
+    if run.markers:
+        views = [(columns, axes) for _, _, columns, axes in HAND_VIEWS[arm.kind]]
+        picks = np.unique(np.linspace(0, len(run.markers) - 1, MARKER_SNAPSHOTS).round().astype(int))
+        figures.marker_views(out / 'markers.png', [run.markers[i] for i in picks], views[-1],
+                             f'~/markers of {arm.name} (links, joints by weight and limit margin, trail, '
+                             'move_to target and plan, limit zones)')
+        files.append(out / 'markers.png')
     if run.weights:
         figures.time_series(out / 'weights.png', run.status_times, np.array(run.weights), arm.joint_names,
                             'weight A_ii', 'weights of the reach-avoidance algorithm (~/status)')

@@ -23,7 +23,8 @@ from krpm_ros.demo.maneuvers import MANEUVERS
 # What the bag records, and which node publishes it.
 PUBLISHERS = {'/joint_states': 'mock_arm_node', '/velocity_controller/commands': 'rrl_node',
               '/rrl_node/status': 'rrl_node', '/rrl_node/joint_command': 'rrl_node',
-              '/rrl_node/move_to/_service_event': 'rrl_node', '/krpm_demo/maneuver': 'krpm_demo'}
+              '/rrl_node/move_to/_service_event': 'rrl_node', '/rrl_node/markers': 'rrl_node',
+              '/krpm_demo/maneuver': 'krpm_demo'}
 TOPICS = list(PUBLISHERS)
 DOMAINS = range(150, 230)  # the demo's ROS domains: none of the tests' or the benchmarks'
 
