@@ -10,6 +10,7 @@ base_frame: panda_link0
 tip_frame: panda_link8
 joints:
   - name: panda_joint1
+    link: panda_link1
     origin: {xyz: [0, 0, 0.333], rpy: [0, 0, 0]}
     axis: [0, 0, 1]
     lower: -2.8973
@@ -18,6 +19,7 @@ joints:
     acceleration: 15
     default: 0.0
   - name: panda_joint2
+    link: panda_link2
     origin: {xyz: [0, 0, 0], rpy: [-1.5707963267948966, 0, 0]}
     axis: [0, 0, 1]
     lower: -1.7628
@@ -26,6 +28,7 @@ joints:
     acceleration: 7.5
     default: -0.7853981633974483
   - name: panda_joint3
+    link: panda_link3
     origin: {xyz: [0, -0.316, 0], rpy: [1.5707963267948966, 0, 0]}
     axis: [0, 0, 1]
     lower: -2.8973
@@ -34,6 +37,7 @@ joints:
     acceleration: 10
     default: 0.0
   - name: panda_joint4
+    link: panda_link4
     origin: {xyz: [0.0825, 0, 0], rpy: [1.5707963267948966, 0, 0]}
     axis: [0, 0, 1]
     lower: -3.0718
@@ -42,6 +46,7 @@ joints:
     acceleration: 12.5
     default: -2.356194490192345
   - name: panda_joint5
+    link: panda_link5
     origin: {xyz: [-0.0825, 0.384, 0], rpy: [-1.5707963267948966, 0, 0]}
     axis: [0, 0, 1]
     lower: -2.8973
@@ -50,6 +55,7 @@ joints:
     acceleration: 15
     default: 0.0
   - name: panda_joint6
+    link: panda_link6
     origin: {xyz: [0, 0, 0], rpy: [1.5707963267948966, 0, 0]}
     axis: [0, 0, 1]
     lower: -0.0175
@@ -58,6 +64,7 @@ joints:
     acceleration: 20
     default: 1.5707963267948966
   - name: panda_joint7
+    link: panda_link7
     origin: {xyz: [0.088, 0, 0], rpy: [1.5707963267948966, 0, 0]}
     axis: [0, 0, 1]
     lower: -2.8973

@@ -60,6 +60,7 @@ class Arm:
         base_frame, tip_frame: frame names of the base and the hand.
         acceleration_limits: (n,) largest rates of change of the joint rates, rad/s^2 (inf = none;
             None: none for every joint).
+        link_names: n names of the frame each joint moves (a URDF joint's child link); empty: link1..link<n>.
     """
 
     name: str
@@ -75,6 +76,7 @@ class Arm:
     base_frame: str = 'base_link'
     tip_frame: str = 'hand'
     acceleration_limits: np.ndarray = None
+    link_names: tuple = ()
 
     @property
     def n(self) -> int:
@@ -109,6 +111,12 @@ class Arm:
                      'acceleration_limits'):
             object.__setattr__(self, name, np.ascontiguousarray(getattr(self, name), dtype=float))
         object.__setattr__(self, '_rows', np.array(TASK_ROWS[self.kind]))
+        object.__setattr__(self, 'link_names', tuple(self.link_names or (f'link{i + 1}' for i in range(self.n))))
+
+    @property
+    def frames(self) -> tuple:
+        """The frames of the chain, in the order of kinematics.chain_frames: base, each joint's link, tip."""
+        return (self.base_frame, *self.link_names, self.tip_frame)
 
     def reach(self) -> float:
         """An upper bound of the distance from the first joint to the hand: the sum of the link offsets, m."""
@@ -119,7 +127,8 @@ class Arm:
 def planar_arm(link_lengths: Sequence[float], lower: Sequence[float], upper: Sequence[float],
                velocity_limits: Sequence[float], default_positions: Sequence[float],
                joint_names: Optional[Sequence[str]] = None, name: str = 'krpm', base_frame: str = 'base_link',
-               tip_frame: str = 'hand', acceleration_limits: Optional[Sequence[float]] = None) -> Arm:
+               tip_frame: str = 'hand', acceleration_limits: Optional[Sequence[float]] = None,
+               link_names: Optional[Sequence[str]] = None) -> Arm:
     """A planar KRPM arm: pitch joints about +Y, link k of length l_k along its x-axis.
 
     With phi_k = q_1 + ... + q_k the hand is at X = sum l_k cos phi_k,
@@ -133,6 +142,7 @@ def planar_arm(link_lengths: Sequence[float], lower: Sequence[float], upper: Seq
         joint_names: n names; None for joint1..joint<n>.
         name, base_frame, tip_frame: the arm's label and frame names.
         acceleration_limits: (n,) largest rates of change of the joint rates, rad/s^2; None for none.
+        link_names: n names of the links the joints move; None for link1..link<n>.
 
     Returns:
         The Arm (kind PLANAR).
@@ -149,4 +159,5 @@ def planar_arm(link_lengths: Sequence[float], lower: Sequence[float], upper: Seq
         lower=np.asarray(lower, dtype=float), upper=np.asarray(upper, dtype=float),
         velocity_limits=np.asarray(velocity_limits, dtype=float),
         default_positions=np.asarray(default_positions, dtype=float),
-        base_frame=base_frame, tip_frame=tip_frame, acceleration_limits=acceleration_limits)
+        base_frame=base_frame, tip_frame=tip_frame, acceleration_limits=acceleration_limits,
+        link_names=tuple(link_names or ()))

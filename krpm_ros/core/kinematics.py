@@ -96,6 +96,33 @@ def joint_positions(arm: Arm, q: np.ndarray) -> np.ndarray:
     return np.vstack([points, points[-1] + rotations[-1] @ arm.tip[:3, 3]])
 
 
+def chain_frames(arm: Arm, q: np.ndarray) -> tuple:
+    """The frames of the chain (Arm.frames) at joint angles q, in the base frame: the base, the link
+    each joint moves (its frame after the joint's motion, eq. 1's product of transforms up to it), the tip.
+
+    Args:
+        arm: the arm.
+        q: (n,) joint angles, rad.
+
+    Returns:
+        (rotations (n + 2, 3, 3), origins (n + 2, 3) in m), in the order of arm.frames.
+    """
+    return _chain_frames(arm.origins, arm.axes, arm.tip, *as_floats(q))
+
+
+@compiled
+def _chain_frames(origins, axes, tip, q):
+    n = len(q)
+    rotations, origins_out = np.empty((n + 2, 3, 3)), np.zeros((n + 2, 3))
+    rotations[0] = np.eye(3)
+    rotations[1:n + 1], origins_out[1:n + 1] = _joint_frames(origins, axes, q)
+    R = rotations[n]
+    _mul3(R, tip, rotations[n + 1])
+    for r in range(3):
+        origins_out[n + 1, r] = origins_out[n, r] + R[r, 0] * tip[0, 3] + R[r, 1] * tip[1, 3] + R[r, 2] * tip[2, 3]
+    return rotations, origins_out
+
+
 def forward_kinematics(arm: Arm, q: np.ndarray) -> Pose:
     """The hand pose for joint angles q (eq. 1, x = f(theta)).
 

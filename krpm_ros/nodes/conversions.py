@@ -6,13 +6,19 @@ count and report, not an exception in a callback.
 
 import numpy as np
 from geometry_msgs.msg import Point, Pose as PoseMsg, Quaternion
+from std_msgs.msg import ColorRGBA
+from visualization_msgs.msg import Marker, MarkerArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from builtin_interfaces.msg import Duration
 
 from krpm_ros.core.arm import PLANAR
 from krpm_ros.core.kinematics import Pose
+from krpm_ros.core.markers import LINE_STRIP, SPHERES, TRIANGLES
 from krpm_ros.core.rotations import matrix_quaternions, quaternion_matrix
 from krpm_ros.core.trajectory import time_waypoints
+
+MARKER_TYPES = {LINE_STRIP: Marker.LINE_STRIP, SPHERES: Marker.SPHERE_LIST, TRIANGLES: Marker.TRIANGLE_LIST}
+MARKER_MIN_POINTS = {LINE_STRIP: 2, SPHERES: 1, TRIANGLES: 3}  # fewer: the marker is deleted (nothing to draw)
 
 # Components of a TwistStamped that a planar arm can follow: linear.x, linear.z, angular.y.
 PLANAR_TWIST = (0, 2, 4)
@@ -51,18 +57,8 @@ class JointStateReader:
         return q, None
 
 
-def check_frame(header, arm):
-    """None when the header's frame is the arm's base frame (or empty), else why not."""
-    if header.frame_id not in ('', arm.base_frame):
-        return f"frame '{header.frame_id}' is not the base frame '{arm.base_frame}' (no tf here)"
-    return None
-
-
 def twist_to_task(arm, msg):
-    """The task velocity of a geometry_msgs/TwistStamped (planar: linear.x, linear.z, angular.y)."""
-    problem = check_frame(msg.header, arm)
-    if problem:
-        return None, problem
+    """The task velocity of a geometry_msgs/TwistStamped in its own frame (planar: linear.x, linear.z, angular.y)."""
     t = msg.twist
     v = np.array([t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z])
     if not np.all(np.isfinite(v)):
@@ -73,6 +69,11 @@ def twist_to_task(arm, msg):
             return None, 'a planar arm follows only linear.x, linear.z and angular.y (others must be 0)'
         return v[list(PLANAR_TWIST)], None
     return v, None
+
+
+def jog_from_msg(msg):
+    """(names, velocities) of a sensor_msgs/JointState used as MoveIt Servo's JointJog (positions ignored)."""
+    return list(msg.name), np.asarray(msg.velocity, dtype=float)
 
 
 def pose_from_msg(msg):
@@ -134,3 +135,25 @@ def fill_plan_response(response, arm, result, velocity_limits, speed_scale):
     response.limit_margins = result.limit_margins.tolist()
     response.success = result.reached
     return timed
+
+
+def marker_array(shapes, header):
+    """A visualization_msgs/MarkerArray of core.markers Shapes (namespace = the shape's name, id = its index)."""
+    markers = []
+    for i, shape in enumerate(shapes):
+        marker = Marker(header=header, ns=shape.name, id=i, type=MARKER_TYPES[shape.kind])
+        if len(shape.points) < MARKER_MIN_POINTS[shape.kind]:
+            marker.action = Marker.DELETE
+            markers.append(marker)
+            continue
+        marker.pose.orientation.w = 1.0
+        marker.scale.x = marker.scale.y = marker.scale.z = float(shape.size)
+        marker.points = [Point(x=x, y=y, z=z) for x, y, z in shape.points.tolist()]
+        if shape.colors.ndim == 2:
+            marker.colors = [ColorRGBA(r=r, g=g, b=b, a=a) for r, g, b, a in shape.colors.tolist()]
+            marker.color.a = 1.0
+        else:
+            r, g, b, a = shape.colors.tolist()
+            marker.color = ColorRGBA(r=r, g=g, b=b, a=a)
+        markers.append(marker)
+    return MarkerArray(markers=markers)

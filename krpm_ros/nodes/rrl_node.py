@@ -1,12 +1,15 @@
 """rrl_node: the optimal resolved rate law (eq. 8) driving an arm over ROS 2.
 
 Subscribes  joint_states (sensor_msgs/JointState), ~/twist_cmd (geometry_msgs/TwistStamped),
-            ~/pose_cmd (geometry_msgs/PoseStamped)
+            ~/pose_cmd (geometry_msgs/PoseStamped), in a frame of the arm's chain (krpm_ros.core.frames),
+            ~/joint_jog (sensor_msgs/JointState: names + velocity, as control_msgs/JointJog)
 Publishes   on command_interface's topic: velocity_controller/commands or position_controller/commands
             (std_msgs/Float64MultiArray, ros2_control's JointGroupVelocityController, forward_command_controller)
-            or joint_trajectory_controller/joint_trajectory (trajectory_msgs/JointTrajectory), ~/joint_command (sensor_msgs/JointState, velocity),
+            or joint_trajectory_controller/joint_trajectory (trajectory_msgs/JointTrajectory),
+            ~/joint_command (sensor_msgs/JointState, velocity),
             ~/status (krpm_interfaces/Status), ~/hand_pose (geometry_msgs/PoseStamped: the forward
-            kinematics of the latest joint_states, each status period)
+            kinematics of the latest joint_states, each status period), ~/markers
+            (visualization_msgs/MarkerArray, krpm_ros.core.markers' shapes, `marker_rate` a second)
 Services    ~/move_to (krpm_interfaces/MoveTo), ~/stop (std_srvs/Trigger), ~/pause (std_srvs/SetBool:
             true publishes no command until false, as moveit_servo's pause_servo)
 Actions     ~/move_to (krpm_interfaces/action/MoveTo: the service's request and response as goal and
@@ -38,17 +41,19 @@ from rclpy.qos import qos_profile_sensor_data, qos_profile_services_default
 from rclpy.service_introspection import ServiceIntrospectionState
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, Header
+from visualization_msgs.msg import MarkerArray
 from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from krpm_ros.core.controller import Controller
 from krpm_ros.core.joint_commands import POSITION, TOPICS, TRAJECTORY, VELOCITY, CommandShaper, JointCommand
+from krpm_ros.core.markers import Trail, scene
 from krpm_ros.core.parameters import RRL_NODE, converted
 from krpm_ros.core.status import Code
 from krpm_ros.core.warm_up import warm_up
-from krpm_ros.nodes.conversions import (JointStateReader, check_frame, fill_plan_response, pose_from_msg, pose_to_msg,
-                                        trajectory_msg, twist_to_task)
+from krpm_ros.nodes.conversions import (JointStateReader, fill_plan_response, jog_from_msg, marker_array,
+                                        pose_from_msg, pose_to_msg, trajectory_msg, twist_to_task)
 from krpm_ros.nodes.message_loop import MessageLoop, take_all
 from krpm_ros.nodes.support import LoopNode, declare, spin, take_typed
 
@@ -104,6 +109,7 @@ class RRLNode(LoopNode):
         self.shaper = CommandShaper(self.arm, self.interface)
         self.command_pub = self.create_publisher(JointTrajectory if self.interface == TRAJECTORY else Float64MultiArray,
                                                  TOPICS[self.interface], 10, event_callbacks=quiet_pub)
+        self.jog_sub = self.loop.subscribe(JointState, '~/joint_jog', 10)
         self.velocity_pub = self.create_publisher(JointState, '~/joint_command', 10, event_callbacks=quiet_pub)
         self.hand_pose_pub = self.create_publisher(PoseStamped, '~/hand_pose', 10, event_callbacks=quiet_pub)
         # Published every tick: made once, only their values change (no message built per tick).
@@ -111,6 +117,9 @@ class RRLNode(LoopNode):
         self.velocity_msg = JointState(name=list(self.arm.joint_names))
         self.velocity_msg.header.frame_id = self.arm.base_frame
         self._introspect(p['service_introspection'])
+        self.markers_pub = self.create_publisher(MarkerArray, '~/markers', 10)
+        self.trail, self.shown_plan, self.marker_timer = Trail(), (None, ()), None  # shown_plan: (target, hand path)
+        self._time_markers(p['marker_rate'])
         take_typed(self, RRL_NODE)
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
@@ -143,6 +152,8 @@ class RRLNode(LoopNode):
         self.controller.configure(self._changed(changes))  # the loop reads rate and status_rate each period
         if any(c.name == 'service_introspection' for c in changes):
             self._introspect(self.controller.parameters['service_introspection'])
+        if any(c.name == 'marker_rate' for c in changes):
+            self._time_markers(self.controller.parameters['marker_rate'])
 
     def _introspect(self, state):
         self.move_to_service.configure_introspection(self.get_clock(), qos_profile_services_default,
@@ -164,13 +175,13 @@ class RRLNode(LoopNode):
         return accepted
 
     def _on_twist(self, msg):
-        self._warn(self.controller.twist(*twist_to_task(self.arm, msg)))
+        self._warn(self.controller.twist(*twist_to_task(self.arm, msg), msg.header.frame_id))
 
     def _on_pose(self, msg):
-        target, problem = None, check_frame(msg.header, self.arm)
-        if not problem:
-            target, problem = pose_from_msg(msg.pose)
-        self._warn(self.controller.pose(target, problem))
+        self._warn(self.controller.pose(*pose_from_msg(msg.pose), msg.header.frame_id))
+
+    def _on_joint_jog(self, msg):
+        self._warn(self.controller.joint_jog(*jog_from_msg(msg)))
 
     # --- control loop ---------------------------------------------------------------------------
     def _control_loop(self, loop):
@@ -182,7 +193,7 @@ class RRLNode(LoopNode):
         """
         clock = time.monotonic
         due = status_due = clock()
-        handlers = {self.twist_sub: self._on_twist, self.pose_sub: self._on_pose}
+        handlers = {self.twist_sub: self._on_twist, self.pose_sub: self._on_pose, self.jog_sub: self._on_joint_jog}
         while not loop.closing:
             slack = 0.5 / self.controller.parameters['rate']
             ready = loop.wait(min(due + slack, status_due) - clock())
@@ -270,6 +281,23 @@ class RRLNode(LoopNode):
             pose.header.stamp, pose.header.frame_id = self.q_header_stamp, self.arm.base_frame
             self.hand_pose_pub.publish(pose)
 
+    # --- markers (executor thread) --------------------------------------------------------------
+    def _time_markers(self, rate):
+        if self.marker_timer is not None:
+            self.destroy_timer(self.marker_timer)
+        self.marker_timer = self.create_timer(1.0 / rate, self._publish_markers) if rate > 0 else None
+
+    def _publish_markers(self):
+        q, out = self.controller.q, self.controller.last  # read once: the loop writes them
+        if q is None:
+            return
+        self.trail.add(self.controller.hand_pose().position)
+        target, plan = self.shown_plan
+        shapes = scene(self.arm, q, out.weights, out.limit_margins, self.controller.parameters['tolerance'],
+                       np.array(self.trail.points), target, plan)
+        header = Header(stamp=self.get_clock().now().to_msg(), frame_id=self.arm.base_frame)
+        self.markers_pub.publish(marker_array(shapes, header))
+
     # --- services -------------------------------------------------------------------------------
     def _on_stop(self, request, response):
         if self.controller is None:
@@ -298,6 +326,7 @@ class RRLNode(LoopNode):
         if result is None:
             return response  # success False
         planned_at = time.perf_counter()
+        self.shown_plan = (target.position, result.hand_path)  # for ~/markers
         timed = fill_plan_response(response, self.arm, result, self.controller.servo.settings.velocity_limits,
                                    self.controller.parameters['trajectory_speed_scale'])
         self.get_logger().debug(f'move_to: planned in {(planned_at - started) * 1e3:.3f} ms, response filled in '
