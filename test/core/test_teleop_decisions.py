@@ -22,7 +22,9 @@ def make(arm, clock, **values):
 
 @pytest.fixture
 def controller(krpm4, clock):
-    return make(krpm4, clock)
+    # No acceleration bound: these tests are about frames, jog and latching; the ramp is
+    # test_a_joint_jog_is_ramped_by_the_acceleration_limits' and test_acceleration's.
+    return make(krpm4, clock, acceleration_limits=[np.inf] * krpm4.n)
 
 
 # --- frames ------------------------------------------------------------------------------------
@@ -40,6 +42,7 @@ def test_a_tool_frame_twist_is_turned_with_the_tool_each_tick(controller, clock)
     np.testing.assert_allclose(jacobian(controller.arm, controller.q) @ out.rates, [0.1, 0.0, 0.0], atol=1e-9)
     # The hand pitched by 90 deg (joint 4): the same command now moves the hand along base -Z.
     controller.joint_state(controller.arm.default_positions + np.radians([0, 0, 0, 90]), None, 0.0)
+    clock.t += 0.01
     out = controller.tick(clock())
     np.testing.assert_allclose(jacobian(controller.arm, controller.q) @ out.rates, [0.0, -0.1, 0.0], atol=1e-9)
 
@@ -79,6 +82,21 @@ def test_a_joint_jog_moves_the_named_joints_the_others_hold_until_it_goes_stale(
     out = controller.tick(clock())
     assert not out.rates.any() and controller.mode == Mode.IDLE
     assert controller.status().message == 'stopped: joint_jog stale for 0.260 s > command_timeout 0.25 s'
+
+
+def test_a_joint_jog_is_ramped_by_the_acceleration_limits(krpm4, clock):
+    controller = fed(make(krpm4, clock), clock)  # the arm file's acceleration limits
+    period = 1.0 / controller.parameters['rate']
+    controller.joint_jog(['joint1', 'joint3'], np.array([-0.5, 1.0]))
+    rates = []
+    for _ in range(15):
+        fed(controller, clock, period)
+        rates.append(controller.tick(clock()).rates)
+    change = np.abs(np.diff([np.zeros(krpm4.n), *rates], axis=0)) / period
+    assert (change <= krpm4.acceleration_limits * (1 + 1e-9)).all()
+    assert change[0, 2] == pytest.approx(krpm4.acceleration_limits[2])  # the bound is met, not undershot
+    np.testing.assert_allclose(rates[0][0] / rates[0][2], -0.5)  # the jog's direction kept while ramping
+    np.testing.assert_allclose(rates[-1], [-0.5, 0.0, 1.0, 0.0])
 
 
 def test_a_joint_jog_is_scaled_to_the_velocity_limits_direction_kept(controller, clock):
