@@ -11,7 +11,8 @@ import threading
 import numpy as np
 import pytest
 from conftest import CONFIG, deg
-from ros_support import arm_and_rrl_node, matched, move_to, parameters, positions, stream, twist, wait_for
+from ros_support import (arm_and_rrl_node, move_to, parameters, positions, stamp_key, stamps, stream, twist,
+                         wait_for)
 
 from action_msgs.msg import GoalStatus  # noqa: E402 (ros_support sets the environment)
 from krpm_interfaces.action import MoveTo as MoveToAction
@@ -43,7 +44,8 @@ def pair(tmp_path_factory):
     with arm_and_rrl_node(tmp_path_factory.mktemp('acceleration_logs'), ARM_FILE,
                           mock_params={'initial_positions': START.tolist()},
                           rrl_params={'joint_state_timeout': 1.0}) as client:
-        client.joint_command = client.record(JointState, '/rrl_node/joint_command')
+        # Deep: every command is judged against the one before, and a loaded machine delays this reader.
+        client.joint_command = client.record(JointState, '/rrl_node/joint_command', qos=1000)
         client.tapped = client.tap(JointState, '/joint_states', reliable=False)
         client.twist_pub = client.node.create_publisher(type(twist()), '/rrl_node/twist_cmd', 10)
         client.action = ActionClient(client.node, MoveToAction, '/rrl_node/move_to')
@@ -64,13 +66,18 @@ def reset(ros, q=START):
 
 
 def commanded(ros):
-    """(q, w) of the commands so far, each with the joint angles it was computed from."""
+    """(k, n) joint angles, (k, n) rates and (k,) stamps, s, of the commands so far (each command with the
+    joint_states it was computed from: its stamp is theirs)."""
     ros.tapped.take()
-    return matched([m for m, *_ in ros.tapped.messages], ros.joint_command.snapshot(), ARM.joint_names)
+    states = {stamp_key(m): m for m, *_ in ros.tapped.messages}
+    commands = [c for c in ros.joint_command.snapshot() if stamp_key(c) in states]
+    q = positions([states[stamp_key(c)] for c in commands], ARM.joint_names)
+    return q, np.array([c.velocity for c in commands]), stamps(commands)
 
 
-def steps(rates):
-    """|change of each rate| / (acceleration limit / rate) between consecutive commands."""
+def steps(ros):
+    """|change of each rate| / (acceleration limit / rate) between consecutive commands, all recorded."""
+    rates = np.array([c.velocity for c in ros.joint_command.snapshot()])
     return np.abs(np.diff(rates, axis=0)) / (ARM.acceleration_limits / RATE)
 
 
@@ -92,21 +99,22 @@ def test_a_halt_from_full_speed_keeps_the_limits_and_ends_within_the_stopping_di
         stream(pair.twist_pub, twist(pitch=5.0), 1.0)
         pair.call(Trigger, '/rrl_node/stop', Trigger.Request())
         wait_for(lambda: not np.any(pair.joint_command.last().velocity), 5, 'the arm did not stop')
-    pairs = commanded(pair)
-    q = np.array([p[0] for p in pairs])
-    rates = np.array([p[1] for p in pairs])
-    worst = steps(rates).max()
+    q, rates, t = commanded(pair)
+    worst = steps(pair).max()
     full = np.flatnonzero(np.abs(rates).max(axis=1) >= ARM.velocity_limits.max() * (1 - 1e-9))
     assert len(full) > 10, 'never at full speed'
     last = full[-1]  # the last command at full speed: the ramp starts after it
+    stop = last + np.flatnonzero(~rates[last:].any(axis=1))[0]
     predicted, duration = stopping_distance(rates[last])
     arm = positions(pair.joint_states.snapshot(), ARM.joint_names)
     travelled = np.abs(arm[-1] - q[last])
-    # The arm applies each command until the next, one period later (plus the delivery): margin one period.
-    margin = np.abs(rates[last]) / RATE
+    # The arm applies each command until the next: w0 for a period more than the ramp assumes, and each
+    # command of the halt for as long as the next comes late (a loaded machine pauses processes), at most w0.
+    late = np.maximum(np.diff(t[last:stop + 1]) - 1 / RATE, 0.0).sum()
+    margin = np.abs(rates[last]) * (1 / RATE + late)
     print(f'largest step / (limit / rate) {worst:.6f}; travelled {np.degrees(travelled).round(3)} deg after the '
-          f'last full-speed command, ruckig predicts {np.degrees(predicted).round(3)} deg (+ a period: '
-          f'{np.degrees(margin).round(3)}) in {duration:.3f} s')
+          f'last full-speed command, ruckig predicts {np.degrees(predicted).round(3)} deg in {duration:.3f} s '
+          f'(+ a period and the commands\' lateness, {late:.3f} s: {np.degrees(margin).round(3)})')
     assert worst <= 1 + STEP_SLACK
     assert np.all(travelled <= predicted + margin + 1e-6)
     assert np.all(travelled >= 0.5 * predicted)  # it ramped: a step to zero would travel one period's worth
@@ -117,17 +125,15 @@ def test_a_twist_into_a_reach_limit_does_not_chatter(pair, algorithm):
     with parameters(pair, algorithm=algorithm):
         reset(pair, NEAR_LIMIT)
         stream(pair.twist_pub, twist(**INTO_LIMIT), 3.0)
-    pairs = commanded(pair)
-    q = np.array([p[0] for p in pairs])
-    rates = np.array([p[1] for p in pairs])
+    q, rates, _ = commanded(pair)
     near = np.minimum(q - ARM.lower, ARM.upper - q) < np.radians(10)
     flips = ((np.sign(rates[1:]) * np.sign(rates[:-1]) < 0) & near[1:]).sum(axis=0)
     seconds = near.sum(axis=0) / RATE
     per_second = flips / np.maximum(seconds, 1 / RATE)
     print(f'{algorithm}: near a limit for {seconds.round(2)} s, sign changes of the rates there {flips}: '
-          f'{per_second.round(2)} per s; largest step / (limit / rate) {steps(rates).max():.6f}')
+          f'{per_second.round(2)} per s; largest step / (limit / rate) {steps(pair).max():.6f}')
     assert seconds.max() > 1.0, 'the twist did not press a joint against its limit'
-    assert per_second.max() <= CHATTER_LIMIT and steps(rates).max() <= 1 + STEP_SLACK
+    assert per_second.max() <= CHATTER_LIMIT and steps(pair).max() <= 1 + STEP_SLACK
 
 
 def send(ros, target=TARGET, steps_=80, execute=True):
@@ -182,7 +188,7 @@ def test_a_second_goal_is_rejected_and_cancel_ramps_the_arm_down(pair):
     rates = np.array([m.velocity for m in pair.joint_command.snapshot()])
     stopped = np.flatnonzero(~rates.any(axis=1))[0]
     print(f'cancel: the rates ramped to zero over {stopped} commands; largest step / (limit / rate) '
-          f'{steps(rates).max():.6f}')
-    assert stopped >= 3 and steps(rates).max() <= 1 + STEP_SLACK
+          f'{steps(pair).max():.6f}')
+    assert stopped >= 3 and steps(pair).max() <= 1 + STEP_SLACK
     handle, _ = send(pair, execute=False)  # free again
     assert handle.accepted and result_of(handle)[0] == GoalStatus.STATUS_SUCCEEDED
