@@ -4,7 +4,9 @@ keep the reach limits, the hand stays near the straight line, and a constant twi
 
 One session (sim_arm_node + rrl_node) per interface and arm file: Figure 4's arm has joint 3 limited
 at -100 deg, Figure 6's the +-160 deg of config/krpm4.yaml.  Everything is measured from the
-simulated joint_states.
+simulated joint_states; `pytest -s` prints the path deviations and speeds (on a loaded 2-core machine:
+Figure 4 about 50 mm velocity, 65 mm position, 35 mm trajectory; Figure 6 10-35 mm; hand speeds
+within 0.3% of 0.1 m/s).
 """
 
 import time
@@ -17,6 +19,7 @@ from ros_support import arm_and_rrl_node, move_to, positions, stamps, twist, wai
 
 from geometry_msgs.msg import TwistStamped  # noqa: E402 (ros_support sets the environment)
 from krpm_interfaces.srv import ResetJoints
+from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 from std_srvs.srv import Trigger
 
 from krpm_ros.core.arm_file import load_arm
@@ -64,6 +67,19 @@ def start_at(ros, q):
 def hand(arm, q):
     """(k, 3) X, Z, P of joint angles (k, n)."""
     return np.array([task_vector(arm, forward_kinematics(arm, row)) for row in q])
+
+
+def test_joint_states_carry_efforts_with_the_mock_arms_qos(session):
+    if session.maneuver is not MANEUVERS[0]:
+        pytest.skip('once per interface: in the Figure 4 session')
+    wait_for(lambda: [i for i in session.node.get_publishers_info_by_topic('/joint_states')
+                      if i.node_name == 'sim_arm_node'], 10, 'sim_arm_node on /joint_states not discovered')
+    (qos,) = [i.qos_profile for i in session.node.get_publishers_info_by_topic('/joint_states')
+              if i.node_name == 'sim_arm_node']
+    assert (qos.reliability, qos.durability) == (ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE)
+    msg = session.joint_states.last()
+    assert len(msg.position) == len(msg.velocity) == len(msg.effort) == session.arm.n
+    assert np.all(np.isfinite(msg.effort))
 
 
 def test_maneuver_reaches_the_target_within_the_limits_near_the_line(session):
