@@ -483,4 +483,5 @@ class Controller:
             shaper.reset()
             return None
         moving = self.mode in (Mode.TWIST, Mode.POSE, Mode.TRAJECTORY)
-        return shaper.shape(out.rates, self.q, moving, self.now(), 1.0 / self.parameters['rate'], self.execution)
+        period = 1.0 / self.parameters['rate']
+        return shaper.shape(out.rates, self.q, moving, self.now(), period, self.execution)

@@ -2,12 +2,12 @@
 
     demo [-o OUT] [--quick] [--only figure4] [--arm sim]
 
-Starts mock_arm_node (or with --arm sim the physics-simulated sim_arm_node) and rrl_node as separate processes (the paper's 4-joint
-arm of config/, then its Figure 4 variant), drives them through Figures 2 to 6
+Starts mock_arm_node (or with --arm sim the physics-simulated sim_arm_node) and rrl_node as separate
+processes (the paper's 4-joint arm of config/, then its Figure 4 variant), drives them through Figures 2 to 6
 and the step-size study with the ~/move_to service as a user's node would,
 records everything with bag_record, and makes the figures and table.md from
 that bag with krpm_ros.demo.report (what plot_bag runs).  Runs without avoidance that pass a reach limit are
-planned only: the mock arm's hard stops would not let them happen.
+planned only: the arm's hard stops would not let them happen.
 """
 
 import argparse

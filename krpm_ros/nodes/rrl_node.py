@@ -3,8 +3,9 @@
 Subscribes  joint_states (sensor_msgs/JointState), ~/twist_cmd (geometry_msgs/TwistStamped),
             ~/pose_cmd (geometry_msgs/PoseStamped)
 Publishes   on command_interface's topic: velocity_controller/commands or position_controller/commands
-            (std_msgs/Float64MultiArray, ros2_control's JointGroupVelocityController, forward_command_controller)
-            or joint_trajectory_controller/joint_trajectory (trajectory_msgs/JointTrajectory), ~/joint_command (sensor_msgs/JointState, velocity),
+            (std_msgs/Float64MultiArray: ros2_control's JointGroupVelocityController, forward_command_controller)
+            or joint_trajectory_controller/joint_trajectory (trajectory_msgs/JointTrajectory),
+            ~/joint_command (sensor_msgs/JointState, velocity),
             ~/status (krpm_interfaces/Status), ~/hand_pose (geometry_msgs/PoseStamped: the forward
             kinematics of the latest joint_states, each status period)
 Services    ~/move_to (krpm_interfaces/MoveTo), ~/stop (std_srvs/Trigger), ~/pause (std_srvs/SetBool:

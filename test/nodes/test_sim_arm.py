@@ -99,7 +99,8 @@ def test_maneuver_reaches_the_target_within_the_limits_near_the_line(session):
     assert np.all(q >= arm.lower) and np.all(q <= arm.upper), 'a reach limit was passed'
     deviation = path_deviation(np.c_[x[:, 0], np.zeros(len(x)), x[:, 1]], np.r_[x[0, 0], 0.0, x[0, 1]],
                                np.array([X, 0.0, Z]))
-    print(f'{m.name}: largest path deviation {deviation * 1e3:.3f} mm (plan: {response.max_path_deviation * 1e3:.3f} mm)')
+    print(f'{m.name}: largest path deviation {deviation * 1e3:.3f} mm '
+          f'(plan: {response.max_path_deviation * 1e3:.3f} mm)')
     assert deviation < PATH_DEVIATION
 
 
