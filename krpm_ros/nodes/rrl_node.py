@@ -4,7 +4,7 @@ Subscribes  joint_states (sensor_msgs/JointState), ~/twist_cmd (geometry_msgs/Tw
             ~/pose_cmd (geometry_msgs/PoseStamped), in a frame of the arm's chain (krpm_ros.core.frames),
             ~/joint_jog (sensor_msgs/JointState: names + velocity, as control_msgs/JointJog)
 Publishes   on command_interface's topic: velocity_controller/commands or position_controller/commands
-            (std_msgs/Float64MultiArray, ros2_control's JointGroupVelocityController, forward_command_controller)
+            (std_msgs/Float64MultiArray: ros2_control's JointGroupVelocityController, forward_command_controller)
             or joint_trajectory_controller/joint_trajectory (trajectory_msgs/JointTrajectory),
             ~/joint_command (sensor_msgs/JointState, velocity),
             ~/status (krpm_interfaces/Status), ~/hand_pose (geometry_msgs/PoseStamped: the forward
