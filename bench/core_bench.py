@@ -13,7 +13,8 @@
    (numpy default_rng(2026)), each goal-moved from the arm's default pose with
    rrl_node's defaults (graded, hard limits, joint-space fallback). Success =
    hand within 1e-6 m and 1e-6 rad, every row of the path inside the limits.
-   Also the paper's straight line alone, with its failure modes.
+   Also the paper's straight line alone, with its failure modes and its time,
+   and whether the p95 with the fallback meets issue 15's 3 ms.
 Timings: median with min and max over repeated runs (per call).
 """
 
@@ -34,6 +35,7 @@ from report import ROOT, add_json_option, progress, spread, summary, write_json 
 
 CONFIG = ROOT / 'config'
 GRADED = make_weighting('graded')
+FALLBACK_P95_TARGET_MS = 3.0  # issue 15: the goal move with the joint-space fallback, on a quiet machine
 
 
 def per_call(fn, number, repeat, scale):
@@ -91,14 +93,17 @@ def goal_move_bench(arm, start, target, number, repeat):
 
 def reach_bench(arm, count, seed=2026):
     rng = np.random.default_rng(seed)
-    ok, straight, failures, line_codes, times = 0, 0, Counter(), Counter(), []
+    ok, straight, failures, line_codes, times, cpu_times, line_times = 0, 0, Counter(), Counter(), [], [], []
     for i in range(count):
         target = forward_kinematics(arm, rng.uniform(arm.lower, arm.upper))
-        line = goal_move(arm, arm.default_positions, target, 80, GRADED, hard_limits=True)
-        line_codes[line.code.name] += 1
         start = time.perf_counter()
+        line = goal_move(arm, arm.default_positions, target, 80, GRADED, hard_limits=True)
+        line_times.append(time.perf_counter() - start)
+        line_codes[line.code.name] += 1
+        start, cpu = time.perf_counter(), time.thread_time()
         r = goal_move(arm, arm.default_positions, target, 80, GRADED, hard_limits=True, fallback='joint_space')
         times.append(time.perf_counter() - start)
+        cpu_times.append(time.thread_time() - cpu)  # without the time other processes took the core
         good = (r.reached and max(r.position_error, r.orientation_error) <= 1e-6
                 and bool(np.all(r.limit_margins >= 0.0)))
         ok += good
@@ -107,12 +112,13 @@ def reach_bench(arm, count, seed=2026):
             failures[r.code.name] += 1
         if (i + 1) % 250 == 0:
             progress(f'{arm.name}: {i + 1}/{count} targets, {ok} reached')
-    times = np.array(times) * 1e3
+    times, line_times = np.array(times) * 1e3, np.array(line_times) * 1e3
     return {'arm': arm.name, 'targets': count, 'seed': seed, 'reached_share': ok / count,
             'by_straight_line': straight, 'by_joint_space_fallback': ok - straight,
             'failures': dict(failures), 'straight_line_alone': dict(line_codes),
             'median_ms': float(np.median(times)), 'p95_ms': float(np.percentile(times, 95)),
-            'max_ms': float(times.max())}
+            'max_ms': float(times.max()), 'p95_cpu_ms': float(np.percentile(cpu_times, 95) * 1e3), 'straight_line_median_ms': float(np.median(line_times)),
+            'straight_line_p95_ms': float(np.percentile(line_times, 95))}
 
 
 def main():
@@ -145,8 +151,11 @@ def main():
         print(f"   {r['arm']:6}: {100 * r['reached_share']:.1f}% within 1e-6 m / 1e-6 rad inside the limits "
               f"({r['by_straight_line']} straight line + {r['by_joint_space_fallback']} joint-space fallback); "
               f"failures {r['failures'] or 'none'}; time median {r['median_ms']:.2f} ms, p95 {r['p95_ms']:.2f} ms, "
-              f"max {r['max_ms']:.1f} ms")
-        print(f"           the paper's straight line alone: {r['straight_line_alone']}")
+              f"max {r['max_ms']:.1f} ms (p95 of this thread's CPU time {r['p95_cpu_ms']:.2f} ms)")
+        print(f"           the paper's straight line alone: {r['straight_line_alone']}; time median "
+              f"{r['straight_line_median_ms']:.2f} ms, p95 {r['straight_line_p95_ms']:.2f} ms")
+        print(f"           target (issue 15): with the fallback p95 <= {FALLBACK_P95_TARGET_MS:.0f} ms: "
+              f"{'met' if r['p95_ms'] <= FALLBACK_P95_TARGET_MS else 'NOT met'}")
 
     write_json(args.json, {'benchmark': 'core', 'numpy': np.__version__, 'numba': numba.__version__,
                            'rrl_step': steps, 'goal_move': moves, 'reach': reach})

@@ -7,7 +7,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from krpm_ros.core.arm import PLANAR, Arm
-from krpm_ros.core.ik import limited_ik
+from krpm_ros.core.ik import limited_ik, lm_step_kernel
 from krpm_ros.core.kernels import LOWER, ROWS, TRANSLATION_DIM, UPPER, as_floats, compiled
 from krpm_ros.core.kinematics import (Pose, clamp_parts_kernel, forward_kinematics, hand_errors, part_norms_kernel,
                                       pose_and_jacobian_kernel, task_error_kernel)
@@ -164,7 +164,11 @@ def _straight_line_and_trim(arm, weighting, q_start, target_position, target_rot
             dx = clamp_parts_kernel(dx, arm[TRANSLATION_DIM], step_lengths[0], step_lengths[1])
         A = algorithm_weights(weighting, q, direction, lower, upper)
         rates, condition, singular = optimal_rrl_kernel(J, dx, A, damping, singular_condition)
-        if singular and damping == 0.0:
+        if trimming and (singular or damping > 0.0):
+            # near a singular solution (e.g. full stretch): Levenberg-Marquardt, whose damping vanishes
+            # with the error, instead of stopping (undamped) or stalling (fixed damping) short of it
+            rates, singular = lm_step_kernel(J, dx, A, 0.0), False
+        elif singular and damping == 0.0:
             break
         q += rates
         direction = np.sign(rates)
@@ -190,7 +194,11 @@ def goal_move(arm: Arm, q_start: Sequence[float], target: Pose, steps: int = 80,
     with the weights of `weighting` for the current joint angles and the
     direction each joint last moved.  After step s, a Newton-Raphson trim:
     Delta theta = [RRL] Delta x with the whole remaining error, until both
-    parts are within `tolerance` (m and rad).
+    parts are within `tolerance` (m and rad).  Where J A^-1 J^T is singular
+    in the trim (a target at full stretch), or with `damping`, the trim step
+    is Levenberg-Marquardt with adaptive damping instead
+    (krpm_ros.core.ik.lm_step_kernel), which reaches a singular solution
+    where the paper's step stops and a fixed damping stalls short of it.
 
     Args:
         arm: the arm.
@@ -202,7 +210,8 @@ def goal_move(arm: Arm, q_start: Sequence[float], target: Pose, steps: int = 80,
         max_nr_iterations: the trim's most iterations.
         hard_limits: report Code.LIMIT_VIOLATED when any joint passes a limit
             on the way (the path is still returned, to be inspected).
-        damping, singular_condition: as in krpm_ros.core.rrl.optimal_rrl.
+        damping, singular_condition: as in krpm_ros.core.rrl.optimal_rrl, for the straight-line
+            steps (the trim with damping takes the adaptive damping instead).
         fallback: 'none' (the paper), or 'joint_space': when the straight line
             ends SINGULAR, NOT_CONVERGED or LIMIT_VIOLATED, search joint angles
             inside the limits that reach the target (krpm_ros.core.ik) and move to
@@ -276,13 +285,22 @@ def _joint_space(arm, q, target, steps, weighting, tolerance, line):
     if q_goal is None:
         return replace(line, message=f'{line.message}; joint-space fallback: no joint angles inside the '
                                      f'limits found ({searches} searches)')
-    t = np.linspace(0.0, 1.0, steps + 1)[:, None]
-    rows = (1.0 - t) * q + t * q_goal  # convex combinations: inside the limits when both ends are
-    poses = [forward_kinematics(arm, row) for row in rows]
-    position_error, orientation_error = hand_errors(arm, poses[-1], target)
+    rows, hand, rotations = _joint_line(arm.layout, q, q_goal, steps)
+    position_error, orientation_error = hand_errors(arm, Pose(hand[-1], rotations[-1]), target)
     return GoalMoveResult(
         Code.OK, f'{line.message}; moved in joint space instead, to joint angles inside the limits (search '
-                 f'{searches}, {iterations} Newton-Raphson iterations): the hand path is not straight',
-        rows, np.ones((steps, arm.n)), np.array([pose.position for pose in poses]),
-        np.array([pose.rotation for pose in poses]), position_error=position_error,
+                 f'{searches}, {iterations} Levenberg-Marquardt iterations): the hand path is not straight',
+        rows, np.ones((steps, arm.n)), hand, rotations, position_error=position_error,
         orientation_error=orientation_error, strategy='joint_space')
+
+
+@compiled
+def _joint_line(arm, q_start, q_goal, steps):
+    """steps + 1 rows evenly from q_start to q_goal, convex combinations (inside the limits when both
+    ends are), with the hand position and rotation of each."""
+    rows, hand, rotations = np.empty((steps + 1, len(q_start))), np.empty((steps + 1, 3)), np.empty((steps + 1, 3, 3))
+    for k in range(steps + 1):
+        t = k / steps
+        rows[k] = (1.0 - t) * q_start + t * q_goal
+        hand[k], rotations[k], _ = pose_and_jacobian_kernel(arm, rows[k])
+    return rows, hand, rotations

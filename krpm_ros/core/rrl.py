@@ -111,6 +111,37 @@ def _cholesky_solve(M, v):
 
 
 @compiled
+def _weighted_gram(J, weights):
+    """A^-1 J^T (n, m) and J A^-1 J^T (m, m) for the diagonal A = diag(weights).
+
+    As loops: numba's @ calls BLAS, slow at this size.
+    """
+    m, n = J.shape
+    A_inv_JT = np.empty((n, m))
+    for i in range(n):
+        A_inv_JT[i] = J[:, i] / weights[i]
+    M = np.zeros((m, m))
+    for r in range(m):
+        for c in range(r + 1):
+            for i in range(n):
+                M[r, c] += J[r, i] * A_inv_JT[i, c]
+            M[c, r] = M[r, c]
+    return A_inv_JT, M
+
+
+@compiled
+def _solved_rates(A_inv_JT, M, v):
+    """w = A^-1 J^T M^-1 v, the right-hand side of eq. 8 for M = J A^-1 J^T (+ damping)."""
+    y = _cholesky_solve(M, v)
+    n, m = A_inv_JT.shape
+    rates = np.zeros(n)
+    for i in range(n):
+        for r in range(m):
+            rates[i] += A_inv_JT[i, r] * y[r]
+    return rates
+
+
+@compiled
 def optimal_rrl_kernel(J: np.ndarray, v: np.ndarray, weights: np.ndarray, damping: float,
                        singular_condition: float) -> tuple:
     """optimal_rrl (eq. 8) on contiguous float arrays, for other kernels.
@@ -118,29 +149,28 @@ def optimal_rrl_kernel(J: np.ndarray, v: np.ndarray, weights: np.ndarray, dampin
     Returns:
         (rates, condition, singular): the fields of a RateSolution.
     """
-    m, n = J.shape
-    A_inv_JT = np.empty((n, m))
-    for i in range(n):
-        A_inv_JT[i] = J[:, i] / weights[i]
-    M = np.zeros((m, m))  # J A^-1 J^T, as loops: numba's @ calls BLAS, slow at this size
-    for r in range(m):
-        for c in range(r + 1):
-            for i in range(n):
-                M[r, c] += J[r, i] * A_inv_JT[i, c]
-            M[c, r] = M[r, c]
+    A_inv_JT, M = _weighted_gram(J, weights)
     lowest, highest = extreme_eigenvalues(M)
     condition = highest / lowest if lowest > 0.0 else np.inf
     singular = not condition <= singular_condition
     if damping > 0.0:
-        M += damping * damping * np.eye(m)
+        M += damping * damping * np.eye(len(v))
     elif singular:
-        return np.zeros(n), condition, True
-    y = _cholesky_solve(M, v)
-    rates = np.zeros(n)
-    for i in range(n):
-        for r in range(m):
-            rates[i] += A_inv_JT[i, r] * y[r]
-    return rates, condition, singular
+        return np.zeros(J.shape[1]), condition, True
+    return _solved_rates(A_inv_JT, M, v), condition, singular
+
+
+@compiled
+def damped_rrl_kernel(J: np.ndarray, v: np.ndarray, weights: np.ndarray, damping: float) -> np.ndarray:
+    """Eq. 8 with damping > 0, w = A^-1 J^T (J A^-1 J^T + damping^2 I)^-1 v, without the condition
+    number (its eigenvalues cost more than the solve): for iterations that need only the rates.
+
+    Returns:
+        The rates w (n,).
+    """
+    A_inv_JT, M = _weighted_gram(J, weights)
+    M += damping * damping * np.eye(len(v))
+    return _solved_rates(A_inv_JT, M, v)
 
 
 def optimal_rrl(J: np.ndarray, v: np.ndarray, weights: Optional[Sequence[float]] = None, damping: float = 0.0,

@@ -7,6 +7,7 @@ import pytest
 
 from conftest import deg
 from krpm_ros.core.goal_move import MAX_STEPS, REACH_ROUNDING, goal_move, limit_margins, path_deviation, reach_problem
+from krpm_ros.core.ik import limited_ik
 from krpm_ros.core.kinematics import Pose, forward_kinematics, planar_pose, task_vector
 from krpm_ros.core.status import Code
 from krpm_ros.core.weighting import ABIG, make_weighting
@@ -180,3 +181,43 @@ def test_spatial_arm_reaches_random_targets(panda, capsys):
         print(f'\n[panda, 200 random targets, graded, hard limits] straight line: {reached} reached inside the '
               f'limits, codes {codes}; with the joint-space fallback: {kept}')
     assert reached >= 100 and kept >= 195
+
+
+def test_full_stretch_target_is_reached_from_any_start(krpm4):
+    """Issue 15: (4, 0, 0) is the one pose q = 0, a singular solution; from other starts the paper's trim
+    stopped SINGULAR ~2e-7 m short and a fixed damping stalled NOT_CONVERGED. rrl_node's defaults
+    (graded, hard limits, joint-space fallback) and a damped plan reach it to 1e-9 inside the limits."""
+    graded = make_weighting('graded')
+    for start in (deg(90, 0, -90, 0), deg(10, -20, 30, -10), deg(45, -45, 45, -45), deg(-120, 60, 30, 20)):
+        for damping in (0.0, 0.01, 0.1):
+            result = goal_move(krpm4, start, planar_pose(4, 0, 0), 80, graded, hard_limits=True, damping=damping,
+                               fallback='joint_space')
+            assert result.reached, (np.degrees(start), damping, result.message)
+            assert result.strategy == 'straight_line'  # the trim reaches it, no fallback needed
+            assert result.position_error <= 1e-9 and result.orientation_error <= 1e-9
+            assert np.all(result.limit_margins >= 0.0)
+            np.testing.assert_allclose(result.final_positions, 0.0, atol=1e-4)  # the one solution
+
+
+# Joint angles of two of bench/core_bench.py's random Panda targets (seed 2026, numbers 480 and 530)
+# near singular configurations (smallest singular value of J 3e-3 and 1.8e-3): the fixed-damping
+# search (damping 1e-3, 42 seeds) found no joint angles for them.
+NEAR_SINGULAR_PANDA = ([-0.2412, -1.5138, 1.9625, -0.446, -0.0621, 1.1861, -2.4915],
+                       [2.8787, -1.2864, 1.0392, -0.4534, 0.2141, 1.8407, -1.0213])
+
+
+def test_near_singular_panda_targets_are_reached(panda):
+    graded = make_weighting('graded')
+    for q_target in NEAR_SINGULAR_PANDA:
+        target = forward_kinematics(panda, np.array(q_target))
+        result = goal_move(panda, panda.default_positions, target, 80, graded, hard_limits=True,
+                           fallback='joint_space')
+        assert result.reached and result.position_error <= 1e-9 and result.orientation_error <= 1e-9
+        assert np.all(result.limit_margins >= 0.0)
+        # and the search alone, from a seed 1e-2 rad away, without random restarts
+        seed = np.clip(np.array(q_target) + 1e-2 * np.array([1, -1, 1, -1, 1, -1, 1]), panda.lower, panda.upper)
+        q, attempts, _ = limited_ik(panda, target, [seed], graded, restarts=0)
+        assert q is not None and attempts == 1
+        assert np.all((panda.lower <= q) & (q <= panda.upper))
+        hand = forward_kinematics(panda, q)
+        assert np.linalg.norm(hand.position - target.position) <= 1e-9
