@@ -11,9 +11,10 @@ from krpm_ros.core.ik import limited_ik, lm_step_kernel
 from krpm_ros.core.kernels import LOWER, ROWS, TRANSLATION_DIM, UPPER, as_floats, compiled
 from krpm_ros.core.kinematics import (Pose, clamp_parts_kernel, forward_kinematics, hand_errors, part_norms_kernel,
                                       pose_and_jacobian_kernel, task_error_kernel)
-from krpm_ros.core.rrl import SINGULAR_CONDITION, optimal_rrl_kernel
+from krpm_ros.core.rrl import SINGULAR_CONDITION, null_space_motion_kernel, optimal_rrl_kernel
 from krpm_ros.core.status import Code
-from krpm_ros.core.weighting import FixedWeights, Weighting, algorithm_weights
+from krpm_ros.core.weighting import (KERNEL_GRADIENT_PROJECTION, FixedWeights, Weighting, algorithm_weights,
+                                     null_space_preference)
 
 MAX_STEPS = 100000  # more steps than this is a mistake, not a finer path
 FALLBACKS = ('none', 'joint_space')
@@ -170,6 +171,10 @@ def _straight_line_and_trim(arm, weighting, q_start, target_position, target_rot
             rates, singular = lm_step_kernel(J, dx, A, 0.0), False
         elif singular and damping == 0.0:
             break
+        elif weighting[0] == KERNEL_GRADIENT_PROJECTION and not (trimming or singular):
+            # gradient projection's null-space motion, spread over the s steps (none in the trim, which
+            # must converge to the target)
+            rates += null_space_motion_kernel(J, A, null_space_preference(weighting, q, lower, upper, True) / steps)
         q += rates
         direction = np.sign(rates)
         position, rotation, J = pose_and_jacobian_kernel(arm, q)

@@ -7,7 +7,7 @@ import numpy as np
 from krpm_ros.core.arm import Arm
 from krpm_ros.core.kernels import LOWER, UPPER, as_floats, compiled
 from krpm_ros.core.kinematics import pose_and_jacobian_kernel
-from krpm_ros.core.weighting import Weighting, algorithm_weights
+from krpm_ros.core.weighting import KERNEL_GRADIENT_PROJECTION, Weighting, algorithm_weights, null_space_preference
 
 
 # Largest condition number of J A^-1 J^T accepted before a step is called
@@ -173,6 +173,28 @@ def damped_rrl_kernel(J: np.ndarray, v: np.ndarray, weights: np.ndarray, damping
     return _solved_rates(A_inv_JT, M, v)
 
 
+@compiled
+def null_space_motion_kernel(J: np.ndarray, weights: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """The homogeneous term of gradient projection (Liegeois 1977), added to eq. 8's rates:
+    (I - A^-1 J^T (J A^-1 J^T)^-1 J) z, the part of the joint motion z that leaves the hand still
+    (J of it is 0); with A = I, (I - J^+ J) z.  J A^-1 J^T must be regular (not singular).
+
+    Args:
+        J: (m, n) task Jacobian.
+        weights: (n,) the diagonal of A.
+        z: (n,) the joint motion wanted.
+
+    Returns:
+        Its projection on the null space of J, (n,).
+    """
+    A_inv_JT, M = _weighted_gram(J, weights)
+    Jz = np.zeros(len(J))
+    for r in range(len(J)):
+        for i in range(len(z)):
+            Jz[r] += J[r, i] * z[i]
+    return z - _solved_rates(A_inv_JT, M, Jz)
+
+
 def optimal_rrl(J: np.ndarray, v: np.ndarray, weights: Optional[Sequence[float]] = None, damping: float = 0.0,
                 singular_condition: float = SINGULAR_CONDITION) -> RateSolution:
     """The optimal resolved rate law, eq. 8: w = A^-1 J^T (J A^-1 J^T)^-1 v.
@@ -224,12 +246,16 @@ def _rrl_step(origins, axes, tip, rows, translation_dim, lower, upper, number, p
     _, _, J = pose_and_jacobian_kernel(arm, q)
     weights = algorithm_weights(weighting, q, direction, arm[LOWER], arm[UPPER])
     rates, condition, singular = optimal_rrl_kernel(J, v, weights, damping, singular_condition)
+    if weighting[0] == KERNEL_GRADIENT_PROJECTION and not singular:
+        rates += null_space_motion_kernel(J, weights, null_space_preference(weighting, q, arm[LOWER], arm[UPPER],
+                                                                                   False))
     return rates, weights, condition, singular
 
 
 def rrl_step(arm: Arm, weighting: Weighting, q: np.ndarray, direction: np.ndarray, v: np.ndarray,
              damping: float = 0.0, singular_condition: float = SINGULAR_CONDITION) -> tuple:
-    """One resolved-rate step at joint angles q: J (eq. 2), the weights A of `weighting`, eq. 8 for v.
+    """One resolved-rate step at joint angles q: J (eq. 2), the weights A of `weighting`, eq. 8 for v,
+    and for gradient projection its null-space motion (null_space_motion_kernel, not when singular).
 
     Args:
         arm: the arm.

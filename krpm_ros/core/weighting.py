@@ -93,9 +93,86 @@ def graded_weights(q: np.ndarray, direction: np.ndarray, lower: np.ndarray, uppe
     return A
 
 
+# Largest weight of the weighted least norm and the weight of a clamped joint: a joint with it moves
+# 1e-6 of the others (as the nodes' largest abig), and the weights stay finite in ~/status.
+MAX_WEIGHT = 1e6
+
+
+@compiled
+def joint_limit_gradient(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """The gradient of the joint-limit performance criterion of Chan & Dubey (1995, after Zghal et al. 1990).
+
+    H(q) = sum_i (upper_i - lower_i)^2 / (4 (upper_i - q_i)(q_i - lower_i)): 1 per joint at mid-range,
+    infinite at a limit.
+    dH/dq_i = (upper_i - lower_i)^2 (2 q_i - upper_i - lower_i) / (4 (upper_i - q_i)^2 (q_i - lower_i)^2),
+    0 at mid-range, growing toward either limit; 0 for a continuous joint (an infinite limit).
+
+    Args:
+        q, lower, upper: (n,) joint angles and reach limits, rad.
+
+    Returns:
+        dH/dq, (n,).
+    """
+    gradient = np.zeros(len(q))
+    for i in range(len(q)):
+        if np.isfinite(lower[i]) and np.isfinite(upper[i]):
+            span, to_upper, to_lower = upper[i] - lower[i], upper[i] - q[i], q[i] - lower[i]
+            gradient[i] = span * span * (2.0 * q[i] - upper[i] - lower[i]) / (
+                4.0 * to_upper * to_upper * to_lower * to_lower)
+    return gradient
+
+
+@compiled
+def weighted_least_norm_weights(q: np.ndarray, direction: np.ndarray, lower: np.ndarray,
+                                upper: np.ndarray) -> np.ndarray:
+    """Chan & Dubey's weighted least norm (1995): A_ii = 1 + |dH/dq_i| while joint i moves
+    toward a limit (|dH/dq_i| not decreasing), else 1; at most MAX_WEIGHT.
+
+    |dH/dq_i| grows with the distance from mid-range, so "not decreasing" is direction_i (q_i - mid_i) >= 0
+    (an unknown direction, 0, counts as toward).
+
+    Args:
+        q, direction, lower, upper: (n,) joint angles, signs of the last motion, reach limits (rad).
+
+    Returns:
+        The diagonal of A, (n,).
+    """
+    gradient = joint_limit_gradient(q, lower, upper)
+    A = np.ones(len(q))
+    for i in range(len(q)):
+        if not direction[i] * gradient[i] < 0:
+            A[i] = min(1.0 + abs(gradient[i]), MAX_WEIGHT)
+    return A
+
+
+@compiled
+def clamp_weights(q: np.ndarray, direction: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+                  zone: float) -> np.ndarray:
+    """Hard clamp: a joint within `zone` of a limit, not moving away from it, leaves the solution
+    (A_ii = MAX_WEIGHT: its column of J A^-1 J^T vanishes and the other joints do the task); it comes
+    back once its own (tiny) rate points away from the limit, i.e. when the task would free it.
+
+    A_ii = MAX_WEIGHT if (q_i - lower_i < zone and direction_i <= 0) or (upper_i - q_i < zone and
+    direction_i >= 0), else 1.
+
+    Args:
+        q, direction, lower, upper: (n,) joint angles, signs of the last motion, reach limits (rad).
+        zone: how near a limit a joint is clamped, rad (>= 0).
+
+    Returns:
+        The diagonal of A, (n,).
+    """
+    A = np.ones(len(q))
+    for i in range(len(q)):
+        if (q[i] - lower[i] < zone and direction[i] <= 0) or (upper[i] - q[i] < zone and direction[i] >= 0):
+            A[i] = MAX_WEIGHT
+    return A
+
+
 # Kernel numbers of the algorithms, the first of a weighting's `kernel` pair
 # (KERNEL_ prefix: TOLERANCE is the paper's tolerance zone above).
-KERNEL_FIXED, KERNEL_TOLERANCE, KERNEL_TOLERANCE_RELEASE, KERNEL_GRADED = range(4)
+(KERNEL_FIXED, KERNEL_TOLERANCE, KERNEL_TOLERANCE_RELEASE, KERNEL_GRADED, KERNEL_WEIGHTED_LEAST_NORM, KERNEL_CLAMP,
+ KERNEL_GRADIENT_PROJECTION) = range(7)
 
 
 @compiled
@@ -116,7 +193,54 @@ def algorithm_weights(weighting: tuple, q: np.ndarray, direction: np.ndarray, lo
                                  number == KERNEL_TOLERANCE_RELEASE)
     if number == KERNEL_GRADED:
         return graded_weights(q, direction, lower, upper, params[0])
+    if number == KERNEL_WEIGHTED_LEAST_NORM:
+        return weighted_least_norm_weights(q, direction, lower, upper)
+    if number == KERNEL_CLAMP:
+        return clamp_weights(q, direction, lower, upper, params[0])
+    if number == KERNEL_GRADIENT_PROJECTION:
+        return np.ones(len(q))
     return fixed_weights(q, params)
+
+
+@compiled
+def null_space_preference(weighting: tuple, q: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+                          per_move: bool) -> np.ndarray:
+    """The joint motion z the algorithm `weighting` wants in the null space of J (krpm_ros.core.rrl's
+    null_space_motion_kernel projects it there): gradient projection's -gain dH/dq (Liegeois 1977), zero
+    for every other algorithm.
+
+    Args:
+        weighting: the pair (kernel number, params) of a weighting's `kernel`.
+        q, lower, upper: (n,) joint angles and reach limits (rad).
+        per_move: the gain of a whole goal move (rad), else of the servo (rad/s).
+
+    Returns:
+        z, (n,).
+    """
+    number, params = weighting
+    if number == KERNEL_GRADIENT_PROJECTION:
+        return -params[0 if per_move else 1] * mid_range_gradient(q, lower, upper)
+    return np.zeros(len(q))
+
+
+@compiled
+def mid_range_gradient(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """The gradient of Liegeois' distance from mid-range (1977):
+    H(q) = 1/n sum_i ((q_i - mid_i) / (upper_i - mid_i))^2, dH/dq_i = 2 (q_i - mid_i) / (n half_i^2),
+    with mid_i and half_i the middle and half-width of joint i's range; 0 for a continuous joint.
+
+    Args:
+        q, lower, upper: (n,) joint angles and reach limits, rad.
+
+    Returns:
+        dH/dq, (n,).
+    """
+    gradient = np.zeros(len(q))
+    for i in range(len(q)):
+        if np.isfinite(lower[i]) and np.isfinite(upper[i]):
+            mid, half = (lower[i] + upper[i]) / 2.0, (upper[i] - lower[i]) / 2.0
+            gradient[i] = 2.0 * (q[i] - mid) / (len(q) * half * half)
+    return gradient
 
 
 class Weighting:
@@ -228,7 +352,116 @@ class GradedWeights(Weighting):
         return KERNEL_GRADED, np.array([self.abig], dtype=float)
 
 
-ALGORITHMS = {cls.name: cls for cls in (FixedWeights, ToleranceWeights, ToleranceReleaseWeights, GradedWeights)}
+@dataclass(frozen=True)
+class WeightedLeastNormWeights(Weighting):
+    """Chan & Dubey's weighted least norm: A_ii = 1 + |dH/dq_i| of the joint-limit criterion H while
+    joint i moves toward a limit, else 1 (joint_limit_gradient, weighted_least_norm_weights).
+
+    T. F. Chan and R. V. Dubey, "A weighted least-norm solution based scheme for avoiding joint limits
+    for redundant joint manipulators", IEEE Transactions on Robotics and Automation 11(2), 286-292, 1995.
+
+    Example: at mid-range |dH/dq| = 0; joint 2 at 95 of +-100 deg moves on outward:
+    dH/dq = 200^2 * 190 / (4 * 5^2 * 195^2) deg^-1 = 1.998 deg^-1 = 114.5 rad^-1, A_22 = 115.5;
+    joints 3 and 4 move toward mid-range and keep 1.
+
+    >>> lower, upper = np.radians([-100.0] * 4), np.radians([100.0] * 4)
+    >>> q, direction = np.radians([0.0, 95.0, -95.0, 50.0]), np.array([0.0, 1.0, 1.0, -1.0])
+    >>> print(np.round(WeightedLeastNormWeights().weights(q, direction, lower, upper), 2))
+    [  1.   115.52   1.     1.  ]
+    """
+
+    name = 'weighted_least_norm'
+
+    @cached_property
+    def kernel(self) -> tuple:
+        """(kernel number, params) for algorithm_weights: no params."""
+        return KERNEL_WEIGHTED_LEAST_NORM, np.empty(0)
+
+
+@dataclass(frozen=True)
+class ClampWeights(Weighting):
+    """Hard clamp: a joint within `zone` of a limit and not moving away leaves the solution
+    (A_ii = MAX_WEIGHT) until the task moves it away from the limit (clamp_weights).
+
+    The joint clamping of inverse-kinematics solvers (P. Baerlocher and R. Boulic, "An inverse
+    kinematics architecture enforcing an arbitrary number of strict priority levels", The Visual
+    Computer 20(6), 402-417, 2004), as a weighting: the limit ABIG -> infinity of algorithm 2, a zone
+    because discrete steps must stop before a limit, not after it.
+
+    Example: joint 2, 5 deg from +100 and moving on toward it, is clamped; joint 3, 5 deg from -100,
+    moves away and is free.
+
+    >>> lower, upper = np.radians([-100.0] * 4), np.radians([100.0] * 4)
+    >>> q, direction = np.radians([0.0, 95.0, -95.0, 50.0]), np.array([0.0, 1.0, 1.0, -1.0])
+    >>> print(ClampWeights().weights(q, direction, lower, upper))
+    [1.e+00 1.e+06 1.e+00 1.e+00]
+    """
+
+    zone: float = TOLERANCE
+
+    name = 'clamp'
+
+    @cached_property
+    def kernel(self) -> tuple:
+        """(kernel number, params) for algorithm_weights: the zone."""
+        return KERNEL_CLAMP, np.array([self.zone], dtype=float)
+
+
+# Gains of gradient projection's null-space motion -gain dH/dq: over a whole goal move (the smallest
+# of 3, 10, 30 that keeps the limits on the paper's Figures 4-6), and per second in the servo, where at
+# a limit of the paper's arm it is 3 * 0.18 = 0.54 rad/s, within its velocity limits (1.57 rad/s).
+MOVE_GAIN = 30.0
+RATE_GAIN = 3.0
+
+
+@dataclass(frozen=True)
+class GradientProjection(Weighting):
+    """Gradient projection: the pseudo-inverse (A = I, eq. 9) plus motion in the null space of J down
+    the gradient of the distance from mid-range (null_space_preference, mid_range_gradient):
+        w = J^+ v + (I - J^+ J) z,  z = -gain dH/dq,
+    gain = move_gain over a goal move (spread over its straight-line steps), rate_gain per second in
+    the servo.
+
+    A. Liegeois, "Automatic supervisory control of the configuration and behavior of multibody
+    mechanisms", IEEE Transactions on Systems, Man, and Cybernetics 7(12), 868-871, 1977.
+
+    Example: A = I whatever the joint angles; the null-space motion pulls joint 2 (95 deg) and
+    joint 3 (-95 deg) back toward 0 and joint 4 (50 deg) less (servo: rad/s).
+
+    >>> lower, upper = np.radians([-100.0] * 4), np.radians([100.0] * 4)
+    >>> q, direction = np.radians([0.0, 95.0, -95.0, 50.0]), np.array([0.0, 1.0, 1.0, -1.0])
+    >>> print(GradientProjection().weights(q, direction, lower, upper))
+    [1. 1. 1. 1.]
+    >>> print(np.round(GradientProjection().null_space_preference(q, lower, upper), 3))
+    [-0.    -0.816  0.816 -0.43 ]
+    """
+
+    move_gain: float = MOVE_GAIN
+    rate_gain: float = RATE_GAIN
+
+    name = 'gradient_projection'
+
+    @cached_property
+    def kernel(self) -> tuple:
+        """(kernel number, params) for algorithm_weights: the gains of a goal move and of the servo."""
+        return KERNEL_GRADIENT_PROJECTION, np.array([self.move_gain, self.rate_gain], dtype=float)
+
+    def null_space_preference(self, q: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+                              per_move: bool = False) -> np.ndarray:
+        """z = -gain dH/dq, the joint motion wanted in the null space of J.
+
+        Args:
+            q, lower, upper: (n,) joint angles and reach limits (rad).
+            per_move: the gain of a goal move (rad), else the servo's (rad/s).
+
+        Returns:
+            z, (n,).
+        """
+        return null_space_preference(self.kernel, *as_floats(q, lower, upper), per_move)
+
+
+ALGORITHMS = {cls.name: cls for cls in (FixedWeights, ToleranceWeights, ToleranceReleaseWeights, GradedWeights,
+                                        WeightedLeastNormWeights, ClampWeights, GradientProjection)}
 
 
 def make_weighting(name: str, abig: float = ABIG, tolerance: float = TOLERANCE,
@@ -236,9 +469,10 @@ def make_weighting(name: str, abig: float = ABIG, tolerance: float = TOLERANCE,
     """The weighting algorithm `name` with its parameters, checked.
 
     Args:
-        name: one of ALGORITHMS ('none', 'tolerance', 'tolerance_release', 'graded').
+        name: one of ALGORITHMS ('none', 'tolerance', 'tolerance_release', 'graded', the paper's;
+            'weighted_least_norm', 'clamp', 'gradient_projection').
         abig: the largest weight, >= 1 (algorithms 1-3).
-        tolerance: width of the zone near a limit, rad >= 0 (algorithms 1-2).
+        tolerance: width of the zone near a limit, rad >= 0 (algorithms 1-2, and clamp's zone).
         fixed_weights: (n,) weights > 0 of algorithm 0 ('none'); None or empty for A = I.
 
     Returns:
@@ -262,4 +496,8 @@ def make_weighting(name: str, abig: float = ABIG, tolerance: float = TOLERANCE,
         return FixedWeights()
     if name == GradedWeights.name:
         return GradedWeights(abig)
+    if name == ClampWeights.name:
+        return ClampWeights(tolerance)
+    if name in (WeightedLeastNormWeights.name, GradientProjection.name):
+        return ALGORITHMS[name]()
     return ALGORITHMS[name](abig, tolerance)

@@ -4,9 +4,12 @@ import numpy as np
 import pytest
 
 from conftest import deg
-from krpm_ros.core.weighting import (ABIG, ALGORITHMS, FixedWeights, GradedWeights, ToleranceReleaseWeights,
-                                     ToleranceWeights, make_weighting)
+from krpm_ros.core.weighting import (ABIG, ALGORITHMS, MAX_WEIGHT, ClampWeights, FixedWeights, GradedWeights,
+                                     GradientProjection, ToleranceReleaseWeights, ToleranceWeights,
+                                     WeightedLeastNormWeights, joint_limit_gradient, make_weighting)
 from krpm_ros.core.weighting import TOLERANCE as TOL
+from krpm_ros.core.kinematics import jacobian
+from krpm_ros.core.rrl import null_space_motion_kernel, optimal_rrl, rrl_step
 
 LOWER, UPPER = deg(-100, -100, -100, -100), deg(100, 100, 100, 100)
 
@@ -59,7 +62,8 @@ def test_weights_are_finite_and_at_least_one(name):
     w = make_weighting(name, ABIG, TOL)
     for _ in range(200):
         A = w.weights(rng.uniform(-2, 2, 4), rng.choice([-1.0, 0.0, 1.0], 4), LOWER, UPPER)
-        assert np.all(np.isfinite(A)) and np.all(A >= 1.0) and np.all(A <= ABIG)
+        largest = MAX_WEIGHT if name in ('weighted_least_norm', 'clamp') else ABIG
+        assert np.all(np.isfinite(A)) and np.all(A >= 1.0) and np.all(A <= largest)
 
 
 @pytest.mark.parametrize('args, message', [
@@ -80,3 +84,61 @@ def test_make_weighting_passes_parameters():
     assert make_weighting('graded', 7.0) == GradedWeights(7.0)
     assert make_weighting('none', fixed_weights=[1, 2]) == FixedWeights((1.0, 2.0))
     assert make_weighting('none', fixed_weights=[]) == FixedWeights()
+
+
+def chan_dubey_criterion(q, lower, upper):
+    """H(q) of Chan & Dubey (1995), written out here to check its gradient against."""
+    return float(np.sum((upper - lower) ** 2 / (4.0 * (upper - q) * (q - lower))))
+
+
+def test_joint_limit_gradient_is_the_gradient_of_chan_dubeys_criterion():
+    q = deg(0, 60, -95, 30)
+    assert chan_dubey_criterion(np.zeros(4), LOWER, UPPER) == pytest.approx(4.0)  # 1 per joint at mid-range
+    h = 1e-7
+    numeric = [(chan_dubey_criterion(q + h * e, LOWER, UPPER) - chan_dubey_criterion(q - h * e, LOWER, UPPER))
+               / (2 * h) for e in np.eye(4)]
+    np.testing.assert_allclose(joint_limit_gradient(q, LOWER, UPPER), numeric, rtol=1e-6)
+    assert joint_limit_gradient(q, LOWER, UPPER)[0] == 0.0  # mid-range: no weight
+
+
+def test_weighted_least_norm_weights_only_joints_moving_toward_a_limit():
+    q = deg(0, 95, 95, -60)
+    gradient = joint_limit_gradient(q, LOWER, UPPER)
+    assert gradient[1] == pytest.approx(114.52, abs=0.01)  # 200^2 * 190 / (4 * 5^2 * 195^2) per deg, in rad
+    direction = np.array([1.0, 1.0, -1.0, -1.0])  # -, toward +100, back toward 0, toward -100
+    np.testing.assert_allclose(WeightedLeastNormWeights().weights(q, direction, LOWER, UPPER),
+                               [1.0, 1.0 + gradient[1], 1.0, 1.0 - gradient[3]], rtol=1e-12)
+    # at (or past) a limit the weight is capped, finite
+    assert WeightedLeastNormWeights().weights(deg(100, 0, 0, 0), np.ones(4), LOWER, UPPER)[0] == MAX_WEIGHT
+
+
+def test_clamp_removes_a_joint_at_its_limit_until_the_motion_frees_it():
+    q = deg(95, 95, -50, 0)  # joints 1 and 2 within 10 deg of +100
+    direction = np.array([1.0, -1.0, 1.0, 0.0])  # joint 1 pushes on, joint 2 moves back
+    np.testing.assert_array_equal(ClampWeights(TOL).weights(q, direction, LOWER, UPPER),
+                                  [MAX_WEIGHT, 1.0, 1.0, 1.0])
+    assert ClampWeights(TOL).weights(q, np.zeros(4), LOWER, UPPER)[1] == MAX_WEIGHT  # unknown: held
+
+
+def test_gradient_projection_moves_toward_mid_range_without_moving_the_hand(krpm4):
+    gp = GradientProjection()
+    q = deg(150, -20, -140, 30)
+    np.testing.assert_array_equal(gp.weights(q, np.zeros(4), krpm4.lower, krpm4.upper), 1.0)  # eq. 9: A = I
+    J = jacobian(krpm4, q)
+    z = gp.null_space_preference(q, krpm4.lower, krpm4.upper)
+    motion = null_space_motion_kernel(J, np.ones(4), z)
+    assert np.abs(J @ motion).max() < 1e-12  # the hand stays still
+    # an orthogonal projection of z (A = I), so down the distance from mid-range: motion . z = |motion|^2 > 0
+    assert motion @ z == pytest.approx(motion @ motion, rel=1e-9) and motion @ motion > 1e-4
+    # in the servo's step: the pseudo-inverse's rates plus that motion
+    v = np.array([0.1, 0.0, 0.0])
+    solution, _ = rrl_step(krpm4, gp, q, np.zeros(4), v)
+    np.testing.assert_allclose(solution.rates, optimal_rrl(J, v).rates + motion, atol=1e-12)
+    np.testing.assert_allclose(J @ solution.rates, v, atol=1e-12)
+
+
+def test_unknown_algorithm_names_every_valid_one():
+    with pytest.raises(ValueError) as refused:
+        make_weighting('chan-dubey')
+    assert str(refused.value) == ("unknown weighting algorithm 'chan-dubey': use one of none, tolerance, "
+                                  'tolerance_release, graded, weighted_least_norm, clamp, gradient_projection')
