@@ -13,9 +13,10 @@ rrl_node:
     tip_link: tool0               # ...to tip_link
     rate: 100.0                   # control loop, Hz (1..2000): a command per joint_states, at most this often
     status_rate: 10.0             # ~/status, Hz
-    algorithm: graded             # none | tolerance | tolerance_release | graded (the paper's 0..3)
+    algorithm: graded             # none | tolerance | tolerance_release | graded (the paper's 0..3),
+                                  # weighted_least_norm | clamp | gradient_projection (README: Weightings)
     abig: 100.0                   # ABIG, the weight at a reach limit (>= 1)
-    tolerance: 0.17453292519943295  # zone near a limit for tolerance / tolerance_release, rad (10 deg)
+    tolerance: 0.17453292519943295  # zone near a limit for tolerance / tolerance_release / clamp, rad (10 deg)
     # fixed_weights: [1.0, 2.0, 1.0, 1.0]   # A for algorithm none (Figure 3); default all 1
     # velocity_limits: [1.57, 1.57, 1.57, 1.57]  # rad/s; default from the arm file
     max_linear_speed: 0.5         # hand, m/s

@@ -152,8 +152,8 @@ RRL_NODE = table(
          choices=tuple(ALGORITHMS)),
     Spec('abig', float, ABIG, 'ABIG: weight of a joint at (tolerance, tolerance_release) or graded toward '
          '(graded) its reach limit.', (1.0, 1e6)),
-    Spec('tolerance', float, TOLERANCE, 'Width of the zone near a reach limit, rad (algorithms tolerance and '
-         'tolerance_release).', (0.0, float(np.pi))),
+    Spec('tolerance', float, TOLERANCE, 'Width of the zone near a reach limit, rad (algorithms tolerance, '
+         'tolerance_release and clamp).', (0.0, float(np.pi))),
     Spec('fixed_weights', list, _all_ones, 'Diagonal of A for algorithm none (Figure 3), one per joint, > 0.',
          (0.0, np.inf)),
     Spec('velocity_limits', list, _arm_velocity_limits, 'Largest joint rates, rad/s, one per joint; default from '
