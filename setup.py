@@ -47,6 +47,7 @@ setup(
             'bag_info = krpm_ros.tools.bag_info:main',
             'plot_bag = krpm_ros.tools.plot_bag:main',
             'demo = krpm_ros.demo.runner:main',
+            'study = krpm_ros.tools.study:main',
         ],
     },
 )

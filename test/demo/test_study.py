@@ -1,0 +1,39 @@
+"""The study (krpm_ros.demo.study): it runs on every arm x weighting, writes its table and plot, and
+measures the paper's Figure 4 finding the way the paper's own maneuver shows it."""
+
+import numpy as np
+
+from conftest import CONFIG, deg
+from krpm_ros.core.arm_file import load_arm
+from krpm_ros.core.kinematics import planar_pose
+from krpm_ros.core.weighting import ALGORITHMS
+from krpm_ros.demo.study import PAPER_ALGORITHMS, ends_in_zone, figure4_findings, run_study, study_arms, write_study
+
+
+def test_the_study_covers_every_arm_and_weighting(tmp_path):
+    lines = []
+    rows = run_study(CONFIG, count=2, seed=7, progress=lines.append)
+    arms = ('krpm4', 'krpm7', 'panda', 'ur5', 'xarm7')
+    assert [(r.arm, r.algorithm) for r in rows] == [(a, w) for a in arms for w in ALGORITHMS]
+    assert len(lines) == len(rows) and 'reached inside the limits' in lines[0]
+    for r in rows:
+        assert r.moves == (6 if r.arm == 'krpm4' else 4)  # 2 uniform + 2 near a limit (+ Figures 5, 6)
+        assert 0.0 <= r.reached_inside <= 1.0 and r.violations + r.stopped <= r.moves and r.time_ms > 0.0
+    found = figure4_findings({'krpm4': study_arms(CONFIG)['krpm4']}, range(1))
+    table = write_study(rows, tmp_path, found).read_text()
+    assert table.count('\n| ') >= len(rows) + 2 and 'What the numbers say' in table
+    assert (tmp_path / 'reached.png').stat().st_size > 10_000
+
+
+def test_the_figure4_measure_gives_the_papers_finding_on_figure4():
+    """The paper (Figure 4): algorithm 1 ends with joint 3 inside its 10 deg zone, 2 and 3 leave it."""
+    arm = load_arm(CONFIG / 'krpm4_fig4.yaml')
+    figure4 = (2, deg(90, 0, -90, 0), planar_pose(3, 0, 0))
+    assert {a: ends_in_zone(arm, figure4, a) for a in PAPER_ALGORITHMS} == {
+        'tolerance': True, 'tolerance_release': False, 'graded': False}
+
+
+def test_every_arm_has_figure4_like_maneuvers():
+    found = figure4_findings(study_arms(CONFIG), range(1))
+    assert {name: count for name, (count, _) in found.items()} == dict.fromkeys(found, 1)
+    assert all(set(inside) == set(PAPER_ALGORITHMS) for _, inside in found.values())
