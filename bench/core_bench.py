@@ -117,7 +117,8 @@ def reach_bench(arm, count, seed=2026):
             'by_straight_line': straight, 'by_joint_space_fallback': ok - straight,
             'failures': dict(failures), 'straight_line_alone': dict(line_codes),
             'median_ms': float(np.median(times)), 'p95_ms': float(np.percentile(times, 95)),
-            'max_ms': float(times.max()), 'p95_cpu_ms': float(np.percentile(cpu_times, 95) * 1e3), 'straight_line_median_ms': float(np.median(line_times)),
+            'max_ms': float(times.max()), 'p95_cpu_ms': float(np.percentile(cpu_times, 95) * 1e3),
+            'straight_line_median_ms': float(np.median(line_times)),
             'straight_line_p95_ms': float(np.percentile(line_times, 95))}
 
 

@@ -7,14 +7,16 @@ still get there: find joint angles inside the limits that put the hand on
 the target, then move the joints along a straight line, which stays inside
 the limits because the box lower <= q <= upper is convex.
 
-The search and the goal move's trim take the Levenberg-Marquardt step with
-the adaptive damping of Sugihara (2011): the damping is the squared error, so
-it vanishes at the target and the step becomes the Newton-Raphson step of
-eq. 13 there (quadratic convergence where J has full rank), while at a
-singular solution (the arm at full stretch) or far from the target it stays
-bounded.  A fixed damping instead stalls a step short of a singular
-solution: at distance d from it the error is ~d^2 and its row of J ~d, so
-the damped step ~d^3 / damping^2 dies out before the tolerance is met.
+The search (from the straight line's last joint angles, the start, then
+seeded random joint vectors), and the goal move's trim where J A^-1 J^T is
+singular or damped, take the Levenberg-Marquardt step with the adaptive
+damping of Sugihara (2011): the damping is the squared error, so it vanishes
+at the target and the step becomes the Newton-Raphson step of eq. 13 there
+(quadratic convergence where J has full rank), while at a singular solution
+(the arm at full stretch) or far from the target it stays bounded.  A fixed
+damping instead stalls short of a singular solution: at distance d from it
+the error is ~d^2 and its row of J ~d, so the damped step ~d^3 / damping^2
+dies out before the tolerance is met.
 
 T. Sugihara, "Solvability-unconcerned inverse kinematics by the
 Levenberg-Marquardt method", IEEE Transactions on Robotics 27(5), 984-991, 2011.
@@ -26,7 +28,8 @@ import numpy as np
 
 from krpm_ros.core.arm import Arm
 from krpm_ros.core.kernels import LOWER, ROWS, TRANSLATION_DIM, UPPER, as_floats, compiled
-from krpm_ros.core.kinematics import Pose, clamp_parts_kernel, part_norms_kernel, pose_and_jacobian_kernel, task_error_kernel
+from krpm_ros.core.kinematics import (Pose, clamp_parts_kernel, part_norms_kernel, pose_and_jacobian_kernel,
+                                      task_error_kernel)
 from krpm_ros.core.rrl import damped_rrl_kernel
 from krpm_ros.core.weighting import Weighting, algorithm_weights
 

@@ -209,7 +209,8 @@ def plot(rows: list, path: Path) -> None:
     width = 0.8 / len(ALGORITHMS)
     fig, ax = plt.subplots(figsize=(10, 4))
     for k, algorithm in enumerate(ALGORITHMS):
-        shares = [100 * next(r.reached_inside for r in rows if r.arm == a and r.algorithm == algorithm) for a in arms]
+        shares = [100 * next(r.reached_inside for r in rows if r.arm == a and r.algorithm == algorithm)
+                  for a in arms]
         ax.bar(np.arange(len(arms)) + k * width, shares, width, label=algorithm)
     ax.set_xticks(np.arange(len(arms)) + 0.4 - width / 2, arms)
     ax.set_ylabel('reached inside the limits, %')

@@ -1,8 +1,6 @@
 """The study (krpm_ros.demo.study): it runs on every arm x weighting, writes its table and plot, and
 measures the paper's Figure 4 finding the way the paper's own maneuver shows it."""
 
-import numpy as np
-
 from conftest import CONFIG, deg
 from krpm_ros.core.arm_file import load_arm
 from krpm_ros.core.kinematics import planar_pose
