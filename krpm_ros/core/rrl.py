@@ -7,7 +7,7 @@ import numpy as np
 from krpm_ros.core.arm import Arm
 from krpm_ros.core.kernels import LOWER, UPPER, as_floats, compiled
 from krpm_ros.core.kinematics import pose_and_jacobian_kernel
-from krpm_ros.core.weighting import Weighting, algorithm_weights
+from krpm_ros.core.weighting import KERNEL_GRADIENT_PROJECTION, Weighting, algorithm_weights, null_space_preference
 
 
 # Largest condition number of J A^-1 J^T accepted before a step is called
@@ -111,6 +111,37 @@ def _cholesky_solve(M, v):
 
 
 @compiled
+def _weighted_gram(J, weights):
+    """A^-1 J^T (n, m) and J A^-1 J^T (m, m) for the diagonal A = diag(weights).
+
+    As loops: numba's @ calls BLAS, slow at this size.
+    """
+    m, n = J.shape
+    A_inv_JT = np.empty((n, m))
+    for i in range(n):
+        A_inv_JT[i] = J[:, i] / weights[i]
+    M = np.zeros((m, m))
+    for r in range(m):
+        for c in range(r + 1):
+            for i in range(n):
+                M[r, c] += J[r, i] * A_inv_JT[i, c]
+            M[c, r] = M[r, c]
+    return A_inv_JT, M
+
+
+@compiled
+def _solved_rates(A_inv_JT, M, v):
+    """w = A^-1 J^T M^-1 v, the right-hand side of eq. 8 for M = J A^-1 J^T (+ damping)."""
+    y = _cholesky_solve(M, v)
+    n, m = A_inv_JT.shape
+    rates = np.zeros(n)
+    for i in range(n):
+        for r in range(m):
+            rates[i] += A_inv_JT[i, r] * y[r]
+    return rates
+
+
+@compiled
 def optimal_rrl_kernel(J: np.ndarray, v: np.ndarray, weights: np.ndarray, damping: float,
                        singular_condition: float) -> tuple:
     """optimal_rrl (eq. 8) on contiguous float arrays, for other kernels.
@@ -118,29 +149,50 @@ def optimal_rrl_kernel(J: np.ndarray, v: np.ndarray, weights: np.ndarray, dampin
     Returns:
         (rates, condition, singular): the fields of a RateSolution.
     """
-    m, n = J.shape
-    A_inv_JT = np.empty((n, m))
-    for i in range(n):
-        A_inv_JT[i] = J[:, i] / weights[i]
-    M = np.zeros((m, m))  # J A^-1 J^T, as loops: numba's @ calls BLAS, slow at this size
-    for r in range(m):
-        for c in range(r + 1):
-            for i in range(n):
-                M[r, c] += J[r, i] * A_inv_JT[i, c]
-            M[c, r] = M[r, c]
+    A_inv_JT, M = _weighted_gram(J, weights)
     lowest, highest = extreme_eigenvalues(M)
     condition = highest / lowest if lowest > 0.0 else np.inf
     singular = not condition <= singular_condition
     if damping > 0.0:
-        M += damping * damping * np.eye(m)
+        M += damping * damping * np.eye(len(v))
     elif singular:
-        return np.zeros(n), condition, True
-    y = _cholesky_solve(M, v)
-    rates = np.zeros(n)
-    for i in range(n):
-        for r in range(m):
-            rates[i] += A_inv_JT[i, r] * y[r]
-    return rates, condition, singular
+        return np.zeros(J.shape[1]), condition, True
+    return _solved_rates(A_inv_JT, M, v), condition, singular
+
+
+@compiled
+def damped_rrl_kernel(J: np.ndarray, v: np.ndarray, weights: np.ndarray, damping: float) -> np.ndarray:
+    """Eq. 8 with damping > 0, w = A^-1 J^T (J A^-1 J^T + damping^2 I)^-1 v, without the condition
+    number (its eigenvalues cost more than the solve): for iterations that need only the rates.
+
+    Returns:
+        The rates w (n,).
+    """
+    A_inv_JT, M = _weighted_gram(J, weights)
+    M += damping * damping * np.eye(len(v))
+    return _solved_rates(A_inv_JT, M, v)
+
+
+@compiled
+def null_space_motion_kernel(J: np.ndarray, weights: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """The homogeneous term of gradient projection (Liegeois 1977), added to eq. 8's rates:
+    (I - A^-1 J^T (J A^-1 J^T)^-1 J) z, the part of the joint motion z that leaves the hand still
+    (J of it is 0); with A = I, (I - J^+ J) z.  J A^-1 J^T must be regular (not singular).
+
+    Args:
+        J: (m, n) task Jacobian.
+        weights: (n,) the diagonal of A.
+        z: (n,) the joint motion wanted.
+
+    Returns:
+        Its projection on the null space of J, (n,).
+    """
+    A_inv_JT, M = _weighted_gram(J, weights)
+    Jz = np.zeros(len(J))
+    for r in range(len(J)):
+        for i in range(len(z)):
+            Jz[r] += J[r, i] * z[i]
+    return z - _solved_rates(A_inv_JT, M, Jz)
 
 
 def optimal_rrl(J: np.ndarray, v: np.ndarray, weights: Optional[Sequence[float]] = None, damping: float = 0.0,
@@ -194,12 +246,16 @@ def _rrl_step(origins, axes, tip, rows, translation_dim, lower, upper, number, p
     _, _, J = pose_and_jacobian_kernel(arm, q)
     weights = algorithm_weights(weighting, q, direction, arm[LOWER], arm[UPPER])
     rates, condition, singular = optimal_rrl_kernel(J, v, weights, damping, singular_condition)
+    if weighting[0] == KERNEL_GRADIENT_PROJECTION and not singular:
+        rates += null_space_motion_kernel(J, weights, null_space_preference(weighting, q, arm[LOWER], arm[UPPER],
+                                                                                   False))
     return rates, weights, condition, singular
 
 
 def rrl_step(arm: Arm, weighting: Weighting, q: np.ndarray, direction: np.ndarray, v: np.ndarray,
              damping: float = 0.0, singular_condition: float = SINGULAR_CONDITION) -> tuple:
-    """One resolved-rate step at joint angles q: J (eq. 2), the weights A of `weighting`, eq. 8 for v.
+    """One resolved-rate step at joint angles q: J (eq. 2), the weights A of `weighting`, eq. 8 for v,
+    and for gradient projection its null-space motion (null_space_motion_kernel, not when singular).
 
     Args:
         arm: the arm.
