@@ -247,8 +247,11 @@ def _rrl_step(origins, axes, tip, rows, translation_dim, lower, upper, number, p
     weights = algorithm_weights(weighting, q, direction, arm[LOWER], arm[UPPER])
     rates, condition, singular = optimal_rrl_kernel(J, v, weights, damping, singular_condition)
     if weighting[0] == KERNEL_GRADIENT_PROJECTION and not singular:
-        rates += null_space_motion_kernel(J, weights, null_space_preference(weighting, q, arm[LOWER], arm[UPPER],
-                                                                                   False))
+        # Faded out toward a singular configuration, where the null space turns fast with q and its
+        # motion would flip sign from one period to the next (chatter at full stretch).
+        fade = max(0.0, 1.0 - np.log(condition) / np.log(singular_condition))
+        rates += fade * null_space_motion_kernel(J, weights, null_space_preference(weighting, q, arm[LOWER],
+                                                                                          arm[UPPER], False))
     return rates, weights, condition, singular
 
 

@@ -420,7 +420,7 @@ class GradientProjection(Weighting):
     the gradient of the distance from mid-range (null_space_preference, mid_range_gradient):
         w = J^+ v + (I - J^+ J) z,  z = -gain dH/dq,
     gain = move_gain over a goal move (spread over its straight-line steps), rate_gain per second in
-    the servo.
+    the servo, where the motion fades out toward a singular configuration (krpm_ros.core.rrl's step).
 
     A. Liegeois, "Automatic supervisory control of the configuration and behavior of multibody
     mechanisms", IEEE Transactions on Systems, Man, and Cybernetics 7(12), 868-871, 1977.

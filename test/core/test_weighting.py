@@ -9,7 +9,7 @@ from krpm_ros.core.weighting import (ABIG, ALGORITHMS, MAX_WEIGHT, ClampWeights,
                                      WeightedLeastNormWeights, joint_limit_gradient, make_weighting)
 from krpm_ros.core.weighting import TOLERANCE as TOL
 from krpm_ros.core.kinematics import jacobian
-from krpm_ros.core.rrl import null_space_motion_kernel, optimal_rrl, rrl_step
+from krpm_ros.core.rrl import SINGULAR_CONDITION, null_space_motion_kernel, optimal_rrl, rrl_step
 
 LOWER, UPPER = deg(-100, -100, -100, -100), deg(100, 100, 100, 100)
 
@@ -130,11 +130,21 @@ def test_gradient_projection_moves_toward_mid_range_without_moving_the_hand(krpm
     assert np.abs(J @ motion).max() < 1e-12  # the hand stays still
     # an orthogonal projection of z (A = I), so down the distance from mid-range: motion . z = |motion|^2 > 0
     assert motion @ z == pytest.approx(motion @ motion, rel=1e-9) and motion @ motion > 1e-4
-    # in the servo's step: the pseudo-inverse's rates plus that motion
+    # in the servo's step: the pseudo-inverse's rates plus that motion, faded toward a singular
+    # configuration (1 - log cond / log singular_condition: all of it at cond 1, none when singular)
     v = np.array([0.1, 0.0, 0.0])
     solution, _ = rrl_step(krpm4, gp, q, np.zeros(4), v)
-    np.testing.assert_allclose(solution.rates, optimal_rrl(J, v).rates + motion, atol=1e-12)
+    fade = 1.0 - np.log(solution.condition) / np.log(SINGULAR_CONDITION)
+    assert 0.5 < fade < 1.0
+    np.testing.assert_allclose(solution.rates, optimal_rrl(J, v).rates + fade * motion, atol=1e-12)
     np.testing.assert_allclose(J @ solution.rates, v, atol=1e-12)
+    stretched = deg(0, 0.1, -0.1, 150)  # nearly singular (cond ~2e7): a tenth of the motion is left
+    solution, _ = rrl_step(krpm4, gp, stretched, np.zeros(4), v)
+    J = jacobian(krpm4, stretched)
+    motion = null_space_motion_kernel(J, np.ones(4), gp.null_space_preference(stretched, krpm4.lower, krpm4.upper))
+    fade = (solution.rates - optimal_rrl(J, v).rates) @ motion / (motion @ motion)
+    assert fade == pytest.approx(1.0 - np.log(solution.condition) / np.log(SINGULAR_CONDITION), abs=1e-6)
+    assert fade < 0.1
 
 
 def test_unknown_algorithm_names_every_valid_one():
