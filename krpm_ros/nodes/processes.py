@@ -4,8 +4,10 @@ Nodes are started from the install tree (lib/krpm_ros, where `ros2 run` finds th
 as separate processes, as a user would run them.
 """
 
+import fcntl
 import os
 import subprocess
+import tempfile
 import threading
 import time
 from pathlib import Path
@@ -27,11 +29,33 @@ def isolate_ros(domains):
     beside it, or a robot on the network.  Call it before rclpy.init() and before starting nodes.
 
     Args:
-        domains: ROS_DOMAIN_IDs to pick from by process id (a caller of its own range never
-            meets another's); a ROS_DOMAIN_ID already set is kept.
+        domains: ROS_DOMAIN_IDs to pick from; the first one no other process on this machine holds
+            (a lock file per domain, held until this process exits), starting at one chosen by process
+            id. A ROS_DOMAIN_ID already set is kept.
     """
-    os.environ.setdefault('ROS_DOMAIN_ID', str(domains[os.getpid() % len(domains)]))
+    if 'ROS_DOMAIN_ID' not in os.environ:
+        os.environ['ROS_DOMAIN_ID'] = str(_free_domain(domains))
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+
+
+_held_domain_locks = []  # open lock files: a domain stays this process's while its file is locked
+
+
+def _free_domain(domains):
+    # Two runs that picked the same domain by process id would drive each other's nodes.
+    folder = Path(tempfile.gettempdir()) / 'krpm_ros-domains'
+    folder.mkdir(exist_ok=True)
+    start = os.getpid() % len(domains)
+    for domain in (domains[(start + k) % len(domains)] for k in range(len(domains))):
+        lock = open(folder / f'{domain}.lock', 'w')
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            lock.close()
+            continue
+        _held_domain_locks.append(lock)
+        return domain
+    return domains[start]  # every one held: share one, as before the locks
 
 
 def executable(name):
