@@ -5,16 +5,19 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import settings
+from hypothesis import HealthCheck, settings
 
 from krpm_ros.core.arm_file import load_arm
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config'
 
 # Property tests draw the same examples on every run, so a failure replays as it was
-# ('replayable'); HYPOTHESIS_PROFILE=explore draws new ones, to look for failures.
-settings.register_profile('replayable', derandomize=True, print_blob=True)
-settings.register_profile('explore', derandomize=False, print_blob=True)
+# ('replayable'); HYPOTHESIS_PROFILE=explore draws new ones, to look for failures.  No deadline: a time
+# limit per example (or on drawing them: too_slow) is a test that a busy machine fails (scripts/test.sh
+# --stress), whatever the code does.
+UNTIMED = {'deadline': None, 'suppress_health_check': [HealthCheck.too_slow]}
+settings.register_profile('replayable', derandomize=True, print_blob=True, **UNTIMED)
+settings.register_profile('explore', derandomize=False, print_blob=True, **UNTIMED)
 settings.load_profile(os.environ.get('HYPOTHESIS_PROFILE', 'replayable'))
 
 

@@ -1,0 +1,177 @@
+"""The control loops' two message types to and from their CDR bytes with numpy: the fast path of the hot topics.
+
+rclpy turns each message into a Python object field by field (its take), and a
+message object back into bytes (its publish); for the joint_states taken and the
+two commands published every control tick this costs more CPU than the RRL step
+itself.  A subscription made with `raw=True` takes the bytes, and `publish`
+sends bytes as they are, so the loops read and write these two fixed layouts here:
+
+    sensor_msgs/JointState:      Header header (int32 sec, uint32 nanosec, string frame_id),
+                                 string[] name, float64[] position, float64[] velocity, float64[] effort
+    std_msgs/Float64MultiArray:  MultiArrayLayout layout (MultiArrayDimension[] dim: string label,
+                                 uint32 size, uint32 stride; uint32 data_offset), float64[] data
+
+The encoding is the one ROS 2's middlewares write by default: a 4-byte encapsulation header
+00 01 00 00 (CDR, little endian), then each primitive aligned to its size from the end of that
+header, a string as uint32 length (its NUL counted) + bytes + NUL, a sequence as uint32 count +
+elements (OMG DDS-XTypes 1.3, 7.4.3.5 "XCDR version 1"; the rosbags library's serializer writes
+the same bytes, which test/nodes/test_fixed_cdr.py checks).  Any other encapsulation (big endian,
+XCDR2) is read by rclpy's own deserialize_message: this is a fast path for two layouts, not a CDR
+library.
+"""
+
+import struct
+from typing import NamedTuple
+
+import numpy as np
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+CDR_LE = b'\x00\x01\x00\x00'  # encapsulation header: plain CDR, little endian, no options
+HEADER = len(CDR_LE)  # alignment counts from after it
+UINT32 = struct.Struct('<I')
+STAMP = struct.Struct('<iI')  # builtin_interfaces/Time: int32 sec, uint32 nanosec
+FLOAT64 = np.dtype('<f8')
+JOINT_STATE_ARRAYS = ('position', 'velocity', 'effort')
+
+
+class JointStateView(NamedTuple):
+    """The fields of a sensor_msgs/JointState (arrays read-only, over the message's bytes)."""
+
+    sec: int
+    nanosec: int
+    frame_id: str
+    name: tuple
+    position: np.ndarray
+    velocity: np.ndarray
+    effort: np.ndarray
+
+
+def _padded(offset, size):
+    """`offset` (from the start of the bytes) moved up to a multiple of `size` counted after the header."""
+    return offset + (-(offset - HEADER) % size)
+
+
+def _read_string(raw, offset):
+    """(string, offset after it) of the CDR string at `offset`."""
+    offset = _padded(offset, 4)
+    (length,) = UINT32.unpack_from(raw, offset)
+    start = offset + 4
+    return raw[start:start + length - 1].decode(), start + length
+
+
+def _read_float64s(raw, offset):
+    """(read-only float64 array, offset after it) of the CDR float64 sequence at `offset`."""
+    offset = _padded(offset, 4)
+    (count,) = UINT32.unpack_from(raw, offset)
+    offset += 4
+    if not count:
+        return np.empty(0), offset
+    offset = _padded(offset, 8)
+    return np.frombuffer(raw, FLOAT64, count, offset), offset + 8 * count
+
+
+class JointStateDecoder:
+    """sensor_msgs/JointState bytes (a raw take) -> JointStateView.
+
+    The names of a message are decoded once per distinct name block: a driver sends the same
+    names every message, so after the first only their bytes are compared.
+    """
+
+    def __init__(self):
+        self._names = {}  # the bytes of a name sequence -> (names, offset after them, from its start)
+
+    def __call__(self, raw):
+        if raw[:HEADER] != CDR_LE:
+            return _view(deserialize_message(raw, JointState))
+        sec, nanosec = STAMP.unpack_from(raw, HEADER)
+        frame_id, offset = _read_string(raw, HEADER + STAMP.size)
+        names, offset = self._read_names(raw, _padded(offset, 4))
+        arrays = []
+        for _ in JOINT_STATE_ARRAYS:
+            values, offset = _read_float64s(raw, offset)
+            arrays.append(values)
+        return JointStateView(sec, nanosec, frame_id, names, *arrays)
+
+    def _read_names(self, raw, offset):
+        (count,) = UINT32.unpack_from(raw, offset)
+        end = offset + 4
+        for _ in range(count):  # only the lengths, to find where the block ends
+            end = _padded(end, 4)
+            end += 4 + UINT32.unpack_from(raw, end)[0]
+        block = raw[offset:end]
+        if (names := self._names.get(block)) is None:
+            names, at = [], offset + 4
+            for _ in range(count):
+                name, at = _read_string(raw, at)
+                names.append(name)
+            if len(self._names) > 16:  # a publisher that renames joints every message: do not grow
+                self._names.clear()
+            names = self._names[block] = tuple(names)
+        return names, end
+
+
+def _view(msg):
+    """JointStateView of a JointState message object (the slow path's result)."""
+    return JointStateView(msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id, tuple(msg.name),
+                          *(np.asarray(getattr(msg, field), dtype=float) for field in JOINT_STATE_ARRAYS))
+
+
+def _write_string(out, text):
+    out += bytes(_padded(len(out), 4) - len(out))
+    data = text.encode() + b'\x00'
+    out += UINT32.pack(len(data)) + data
+
+
+class JointStateEncoder:
+    """sensor_msgs/JointState bytes to publish: fixed names and frame, a new stamp and values each time.
+
+    filled: which of position, velocity, effort carry n values (the others are empty).
+    """
+
+    def __init__(self, names, frame_id, filled):
+        self.n = len(names)
+        out = bytearray(CDR_LE + STAMP.pack(0, 0))
+        _write_string(out, frame_id)
+        out += bytes(_padded(len(out), 4) - len(out)) + UINT32.pack(len(names))
+        for name in names:
+            _write_string(out, name)
+        self._slots = {}  # filled field -> offset of its first value
+        for field in JOINT_STATE_ARRAYS:
+            count = self.n if field in filled else 0
+            out += bytes(_padded(len(out), 4) - len(out)) + UINT32.pack(count)
+            if count:
+                out += bytes(_padded(len(out), 8) - len(out))
+                self._slots[field] = len(out)
+                out += bytes(8 * count)
+        self._buffer = out
+        self._values = {field: np.frombuffer(out, FLOAT64, self.n, at) for field, at in self._slots.items()}
+
+    def __call__(self, sec, nanosec, **values):
+        """The bytes of the message with this stamp and the filled fields' values (n each)."""
+        STAMP.pack_into(self._buffer, HEADER, sec, nanosec)
+        for field, slot in self._values.items():
+            slot[:] = values[field]
+        return bytes(self._buffer)
+
+
+def float64_multi_array_cdr(data):
+    """std_msgs/Float64MultiArray bytes of `data` with an empty layout (what a JointGroupVelocityController reads)."""
+    data = np.asarray(data, dtype=FLOAT64)
+    # dim count 0, data_offset 0, data count; the doubles then start 8-aligned after 4 bytes of padding
+    return b''.join((CDR_LE, UINT32.pack(0), UINT32.pack(0), UINT32.pack(len(data)),
+                     bytes(4) if len(data) else b'', data.tobytes()))
+
+
+def float64_multi_array_data(raw):
+    """The data (float64 array, read-only) of std_msgs/Float64MultiArray bytes (a raw take); the layout is skipped."""
+    if raw[:HEADER] != CDR_LE:
+        return np.asarray(deserialize_message(raw, Float64MultiArray).data, dtype=float)
+    (dims,) = UINT32.unpack_from(raw, HEADER)
+    offset = HEADER + 4
+    for _ in range(dims):  # label, size, stride
+        _, offset = _read_string(raw, offset)
+        offset = _padded(offset, 4) + 8
+    data, _ = _read_float64s(raw, _padded(offset, 4) + 4)  # past data_offset
+    return data
