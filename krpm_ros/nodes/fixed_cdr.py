@@ -75,19 +75,24 @@ def _read_float64s(raw, offset):
 class JointStateDecoder:
     """sensor_msgs/JointState bytes (a raw take) -> JointStateView.
 
-    The names of a message are decoded once per distinct name block: a driver sends the same
-    names every message, so after the first only their bytes are compared.
+    The names are decoded once: a driver sends the same names every message, so after the first
+    only their bytes are compared (a name sequence is self-delimiting, so bytes that begin with
+    the last one's whole sequence hold the same names).
     """
 
     def __init__(self):
-        self._names = {}  # the bytes of a name sequence -> (names, offset after them, from its start)
+        self._block, self._names = None, ()  # the bytes of the last name sequence, and its names
 
     def __call__(self, raw):
         if raw[:HEADER] != CDR_LE:
             return _view(deserialize_message(raw, JointState))
         sec, nanosec = STAMP.unpack_from(raw, HEADER)
         frame_id, offset = _read_string(raw, HEADER + STAMP.size)
-        names, offset = self._read_names(raw, _padded(offset, 4))
+        offset = _padded(offset, 4)
+        if self._block is not None and raw.startswith(self._block, offset):
+            names, offset = self._names, offset + len(self._block)
+        else:
+            names, offset = self._read_names(raw, offset)
         arrays = []
         for _ in JOINT_STATE_ARRAYS:
             values, offset = _read_float64s(raw, offset)
@@ -96,20 +101,12 @@ class JointStateDecoder:
 
     def _read_names(self, raw, offset):
         (count,) = UINT32.unpack_from(raw, offset)
-        end = offset + 4
-        for _ in range(count):  # only the lengths, to find where the block ends
-            end = _padded(end, 4)
-            end += 4 + UINT32.unpack_from(raw, end)[0]
-        block = raw[offset:end]
-        if (names := self._names.get(block)) is None:
-            names, at = [], offset + 4
-            for _ in range(count):
-                name, at = _read_string(raw, at)
-                names.append(name)
-            if len(self._names) > 16:  # a publisher that renames joints every message: do not grow
-                self._names.clear()
-            names = self._names[block] = tuple(names)
-        return names, end
+        names, end = [], offset + 4
+        for _ in range(count):
+            name, end = _read_string(raw, end)
+            names.append(name)
+        self._block, self._names = raw[offset:end], tuple(names)
+        return self._names, end
 
 
 def _view(msg):

@@ -25,6 +25,7 @@ from rcl_interfaces.msg import SetParametersResult
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from krpm_ros.nodes.fixed_cdr import JointStateEncoder, float64_multi_array_data
 from krpm_ros.nodes.message_loop import MessageLoop, take_all
 from krpm_ros.core.parameters import MOCK_ARM_NODE, converted
 from krpm_ros.nodes.support import LoopNode, declare, spin, take_typed
@@ -49,10 +50,12 @@ class MockArmNode(LoopNode):
         self.step_stamp = None
         self.lock = threading.Lock()  # a reset (executor thread) between the reading and writing of a step
         self.loop = MessageLoop(self, 'integration loop')
-        self.command_sub = self.loop.subscribe(Float64MultiArray, 'velocity_controller/commands', 10, wake=False)
+        # The commands and joint_states as CDR bytes (nodes/fixed_cdr.py): no message objects per step
+        self.command_sub = self.loop.subscribe(Float64MultiArray, 'velocity_controller/commands', 10, wake=False,
+                                               raw=True)
         # Reliable as joint_state_broadcaster (rclcpp::SystemDefaultsQoS): a default subscriber hears it.
         self.pub = self.create_publisher(JointState, 'joint_states', 10)
-        self.msg = JointState(name=list(self.arm.joint_names))
+        self.encode = JointStateEncoder(self.arm.joint_names, '', filled=('position', 'velocity'))
         self.create_service(ResetJoints, '~/reset', self._on_reset)
         take_typed(self, MOCK_ARM_NODE)
         self.add_on_set_parameters_callback(self._check_parameters)
@@ -83,10 +86,10 @@ class MockArmNode(LoopNode):
             if change.name == 'command_timeout':
                 self.timeout = change.value
 
-    def _on_command(self, msg):
-        w = np.asarray(msg.data, dtype=float)
+    def _on_command(self, raw):
+        w = float64_multi_array_data(raw)
         if w.shape != (self.arm.n,) or not np.all(np.isfinite(w)):
-            self.get_logger().warning(f'command ignored: need {self.arm.n} finite rates, got {list(msg.data)}',
+            self.get_logger().warning(f'command ignored: need {self.arm.n} finite rates, got {w.tolist()}',
                                       throttle_duration_sec=2.0)
             return
         self.w, self.w_stamp = w, self.now()
@@ -115,10 +118,7 @@ class MockArmNode(LoopNode):
         q = np.clip(self.q + w * dt, self.arm.lower, self.arm.upper)  # hard stops
         velocity = (q - self.q) / dt if dt > 0 else np.zeros(self.arm.n)
         self.q = q
-        msg = self.msg
-        msg.position, msg.velocity = q.tolist(), velocity.tolist()
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(now_ns, 1_000_000_000)
-        self.pub.publish(msg)
+        self.pub.publish(self.encode(*divmod(now_ns, 1_000_000_000), position=q, velocity=velocity))
 
     def _on_reset(self, request, response):
         try:

@@ -42,6 +42,7 @@ from krpm_ros.core.status import Code
 from krpm_ros.core.warm_up import warm_up
 from krpm_ros.nodes.conversions import (JointStateReader, check_frame, fill_plan_response, pose_from_msg, pose_to_msg,
                                         twist_to_task)
+from krpm_ros.nodes.fixed_cdr import JointStateDecoder, JointStateEncoder, float64_multi_array_cdr
 from krpm_ros.nodes.message_loop import MessageLoop, take_all
 from krpm_ros.nodes.support import LoopNode, declare, spin, take_typed
 
@@ -79,23 +80,22 @@ class RRLNode(LoopNode):
         if seconds > 1.0:
             self.get_logger().info(f'compiled the core in {seconds:.1f} s (first start after an install or edit)')
         self.joints = JointStateReader(self.arm.joint_names)
-        self.q_header_stamp = None  # of the last accepted joint_states: the stamp of the commands from it
+        self.q_header_stamp = None  # (sec, nanosec) of the last accepted joint_states: the stamp of its commands
         self.q_received = self.woke = 0  # ns: the latest joint_states arrived, the loop woke up
 
         self.loop = MessageLoop(self, 'control loop')
         quiet_sub, quiet_pub = SubscriptionEventCallbacks(use_default_callbacks=False), self.quiet_pub
+        # joint_states and the two commands as CDR bytes (nodes/fixed_cdr.py): no message objects per tick
         self.joint_state_sub = self.loop.subscribe(JointState, 'joint_states', qos_profile_sensor_data,
-                                                   event_callbacks=quiet_sub)
+                                                   event_callbacks=quiet_sub, raw=True)
+        self.decode_joint_state = JointStateDecoder()
         self.twist_sub = self.loop.subscribe(TwistStamped, '~/twist_cmd', 10)
         self.pose_sub = self.loop.subscribe(PoseStamped, '~/pose_cmd', 10)
         self.command_pub = self.create_publisher(Float64MultiArray, 'velocity_controller/commands', 10,
                                                  event_callbacks=quiet_pub)
         self.velocity_pub = self.create_publisher(JointState, '~/joint_command', 10, event_callbacks=quiet_pub)
         self.hand_pose_pub = self.create_publisher(PoseStamped, '~/hand_pose', 10, event_callbacks=quiet_pub)
-        # Published every tick: made once, only their values change (no message built per tick).
-        self.command_msg = Float64MultiArray()
-        self.velocity_msg = JointState(name=list(self.arm.joint_names))
-        self.velocity_msg.header.frame_id = self.arm.base_frame
+        self.encode_velocity = JointStateEncoder(self.arm.joint_names, self.arm.base_frame, filled=('velocity',))
         self._introspect(p['service_introspection'])
         take_typed(self, RRL_NODE)
         self.add_on_set_parameters_callback(self._check_parameters)
@@ -139,13 +139,13 @@ class RRLNode(LoopNode):
         if warning:  # the controller throttles them
             self.get_logger().warning(warning)
 
-    def _on_joint_state(self, msg):
-        """Hand a joint_states message to the controller; False when it is refused."""
+    def _on_joint_state(self, raw):
+        """Hand a joint_states message (its CDR bytes) to the controller; False when it is refused."""
+        msg = self.decode_joint_state(raw)
         q, problem = self.joints.read(msg)
-        stamp = msg.header.stamp
-        accepted, warning = self.controller.joint_state(q, problem, stamp.sec + stamp.nanosec * 1e-9)
+        accepted, warning = self.controller.joint_state(q, problem, msg.sec + msg.nanosec * 1e-9)
         if accepted:
-            self.q_header_stamp = stamp
+            self.q_header_stamp = msg.sec, msg.nanosec
         self._warn(warning)
         return accepted
 
@@ -206,13 +206,9 @@ class RRLNode(LoopNode):
         if not (np.all(np.isfinite(rates)) and np.all(np.abs(rates) <= limits * (1.0 + 1e-9))):
             self.get_logger().error(f'refused to publish rates {rates}; zero instead')  # last line of defence
             rates = np.zeros(self.arm.n)
-        values = rates.tolist()
-        command, velocity = self.command_msg, self.velocity_msg
-        command.data = values
-        self.command_pub.publish(command)
-        velocity.velocity = values
-        velocity.header.stamp = stamp or self.get_clock().now().to_msg()
-        self.velocity_pub.publish(velocity)
+        self.command_pub.publish(float64_multi_array_cdr(rates))
+        sec, nanosec = stamp or divmod(self.clock_handle.get_now().nanoseconds, 1_000_000_000)
+        self.velocity_pub.publish(self.encode_velocity(sec, nanosec, velocity=rates))
 
     def _publish_status(self):
         report = self.controller.status()
@@ -228,7 +224,8 @@ class RRLNode(LoopNode):
         hand = self.controller.hand_pose()
         if hand is not None:  # stamped as the joint_states it is the forward kinematics of
             pose = PoseStamped(pose=pose_to_msg(*hand))
-            pose.header.stamp, pose.header.frame_id = self.q_header_stamp, self.arm.base_frame
+            pose.header.frame_id = self.arm.base_frame
+            pose.header.stamp.sec, pose.header.stamp.nanosec = self.q_header_stamp
             self.hand_pose_pub.publish(pose)
 
     # --- services -------------------------------------------------------------------------------
