@@ -82,6 +82,10 @@ def one_run(client, rate, seconds, prefix, taps, twist=True):
         elapsed = time.monotonic() - t0
         cpu = {name: (value - cpu0[name]) / elapsed for name, value in rig.cpu().items()}
         result = analyse(commands.messages, joint_states.messages, rig.status.snapshot(), elapsed, cpu)
+        # CPU per message (issue 16, item 1): rrl_node per command tick (its joint_states take included),
+        # the mock per integration step (one joint_states each)
+        result['rrl_us_per_command'] = cpu['rrl_node'] * elapsed / max(len(commands.messages), 1) * 1e6
+        result['mock_us_per_step'] = cpu['mock_arm_node'] * elapsed / max(len(joint_states.messages), 1) * 1e6
     finally:
         codes = rig.stop()
     for tap in taps:
@@ -98,6 +102,34 @@ def in_node_latency(log):
                       r'p50 ([\d.]+) ms, p99 ([\d.]+) ms, max ([\d.]+) ms', log)
     keys = ('median', 'p99', 'max', 'compute_median', 'compute_p99', 'compute_max')
     return dict(zip(keys, map(float, found.groups()))) if found else dict.fromkeys(keys, float('nan'))
+
+
+# Issue 16's targets: (figure, rate it applies to (None: every rate), bound, 'max' or 'min')
+TARGETS = [('rrl_us_per_command', None, 250.0, 'max'),  # 100 us per joint_states taken + 150 us per command
+           ('mock_us_per_step', None, 100.0, 'max'),
+           ('computed_share', '1000', 0.99, 'min'),
+           ('latency_p99_ms', '1000', 1.0, 'max')]
+
+
+def print_targets(figures):
+    """Each figure that has a target, beside it (medians over the runs): a quiet machine is what they are for."""
+    rows = []
+    for name, rate, bound, kind in TARGETS:
+        for r, figure in figures.items():
+            if rate in (None, r):
+                value = figure['summary'][name]['median']
+                met = value <= bound if kind == 'max' else value >= bound
+                rows.append([f'{r} Hz', name, f'{value:.3g}', f"{'<=' if kind == 'max' else '>='} {bound:g}",
+                             'yes' if met else 'NO'])
+    if len(figures) > 1:  # the cost of one more message: CPU between the lowest and highest rate, fixed costs apart
+        low, high = (figures[r]['summary'] for r in (min(figures, key=float), max(figures, key=float)))
+        for node, per in (('rrl', 'commands_per_s'), ('mock', 'joint_states_per_s')):
+            extra = high[f'{node}_cpu']['median'] - low[f'{node}_cpu']['median']
+            messages = high[per]['median'] - low[per]['median']
+            rows.append(['between', f'{node} marginal us/message', f'{extra / max(messages, 1e-9) * 1e6:.3g}',
+                         '<= 250' if node == 'rrl' else '<= 100', ''])
+    print('\nagainst the targets of issue 16 (measured on this machine with its load; see machine in the JSON)')
+    print_table(['rate', 'figure', 'measured', 'target', 'met'], rows)
 
 
 def main():
@@ -147,6 +179,9 @@ def main():
             'joint_states_transport_p50_ms': field(['joint_states_transport_ms', 'median']),
             'rrl_cpu': field(['cpu_share', 'rrl_node']),
             'mock_cpu': field(['cpu_share', 'mock_arm_node']),
+            'joint_states_per_s': field(['joint_states_per_s']),
+            'rrl_us_per_command': field(['rrl_us_per_command']),
+            'mock_us_per_step': field(['mock_us_per_step']),
         }
         figures[f'{rate:g}'] = {'summary': f, 'runs': results}
         rows.append([f'{rate:g}', spread(f['commands_per_s'], 4), spread(f['computed_share']),
@@ -154,15 +189,17 @@ def main():
                      spread(f['latency_max_ms']), spread(f['in_node_p50_ms']), spread(f['in_node_p99_ms']),
                      spread(f['compute_p50_ms']), spread(f['compute_p99_ms']),
                      spread(f['latency_at_bench_p99_ms']),
-                     spread(f['rrl_cpu'], 2), spread(f['mock_cpu'], 2)])
+                     spread(f['rrl_cpu'], 2), spread(f['mock_cpu'], 2), spread(f['rrl_us_per_command']),
+                     spread(f['mock_us_per_step'])])
     print(f'\nrrl_node loop, {args.seconds:g} s windows, {args.repeat} run(s) per rate: median [min, max] over runs'
           f"{', nodes under ' + ' '.join(prefix) if prefix else ''}")
     print_table(['rate Hz', 'commands/s', 'computed', 'status min Hz', 'latency p50 ms', 'p99 ms', 'max ms',
                  'in node p50', 'in node p99', 'compute p50', 'compute p99', 'at bench p99 ms', 'rrl CPU',
-                 'mock CPU'], rows)
+                 'mock CPU', 'rrl us/command', 'mock us/step'], rows)
     print('latency: joint_states stamp -> command sent by rrl_node; in node: joint_states received by rrl_node ->'
           ' command published (its log, warm-up included); compute: the part after its loop woke up;'
           ' at bench: -> command received by this process')
+    print_targets(figures)
     write_json(args.json, {'benchmark': 'node_latency', 'seconds': args.seconds, 'repeat': args.repeat,
                            'taskset': args.taskset, 'rt_priority': args.rt, 'idle': args.idle, 'target': '1000 Hz held, p99 latency <= 1 ms',
                            'rates': figures})
