@@ -1,4 +1,4 @@
-"""move_to round trip from a client node, plan only (issue 6, item 5): service overhead apart from plan time.
+"""move_to round trip from a client node, plan only (issue 6, item 5; issue 16, item 3): service overhead apart from plan time.
 
     source env.sh && python bench/service_round_trip.py [--calls 500] [--steps 80]
         [--introspection contents off] [--json out/bench/service_round_trip.json]
@@ -14,7 +14,8 @@ sides, (de)serialising request and response, transport, and the service-event co
 service_introspection is 'contents'.  For reference, the same plan in this process
 (goal_move alone, nothing else running in it), and the (de)serialisation of the response
 that rclpy does on each side.  Runs once per --introspection value
-(rrl_node restarted with it).
+(rrl_node restarted with it), each with the full answer and with omit_trajectory (no
+trajectory and hand path in the answer).
 """
 
 import argparse
@@ -73,7 +74,7 @@ def in_process(steps, n):
     return plans, fills, serialize, deserialize, len(data), result.reached
 
 
-def round_trips(client, introspection, calls, steps):
+def round_trips(client, introspection, calls, steps, omit_trajectory):
     rig = NodeRig(client, 100.0, mock_rate=500.0, twist=False, mock_params={'arm_file': ARM_FILE,
                   'initial_positions': START.tolist()}, rrl_cli=('--ros-args', '--log-level', 'rrl_node:=debug'),
                   arm_file=ARM_FILE,
@@ -83,7 +84,8 @@ def round_trips(client, introspection, calls, steps):
         service = client.node.create_client(MoveTo, '/rrl_node/move_to')
         if not service.wait_for_service(timeout_sec=30):
             raise TimeoutError('move_to not available')
-        request = MoveTo.Request(target=pose_to_msg(*TARGET), steps=steps, algorithm='graded', execute=False)
+        request = MoveTo.Request(target=pose_to_msg(*TARGET), steps=steps, algorithm='graded', execute=False,
+                                 omit_trajectory=omit_trajectory)
         failures = 0
         times = []
         for k in range(WARMUP_CALLS + calls):
@@ -120,12 +122,12 @@ def main():
     client = RosClient('krpm_bench')
     results = {}
     try:
-        for introspection in args.introspection:
-            progress(f'{args.calls} move_to calls, service_introspection {introspection}')
-            times, in_node, failures, codes, _ = round_trips(client, introspection, args.calls, args.steps)
+        for introspection, omit in [(i, o) for i in args.introspection for o in (False, True)]:
+            progress(f'{args.calls} move_to calls, service_introspection {introspection}, omit_trajectory {omit}')
+            times, in_node, failures, codes, _ = round_trips(client, introspection, args.calls, args.steps, omit)
             if len(in_node) != len(times):
                 raise RuntimeError(f'rrl_node logged {len(in_node)} plan times for {len(times)} calls')
-            results[introspection] = {
+            results[introspection + (', no trajectory' if omit else '')] = {
                 'round_trip_ms': summary(times, 1e3), 'plan_in_node_ms': summary(in_node[:, 0], 1e3),
                 'fill_in_node_ms': summary(in_node[:, 1], 1e3),
                 'overhead_ms': summary(np.array(times) - in_node.sum(axis=1), 1e3),
@@ -145,10 +147,15 @@ def main():
              ['deserialize the response (client side)', spread(deserialize), f"{deserialize['p99']:.3g}", '']]
     print(f'\nmove_to, plan only, Figure 4 (s = {args.steps}), {args.calls} calls, by service_introspection: ms')
     print_table(['what', 'median [min, max]', 'p99', 'failed'], rows)
+    targets = [[name, f"{r['round_trip_ms']['median']:.3g}", f'<= {bound:g}',
+                'yes' if r['round_trip_ms']['median'] <= bound else 'NO']
+               for name, r in results.items() for bound in [3.0 if 'no trajectory' in name else 5.0]]
+    print('\nround trip p50 against the targets of issue 16 (on this machine with its load): ms')
+    print_table(['move_to', 'p50', 'target', 'met'], targets)
     print(f'service overhead = round trip - (plan + fill in rrl_node), per call; response {size} bytes '
           f'serialized; plan reached the target: {reached}')
     write_json(args.json, {'benchmark': 'service_round_trip', 'calls': args.calls, 'steps': args.steps,
-                           'target': 'p50 <= 5 ms', 'plan_ms': plan, 'fill_response_ms': fill,
+                           'target': 'p50 <= 5 ms (full answer), <= 3 ms (omit_trajectory)', 'plan_ms': plan, 'fill_response_ms': fill,
                            'serialize_response_ms': serialize, 'deserialize_response_ms': deserialize,
                            'response_bytes': size, 'round_trips': results})
 

@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 13925671271
+    nanoseconds: 14382283310
   starting_time:
-    nanoseconds_since_epoch: 1797325833571626787
-  message_count: 8737
+    nanoseconds_since_epoch: 1797335449658706347
+  message_count: 9267
   topics_with_message_count:
   - topic_metadata:
       name: /krpm_demo/maneuver
@@ -36,7 +36,7 @@ rosbag2_bagfile_information:
       offered_qos_profiles:
       - history: unknown
         depth: 0
-        reliability: best_effort
+        reliability: reliable
         durability: volatile
         deadline:
           sec: 9223372036
@@ -50,7 +50,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-    message_count: 6574
+    message_count: 6861
   - topic_metadata:
       name: /rrl_node/joint_command
       type: sensor_msgs/msg/JointState
@@ -72,7 +72,29 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-    message_count: 1023
+    message_count: 1160
+  - topic_metadata:
+      name: /rrl_node/move_to/_service_event
+      type: krpm_interfaces/srv/MoveTo_Event
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: unknown
+        depth: 0
+        reliability: reliable
+        durability: volatile
+        deadline:
+          sec: 9223372036
+          nsec: 854775807
+        lifespan:
+          sec: 9223372036
+          nsec: 854775807
+        liveliness: automatic
+        liveliness_lease_duration:
+          sec: 9223372036
+          nsec: 854775807
+        avoid_ros_namespace_conventions: false
+      type_description_hash: RIHS01_86a21f17a7d877ff6dfc0977f2183c5a325fe6963519d7d28a27baf5957e36d3
+    message_count: 8
   - topic_metadata:
       name: /rrl_node/status
       type: krpm_interfaces/msg/Status
@@ -94,7 +116,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_cad05b7303988bdeb5754a3097b8ecee4830bc794c06d18564e32c9717a4ce16
-    message_count: 108
+    message_count: 113
   - topic_metadata:
       name: /velocity_controller/commands
       type: std_msgs/msg/Float64MultiArray
@@ -116,29 +138,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_1025ddc6b9552d191f89ef1a8d2f60f3d373e28b283d8891ddcc974e8c55397f
-    message_count: 1020
-  - topic_metadata:
-      name: /rrl_node/move_to/_service_event
-      type: krpm_interfaces/srv/MoveTo_Event
-      serialization_format: cdr
-      offered_qos_profiles:
-      - history: unknown
-        depth: 0
-        reliability: reliable
-        durability: volatile
-        deadline:
-          sec: 9223372036
-          nsec: 854775807
-        lifespan:
-          sec: 9223372036
-          nsec: 854775807
-        liveliness: automatic
-        liveliness_lease_duration:
-          sec: 9223372036
-          nsec: 854775807
-        avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_ade92eacce2102c7553650e457eeecfd1e28bd679be023f68fd375811883e965
-    message_count: 8
+    message_count: 1121
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -146,9 +146,9 @@ rosbag2_bagfile_information:
   files:
   - path: bag_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797325833571626787
+      nanoseconds_since_epoch: 1797335449658706347
     duration:
-      nanoseconds: 13925671271
-    message_count: 8737
+      nanoseconds: 14382283310
+    message_count: 9267
   custom_data: null
   ros_distro: ''

@@ -113,12 +113,17 @@ def trajectory_msg(joint_names, timed_path):
     return msg
 
 
-def fill_plan_response(response, arm, result, velocity_limits, speed_scale):
-    """Put a goal-move result into a MoveTo response: the timed trajectory, hand path, errors; returns the timing."""
+def fill_plan_response(response, arm, result, velocity_limits, speed_scale, with_paths=True):
+    """Put a goal-move result into a MoveTo response: the timed trajectory, hand path, errors; returns the timing.
+
+    with_paths false leaves the trajectory and hand path out (a request's omit_trajectory): their
+    s + 1 points and poses, built as Python messages and (de)serialized, are most of a plan's answer time.
+    """
     timed = time_waypoints(result.positions, velocity_limits, speed_scale)
-    response.trajectory = trajectory_msg(arm.joint_names, timed)
-    response.trajectory.header.frame_id = arm.base_frame
-    response.hand_path = pose_msgs(result.hand_path, result.hand_rotations)
+    if with_paths:
+        response.trajectory = trajectory_msg(arm.joint_names, timed)
+        response.trajectory.header.frame_id = arm.base_frame
+        response.hand_path = pose_msgs(result.hand_path, result.hand_rotations)
     response.position_error, response.orientation_error = result.position_error, result.orientation_error
     response.nr_iterations = result.nr_iterations
     response.max_path_deviation = result.max_path_deviation

@@ -58,7 +58,8 @@ def _read_string(raw, offset):
     offset = _padded(offset, 4)
     (length,) = UINT32.unpack_from(raw, offset)
     start = offset + 4
-    return raw[start:start + length - 1].decode(), start + length
+    # bytes that are no UTF-8 (a C++ publisher may send them) make a name no joint has, not a crash
+    return raw[start:start + length - 1].decode(errors='replace'), start + length
 
 
 def _read_float64s(raw, offset):

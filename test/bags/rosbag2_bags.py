@@ -99,7 +99,7 @@ def _messages(store, count):
             out.append(('/reading', START_NS + i * 10_000_000 + 1, store.serialize_cdr(msg, READING)))
     pose = t['geometry_msgs/msg/Pose'](t['geometry_msgs/msg/Point'](2.5, 0.0, -1.0),
                                        t['geometry_msgs/msg/Quaternion'](0.0, 0.0, 0.0, 1.0))
-    request = t['krpm_interfaces/srv/MoveTo_Request'](pose, 10, 'graded', 0.0, 0.0, False)
+    request = t['krpm_interfaces/srv/MoveTo_Request'](pose, 10, 'graded', 0.0, 0.0, False, False)
     info = t['service_msgs/msg/ServiceEventInfo'](1, stamp, np.zeros(16, np.uint8), 1)
     event = t[EVENT](info, [request], [])
     out.append(('/rrl_node/move_to/_service_event', START_NS + 5, store.serialize_cdr(event, EVENT)))

@@ -95,3 +95,9 @@ def test_big_endian_bytes_take_rclpys_own_reader():
         layout=T['std_msgs/msg/MultiArrayLayout'](dim=[], data_offset=0), data=np.array([0.25, -1.0])),
         'std_msgs/msg/Float64MultiArray', little_endian=False).tobytes()
     assert float64_multi_array_data(command).tolist() == [0.25, -1.0]
+
+
+def test_a_name_that_is_no_utf8_is_read_as_a_name_no_joint_has_not_an_error():
+    raw = JointStateEncoder(['jx'], 'base', ('position',))(1, 2, position=[0.5])
+    view = JointStateDecoder()(raw.replace(b'jx\x00', b'j\xff\x00'))
+    assert view.name == ('j\ufffd',) and view.position.tolist() == [0.5]

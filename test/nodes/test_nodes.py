@@ -76,6 +76,19 @@ def test_figure4_move_to_keeps_the_limit_and_reaches_the_target(fresh):
     assert response.position_error < 1e-6 and response.orientation_error < 1e-6
 
 
+def test_move_to_without_the_trajectory_answers_the_same_plan_and_still_executes_it(fresh):
+    full = move_to(fresh, planar_pose(3, 0, 0), execute=False)
+    short = move_to(fresh, planar_pose(3, 0, 0), execute=False, omit_trajectory=True)
+    assert full.success and short.success, (full.message, short.message)
+    assert len(full.trajectory.points) == len(full.hand_path) >= 81
+    assert not short.trajectory.points and not short.hand_path
+    assert (short.nr_iterations, list(short.limit_margins), short.max_path_deviation) == (
+        full.nr_iterations, list(full.limit_margins), full.max_path_deviation)
+    executed = move_to(fresh, planar_pose(3, 0, 0), omit_trajectory=True)
+    assert executed.success and not executed.trajectory.points, executed.message
+    assert executed.position_error < 1e-6 and executed.orientation_error < 1e-6
+
+
 def test_constant_twist_moves_the_hand_at_that_speed(fresh):
     t_end = time.monotonic() + 2.0
     while time.monotonic() < t_end:
