@@ -42,7 +42,7 @@ SPEED = 0.04  # m/s along +X
 # What the README promises is checked whatever the load: a loop below SLOW_SHARE (90%) of `rate`
 # says SLOW_LOOP (README's status table), required of every pair whose mean rate over the window is
 # below it (not of each ~/status: the node judges only windows over 0.5 s, which a status does not
-# show).  The README promises no rate for ten pairs (only a pair's 0.13 of a core, which CPU
+# show).  The README promises no rate for ten pairs (only a pair's CPU under Benchmarks, which CPU
 # contention inflates), so the missed-share target stays tied to the CPU estimate.
 MISSED_MEAN = 0.10
 MISSED_WORST = 0.25
