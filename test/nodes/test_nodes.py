@@ -70,9 +70,11 @@ def test_figure4_move_to_keeps_the_limit_and_reaches_the_target(fresh):
     q = positions(fresh.joint_states.snapshot(), ARM.joint_names)
     assert np.degrees(q[:, 2]).min() >= -100.0  # the mock arm's joint 3 never passed the limit
     assert np.degrees(q[:, 2]).min() < -90.0  # ...and it did work inside the tolerance zone
-    time.sleep(0.05)
-    x = hand(fresh.joint_states.last())
-    assert np.linalg.norm(x[:2] - [3, 0]) < 1e-6 and abs(x[2]) < 1e-6
+
+    def error():  # of the hand in the last recorded joint_states (this process's recorder may lag the arm)
+        x = hand(fresh.joint_states.last())
+        return max(np.linalg.norm(x[:2] - [3, 0]), abs(x[2]))
+    wait_for(lambda: error() < 1e-6, 10, f'the recorded hand did not arrive at (3, 0, 0): error {error():.3g}')
     assert response.position_error < 1e-6 and response.orientation_error < 1e-6
 
 
@@ -109,7 +111,11 @@ def test_twist_stops_within_the_command_timeout(fresh):
     timeout, rate = params[0].double_value, params[1].double_value
     sent = time.monotonic()
     fresh.twist_pub.publish(twist(x=0.1))
-    time.sleep(2 * timeout + 0.1)
+
+    def idle_after_stale():  # the stale twist said, and a status after it (however long a loaded machine takes)
+        said = [k for k, s in enumerate(fresh.status.snapshot()) if s.code == Code.STALE_COMMAND]
+        return bool(said) and len(fresh.status.snapshot()) > said[-1] + 1
+    wait_for(idle_after_stale, 10, 'the stale twist was not said in ~/status')
     commands, times = fresh.commands.timed()
     moving = [t for m, t in zip(commands, times) if t > sent and np.any(m.data)]
     assert moving, 'the twist was not followed'
