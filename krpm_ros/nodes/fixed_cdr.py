@@ -14,8 +14,8 @@ sends bytes as they are, so the loops read and write these two fixed layouts her
 The encoding is the one ROS 2's middlewares write by default: a 4-byte encapsulation header
 00 01 00 00 (CDR, little endian), then each primitive aligned to its size from the end of that
 header, a string as uint32 length (its NUL counted) + bytes + NUL, a sequence as uint32 count +
-elements (OMG DDS-XTypes 1.3, 7.4.3.5 "XCDR version 1"; the rosbags library's serializer writes
-the same bytes, which test/nodes/test_fixed_cdr.py checks).  Any other encapsulation (big endian,
+elements (OMG DDS-XTypes 1.3, 7.4.1: Extended CDR encoding version 1, PLAIN_CDR; the rosbags
+library's serializer writes the same bytes, which test/nodes/test_fixed_cdr.py checks).  Any other encapsulation (big endian,
 XCDR2) is read by rclpy's own deserialize_message: this is a fast path for two layouts, not a CDR
 library.
 """
