@@ -26,6 +26,7 @@ from trajectory_msgs.msg import JointTrajectory
 from krpm_ros.core.joint_commands import POSITION, TOPICS, TRAJECTORY, VELOCITY, received_trajectory
 from krpm_ros.core.parameters import converted
 from krpm_ros.nodes.conversions import trajectory_from_msg
+from krpm_ros.nodes.fixed_cdr import JointStateEncoder, float64_multi_array_data
 from krpm_ros.nodes.message_loop import MessageLoop, take_all
 from krpm_ros.nodes.support import LoopNode, declare, take_typed
 
@@ -49,13 +50,15 @@ class ArmNode(LoopNode):
         self.lock = threading.Lock()  # a reset (executor thread) between the reading and writing of a step
         self._make(self.initial)
         self.loop = MessageLoop(self, 'step loop')
+        # The arrays and joint_states as CDR bytes (nodes/fixed_cdr.py): no message objects per step
         self.command_subs = {
-            self.loop.subscribe(Float64MultiArray, TOPICS[VELOCITY], 10, wake=False): self._on_velocity,
-            self.loop.subscribe(Float64MultiArray, TOPICS[POSITION], 10, wake=False): self._on_position,
+            self.loop.subscribe(Float64MultiArray, TOPICS[VELOCITY], 10, wake=False, raw=True): self._on_velocity,
+            self.loop.subscribe(Float64MultiArray, TOPICS[POSITION], 10, wake=False, raw=True): self._on_position,
             self.loop.subscribe(JointTrajectory, TOPICS[TRAJECTORY], 10, wake=False): self._on_trajectory}
         # Reliable as joint_state_broadcaster (rclcpp::SystemDefaultsQoS): a default subscriber hears it.
         self.pub = self.create_publisher(JointState, 'joint_states', 10)
-        self.msg = JointState(name=list(self.arm.joint_names))
+        self.encoders = {filled: JointStateEncoder(self.arm.joint_names, '', filled)
+                         for filled in (('position', 'velocity'), ('position', 'velocity', 'effort'))}
         self.create_service(ResetJoints, '~/reset', self._on_reset)
         take_typed(self, self.specs)
         self.add_on_set_parameters_callback(self._check_parameters)
@@ -84,11 +87,11 @@ class ArmNode(LoopNode):
     def _apply_parameters(self, changes):
         self.parameters.update(converted(self.specs, {c.name: c.value for c in changes if c.name in self.specs}))
 
-    def _values(self, msg, what):
-        """The message's n finite values, or None (warned)."""
-        values = np.asarray(msg.data, dtype=float)
+    def _values(self, raw, what):
+        """The n finite values of Float64MultiArray bytes, or None (warned)."""
+        values = float64_multi_array_data(raw)
         if values.shape != (self.arm.n,) or not np.all(np.isfinite(values)):
-            self.get_logger().warning(f'command ignored: need {self.arm.n} finite {what}, got {list(msg.data)}',
+            self.get_logger().warning(f'command ignored: need {self.arm.n} finite {what}, got {values.tolist()}',
                                       throttle_duration_sec=2.0)
             return None
         return values
@@ -122,12 +125,12 @@ class ArmNode(LoopNode):
                         handler(msg)
                 now_ns = self.clock_handle.get_now().nanoseconds  # one clock read a step, without an rclpy Time
                 q, velocity, effort = self._advance(now_ns * 1e-9)
-            msg = self.msg
-            msg.position, msg.velocity = q.tolist(), velocity.tolist()
-            if effort is not None:
-                msg.effort = effort.tolist()
-            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(now_ns, 1_000_000_000)
-            self.pub.publish(msg)
+            sec, nanosec = divmod(now_ns, 1_000_000_000)
+            if effort is None:
+                self.pub.publish(self.encoders['position', 'velocity'](sec, nanosec, position=q, velocity=velocity))
+            else:
+                self.pub.publish(self.encoders['position', 'velocity', 'effort'](sec, nanosec, position=q,
+                                                                                 velocity=velocity, effort=effort))
             due = max(due + self.dt, time.monotonic() - self.dt)  # after a pause: on again, no burst
 
     def _on_reset(self, request, response):

@@ -54,6 +54,7 @@ from krpm_ros.core.status import Code
 from krpm_ros.core.warm_up import warm_up
 from krpm_ros.nodes.conversions import (JointStateReader, fill_plan_response, jog_from_msg, marker_array,
                                         pose_from_msg, pose_to_msg, trajectory_msg, twist_to_task)
+from krpm_ros.nodes.fixed_cdr import JointStateDecoder, JointStateEncoder, float64_multi_array_cdr
 from krpm_ros.nodes.message_loop import MessageLoop, take_all
 from krpm_ros.nodes.support import LoopNode, declare, spin, take_typed
 
@@ -96,13 +97,15 @@ class RRLNode(LoopNode):
         if seconds > 1.0:
             self.get_logger().info(f'compiled the core in {seconds:.1f} s (first start after an install or edit)')
         self.joints = JointStateReader(self.arm.joint_names)
-        self.q_header_stamp = None  # of the last accepted joint_states: the stamp of the commands from it
+        self.q_header_stamp = None  # (sec, nanosec) of the last accepted joint_states: the stamp of its commands
         self.q_received = self.woke = 0  # ns: the latest joint_states arrived, the loop woke up
 
         self.loop = MessageLoop(self, 'control loop')
         quiet_sub, quiet_pub = SubscriptionEventCallbacks(use_default_callbacks=False), self.quiet_pub
+        # joint_states and the two commands as CDR bytes (nodes/fixed_cdr.py): no message objects per tick
         self.joint_state_sub = self.loop.subscribe(JointState, 'joint_states', qos_profile_sensor_data,
-                                                   event_callbacks=quiet_sub)
+                                                   event_callbacks=quiet_sub, raw=True)
+        self.decode_joint_state = JointStateDecoder()
         self.twist_sub = self.loop.subscribe(TwistStamped, '~/twist_cmd', 10)
         self.pose_sub = self.loop.subscribe(PoseStamped, '~/pose_cmd', 10)
         self.interface = p['command_interface']
@@ -112,10 +115,7 @@ class RRLNode(LoopNode):
         self.jog_sub = self.loop.subscribe(JointState, '~/joint_jog', 10)
         self.velocity_pub = self.create_publisher(JointState, '~/joint_command', 10, event_callbacks=quiet_pub)
         self.hand_pose_pub = self.create_publisher(PoseStamped, '~/hand_pose', 10, event_callbacks=quiet_pub)
-        # Published every tick: made once, only their values change (no message built per tick).
-        self.command_msg = Float64MultiArray()
-        self.velocity_msg = JointState(name=list(self.arm.joint_names))
-        self.velocity_msg.header.frame_id = self.arm.base_frame
+        self.encode_velocity = JointStateEncoder(self.arm.joint_names, self.arm.base_frame, filled=('velocity',))
         self._introspect(p['service_introspection'])
         self.markers_pub = self.create_publisher(MarkerArray, '~/markers', 10)
         self.trail, self.shown_plan, self.marker_timer = Trail(), (None, ()), None  # shown_plan: (target, hand path)
@@ -164,13 +164,13 @@ class RRLNode(LoopNode):
         if warning:  # the controller throttles them
             self.get_logger().warning(warning)
 
-    def _on_joint_state(self, msg):
-        """Hand a joint_states message to the controller; False when it is refused."""
+    def _on_joint_state(self, raw):
+        """Hand a joint_states message (its CDR bytes) to the controller; False when it is refused."""
+        msg = self.decode_joint_state(raw)
         q, problem = self.joints.read(msg)
-        stamp = msg.header.stamp
-        accepted, warning = self.controller.joint_state(q, problem, stamp.sec + stamp.nanosec * 1e-9)
+        accepted, warning = self.controller.joint_state(q, problem, msg.sec + msg.nanosec * 1e-9)
         if accepted:
-            self.q_header_stamp = stamp
+            self.q_header_stamp = msg.sec, msg.nanosec
         self._warn(warning)
         return accepted
 
@@ -240,16 +240,14 @@ class RRLNode(LoopNode):
         if command is None:
             return
         if command.interface == VELOCITY:
-            self.command_msg.data = self._safe(command.values).tolist()
-            self.command_pub.publish(self.command_msg)
+            self.command_pub.publish(float64_multi_array_cdr(self._safe(command.values)))
             return
         angles = command.values if command.interface == POSITION else command.path.positions
         if not (np.all(np.isfinite(angles)) and np.all(angles >= self.arm.lower) and np.all(angles <= self.arm.upper)):
             self.get_logger().error(f'refused to publish joint angles outside the reach limits or NaN: {angles}')
             return
         if command.interface == POSITION:
-            self.command_msg.data = angles.tolist()
-            self.command_pub.publish(self.command_msg)
+            self.command_pub.publish(float64_multi_array_cdr(angles))
         else:  # header stamp 0: start on receipt, as moveit_servo sends it
             msg = trajectory_msg(self.arm.joint_names, command.path)
             if command.values is not None:  # a servoing point: its rates
@@ -258,11 +256,8 @@ class RRLNode(LoopNode):
 
     def _publish(self, rates, stamp=None):
         """Publish joint rates on ~/joint_command, with the stamp of the joint_states they came from."""
-        values = self._safe(rates).tolist()
-        velocity = self.velocity_msg
-        velocity.velocity = values
-        velocity.header.stamp = stamp or self.get_clock().now().to_msg()
-        self.velocity_pub.publish(velocity)
+        sec, nanosec = stamp or divmod(self.clock_handle.get_now().nanoseconds, 1_000_000_000)
+        self.velocity_pub.publish(self.encode_velocity(sec, nanosec, velocity=self._safe(rates)))
 
     def _publish_status(self):
         report = self.controller.status()
@@ -278,7 +273,8 @@ class RRLNode(LoopNode):
         hand = self.controller.hand_pose()
         if hand is not None:  # stamped as the joint_states it is the forward kinematics of
             pose = PoseStamped(pose=pose_to_msg(*hand))
-            pose.header.stamp, pose.header.frame_id = self.q_header_stamp, self.arm.base_frame
+            pose.header.frame_id = self.arm.base_frame
+            pose.header.stamp.sec, pose.header.stamp.nanosec = self.q_header_stamp
             self.hand_pose_pub.publish(pose)
 
     # --- markers (executor thread) --------------------------------------------------------------
@@ -328,7 +324,8 @@ class RRLNode(LoopNode):
         planned_at = time.perf_counter()
         self.shown_plan = (target.position, result.hand_path)  # for ~/markers
         timed = fill_plan_response(response, self.arm, result, self.controller.servo.settings.velocity_limits,
-                                   self.controller.parameters['trajectory_speed_scale'])
+                                   self.controller.parameters['trajectory_speed_scale'],
+                                   with_paths=not request.omit_trajectory)
         self.get_logger().debug(f'move_to: planned in {(planned_at - started) * 1e3:.3f} ms, response filled in '
                                 f'{(time.perf_counter() - planned_at) * 1e3:.3f} ms')  # for bench/service_round_trip.py
         if not (result.reached and request.execute):
