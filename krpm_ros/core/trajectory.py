@@ -1,6 +1,6 @@
 """Timing of a planned goal move, so that an arm can be driven along it at its rate limits."""
 
-from typing import NamedTuple
+from typing import NamedTuple, Optional
 
 import numpy as np
 
@@ -35,8 +35,9 @@ class TimedPath(NamedTuple):
 
 
 def time_waypoints(positions: np.ndarray, velocity_limits: np.ndarray, speed_scale: float = 0.5,
-                   min_segment: float = 1e-3) -> TimedPath:
-    """Times for joint waypoints: each segment as fast as its slowest joint allows.
+                   min_segment: float = 1e-3, acceleration_limits: Optional[np.ndarray] = None) -> TimedPath:
+    """Times for joint waypoints: each segment as fast as its slowest joint allows, and with
+    acceleration limits a start from rest and a stop at rest within them (ramped_in_and_out).
 
     Segment j lasts max(max_i |q_(j+1),i - q_j,i| / (speed_scale vmax_i), min_segment).
 
@@ -45,6 +46,7 @@ def time_waypoints(positions: np.ndarray, velocity_limits: np.ndarray, speed_sca
         velocity_limits: (n,) largest joint rates, rad/s.
         speed_scale: the share of the velocity limits planned (the rest is left to feedback).
         min_segment: the shortest segment, s.
+        acceleration_limits: (n,) largest joint accelerations, rad/s^2 (inf: none); None for none.
 
     Returns:
         The TimedPath.
@@ -54,8 +56,47 @@ def time_waypoints(positions: np.ndarray, velocity_limits: np.ndarray, speed_sca
     >>> path = time_waypoints([[0.0, 0.0], [0.5, 0.1], [0.5, 0.1]], [1.0, 1.0])
     >>> print(path.times, path.sample(0.5)[0])
     [0.    1.    1.001] [0.25 0.05]
+    >>> print(time_waypoints([[0.0, 0.0], [0.5, 0.1]], [1.0, 1.0], acceleration_limits=[1.0, 1.0]).times)
+    [0.  1.5]
     """
     positions = np.asarray(positions, dtype=float)
     steps = np.abs(np.diff(positions, axis=0)) / (speed_scale * np.asarray(velocity_limits, dtype=float))
     durations = np.maximum(steps.max(axis=1, initial=0.0), min_segment)
-    return TimedPath(positions, np.concatenate([[0.0], np.cumsum(durations)]))
+    path = TimedPath(positions, np.concatenate([[0.0], np.cumsum(durations)]))
+    return path if acceleration_limits is None else ramped_in_and_out(path, acceleration_limits)
+
+
+def ramped_in_and_out(path: TimedPath, acceleration_limits: np.ndarray) -> TimedPath:
+    """The same waypoints, re-timed to start and end at rest within the acceleration limits.
+
+    Time runs through the velocity-timed path as tau(t): its speed tau' rises from 0 to 1 (the
+    velocity timing) and falls back to 0 at the end with |tau''| <= alpha, the time-optimal trapezoid
+    (a triangle when the path is too short to reach tau' = 1; ruckig's one-axis profile without a jerk
+    limit). In a segment q' = (dq/dtau) tau' and q'' = (dq/dtau) tau'', so
+        alpha = min_i a_i / max_j |dq_i/dtau|_j
+    keeps every joint within its limit a_i while speeding up and slowing down. The joint rates
+    still change at once at the waypoints inside the path (small for the paper's straight-line steps).
+
+    Args:
+        path: a velocity-timed path (time_waypoints).
+        acceleration_limits: (n,) rad/s^2 (inf: none).
+
+    Returns:
+        The re-timed TimedPath, or `path` itself when no joint is limited or it does not move.
+    """
+    rates = np.abs(np.diff(path.positions, axis=0)) / np.diff(path.times)[:, None]
+    peak = rates.max(axis=0, initial=0.0)
+    with np.errstate(divide='ignore'):
+        alpha = np.min(np.asarray(acceleration_limits, dtype=float) / peak)
+    length = path.duration
+    if not (np.isfinite(alpha) and length > 0.0):
+        return path
+    speed = min(1.0, np.sqrt(alpha * length))  # the cruise tau' (below 1: a triangle)
+    ramp_length, ramp_time = speed * speed / (2.0 * alpha), speed / alpha
+    total = ramp_time * 2.0 + (length - 2.0 * ramp_length) / speed
+    tau = path.times
+    times = np.where(tau <= ramp_length, np.sqrt(2.0 * tau / alpha),
+                     np.where(tau >= length - ramp_length,
+                              total - np.sqrt(2.0 * np.maximum(length - tau, 0.0) / alpha),
+                              ramp_time + (tau - ramp_length) / speed))
+    return TimedPath(path.positions, times)

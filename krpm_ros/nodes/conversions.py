@@ -123,13 +123,15 @@ def trajectory_from_msg(msg):
     return list(msg.joint_names), times, positions, stamp.sec + stamp.nanosec * 1e-9
 
 
-def fill_plan_response(response, arm, result, velocity_limits, speed_scale, with_paths=True):
-    """Put a goal-move result into a MoveTo response: the timed trajectory, hand path, errors; returns the timing.
+def fill_plan_response(response, arm, result, settings, speed_scale, with_paths=True):
+    """Put a goal-move result into a MoveTo response: the timed trajectory, hand path, errors; returns the
+    timing (settings: the servo's, whose velocity and acceleration limits time the plan).
 
     with_paths false leaves the trajectory and hand path out (a request's omit_trajectory): their
     s + 1 points and poses, built as Python messages and (de)serialized, are most of a plan's answer time.
     """
-    timed = time_waypoints(result.positions, velocity_limits, speed_scale)
+    timed = time_waypoints(result.positions, settings.velocity_limits, speed_scale,
+                           acceleration_limits=settings.acceleration_limits)
     if with_paths:
         response.trajectory = trajectory_msg(arm.joint_names, timed)
         response.trajectory.header.frame_id = arm.base_frame

@@ -323,7 +323,7 @@ class RRLNode(LoopNode):
             return response  # success False
         planned_at = time.perf_counter()
         self.shown_plan = (target.position, result.hand_path)  # for ~/markers
-        timed = fill_plan_response(response, self.arm, result, self.controller.servo.settings.velocity_limits,
+        timed = fill_plan_response(response, self.arm, result, self.controller.servo.settings,
                                    self.controller.parameters['trajectory_speed_scale'],
                                    with_paths=not request.omit_trajectory)
         self.get_logger().debug(f'move_to: planned in {(planned_at - started) * 1e3:.3f} ms, response filled in '

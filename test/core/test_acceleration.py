@@ -163,3 +163,36 @@ def test_a_twist_into_a_reach_limit_does_not_chatter(krpm4, algorithm):
           f'{per_second.round(2)} per s')
     assert seconds.max() > 1.0  # the twist did press a joint against its limit
     assert per_second.max() <= CHATTER_LIMIT and sim.steps().max() <= 1 + 1e-9
+
+
+def test_a_plan_is_timed_to_start_and_stop_at_rest_within_the_acceleration_limits(krpm4):
+    # the straight line of Figure 5 (s = 80) timed at half the velocity limits, as rrl_node times a move_to
+    q = np.linspace(krpm4.default_positions, krpm4.default_positions + np.radians([40.0, -30.0, 60.0, -20.0]), 81)
+    limits = krpm4.acceleration_limits
+    flat = time_waypoints(q, krpm4.velocity_limits, 0.5)
+    path = time_waypoints(q, krpm4.velocity_limits, 0.5, acceleration_limits=limits)
+    # The reference is linear between waypoints: segment j's rates are constant, and from one segment to
+    # the next they change by at most a_i times the time between the segments' middles (from rest: half
+    # the first segment).
+    dt = np.diff(path.times)
+    rates = np.diff(q, axis=0) / dt[:, None]
+    change = np.abs(np.diff(np.vstack([np.zeros(krpm4.n), rates, np.zeros(krpm4.n)]), axis=0))
+    between = np.concatenate([[dt[0] / 2], (dt[1:] + dt[:-1]) / 2, [dt[-1] / 2]])
+    acceleration = change / between[:, None]
+    assert (acceleration <= limits * (1 + 1e-9)).all(), acceleration.max(axis=0)
+    assert acceleration.max() > 0.99 * limits.min()  # the limit is used, not undershot
+    velocity_only = np.abs(np.diff(q, axis=0)[0]) / np.diff(flat.times)[0] / (flat.times[1] / 2)
+    assert velocity_only.max() > 5 * limits.max()  # the velocity-only timing: a step to half speed
+    # tau(t) is ruckig's time-optimal one-axis profile: from rest to rest over the velocity-timed
+    # duration, speed up to 1, acceleration alpha = min_i a_i / max |dq_i/dtau|
+    peak = (np.abs(np.diff(q, axis=0)) / np.diff(flat.times)[:, None]).max(axis=0)
+    inp = InputParameter(1)
+    inp.current_position, inp.target_position = [0.0], [flat.duration]
+    inp.current_velocity, inp.target_velocity = [0.0], [0.0]
+    inp.max_velocity, inp.max_acceleration, inp.max_jerk = [1.0], [np.min(limits / peak)], [np.inf]
+    profile = Trajectory(1)
+    assert Ruckig(1).calculate(inp, profile) == Result.Working
+    assert path.duration == pytest.approx(profile.duration, rel=1e-9)
+    for k in (5, 20, 40, 60, 75):  # each waypoint is where ruckig's tau reaches its velocity-timed time
+        assert profile.at_time(path.times[k])[0][0] == pytest.approx(flat.times[k], rel=1e-9, abs=1e-12)
+    np.testing.assert_array_equal(path.positions, q)  # the same waypoints
