@@ -32,8 +32,9 @@ MANEUVERS = [BY_NAME['figure4_graded'], BY_NAME['figure6_graded']]
 # The hand's largest distance from the straight line to the target during execution, m: the plan's own
 # (8 and 10 mm for these) plus the overshoot past the target's end of the line. The plan starts and
 # stops at rest within the acceleration limits, but rrl_node's tracking feedback acts on the measured
-# joints while the drives lag: through the velocity and position interfaces the arm overshoots Figure
-# 4's target by 25-75 mm (measured over 10 runs here), through the trajectory interface by ~30 mm.
+# joints while the drives lag: through the velocity and position interfaces Figure 4's hand overshoots
+# its target by 25-75 mm (path deviations of 31-73 mm in 6 runs here, once 100 mm through the position
+# interface), through the trajectory interface by about 25 mm.
 PATH_DEVIATION = 0.15
 SETTLED = 1e-6  # m and rad: where the hand is after settling
 # rrl_node ends an execution when the hand is this close: a velocity servo has no position to hold, and the
