@@ -194,7 +194,7 @@ RRL_NODE = table(
     Spec('goal_position_tolerance', float, 1e-6, 'Execution ends when the hand is this close to the target, m.',
          (1e-12, 1.0)),
     Spec('goal_orientation_tolerance', float, 1e-6, '... and its rotation this close, rad.', (1e-12, 1.0)),
-    Spec('trajectory_speed_scale', float, 0.5, 'Share of the velocity limits a move_to plan is timed at.',
+    Spec('trajectory_speed_scale', float, 0.5, 'Share of the velocity limits a move_to plan is timed at; it starts and stops at rest within acceleration_limits.',
          (0.01, 1.0)),
     Spec('tracking_gain', float, 10.0, 'Joint feedback gain while executing a plan, 1/s.', (0.0, 1000.0)),
     Spec('service_introspection', str, 'contents', 'move_to service events on ~/move_to/_service_event '

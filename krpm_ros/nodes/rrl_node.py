@@ -36,6 +36,7 @@ from krpm_interfaces.srv import MoveTo
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.duration import Duration
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.qos import qos_profile_sensor_data, qos_profile_services_default
 from rclpy.service_introspection import ServiceIntrospectionState
@@ -58,6 +59,7 @@ from krpm_ros.nodes.fixed_cdr import JointStateDecoder, JointStateEncoder, float
 from krpm_ros.nodes.message_loop import MessageLoop, take_all
 from krpm_ros.nodes.support import LoopNode, declare, spin, take_typed
 
+SHUTDOWN_ACK_TIMEOUT = 1.0  # s: how long shutdown waits for the subscribers to acknowledge the zero command
 NO_ARM = 'waiting for robot_description (the URDF topic, transient local, as robot_state_publisher publishes it)'
 INTROSPECTION = {name: getattr(ServiceIntrospectionState, name.upper())
                  for name in RRL_NODE['service_introspection'].choices}
@@ -396,6 +398,8 @@ class RRLNode(LoopNode):
                 self._publish(rates)
                 if self.interface == VELOCITY:  # position and trajectory controllers hold the last command
                     self._send(JointCommand(VELOCITY, rates))
+                    # before the process exits and its participant is gone: the controller has it
+                    self.command_pub.wait_for_all_acked(Duration(seconds=SHUTDOWN_ACK_TIMEOUT))
             self.get_logger().info(self.controller.latency_report())
 
 

@@ -223,7 +223,8 @@ def test_trajectory_speed_scale_times_the_plan(pair):
     """README: trajectory_speed_scale ("share of the velocity limits a plan is timed at", config/rrl_node.yaml).
 
     Each segment of the planned trajectory takes as long as its slowest joint needs at that share:
-    max_i |dq_i| / dt / limit_i = scale for every segment longer than the 1 ms floor.
+    max_i |dq_i| / dt / limit_i = scale for every segment longer than the 1 ms floor, but for the first
+    and last few, where the plan speeds up from rest and slows down within acceleration_limits.
     """
     for scale in (0.3, 0.8):
         with parameters(pair, trajectory_speed_scale=scale):
@@ -235,7 +236,10 @@ def test_trajectory_speed_scale_times_the_plan(pair):
         share = (np.abs(np.diff(q, axis=0)) / np.diff(t)[:, None] / ARM.velocity_limits).max(axis=1)
         timed = np.diff(t) > 1.001e-3
         assert timed.sum() > 50
-        np.testing.assert_allclose(share[timed], scale, rtol=1e-5)
+        # at the scale between the start and stop ramps (acceleration_limits), below it on them
+        assert np.all(share <= scale * (1 + 1e-5)) and share[0] < scale and share[-1] < scale  # times in ns
+        cruise = timed & np.isclose(share, scale, rtol=1e-5)
+        assert cruise.sum() > 0.8 * timed.sum(), share
 
 
 def test_tracking_gain_is_the_joint_feedback_of_an_execution(pair):
