@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 13137530760
+    nanoseconds: 15452102281
   starting_time:
-    nanoseconds_since_epoch: 1797335420730421169
-  message_count: 9098
+    nanoseconds_since_epoch: 1797340477222069684
+  message_count: 10681
   topics_with_message_count:
   - topic_metadata:
       name: /krpm_demo/maneuver
@@ -30,28 +30,6 @@ rosbag2_bagfile_information:
       type_description_hash: RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18
     message_count: 4
   - topic_metadata:
-      name: /rrl_node/status
-      type: krpm_interfaces/msg/Status
-      serialization_format: cdr
-      offered_qos_profiles:
-      - history: unknown
-        depth: 0
-        reliability: reliable
-        durability: volatile
-        deadline:
-          sec: 9223372036
-          nsec: 854775807
-        lifespan:
-          sec: 9223372036
-          nsec: 854775807
-        liveliness: automatic
-        liveliness_lease_duration:
-          sec: 9223372036
-          nsec: 854775807
-        avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_cad05b7303988bdeb5754a3097b8ecee4830bc794c06d18564e32c9717a4ce16
-    message_count: 124
-  - topic_metadata:
       name: /joint_states
       type: sensor_msgs/msg/JointState
       serialization_format: cdr
@@ -72,7 +50,29 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-    message_count: 6496
+    message_count: 7713
+  - topic_metadata:
+      name: /rrl_node/status
+      type: krpm_interfaces/msg/Status
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: unknown
+        depth: 0
+        reliability: reliable
+        durability: volatile
+        deadline:
+          sec: 9223372036
+          nsec: 854775807
+        lifespan:
+          sec: 9223372036
+          nsec: 854775807
+        liveliness: automatic
+        liveliness_lease_duration:
+          sec: 9223372036
+          nsec: 854775807
+        avoid_ros_namespace_conventions: false
+      type_description_hash: RIHS01_cad05b7303988bdeb5754a3097b8ecee4830bc794c06d18564e32c9717a4ce16
+    message_count: 136
   - topic_metadata:
       name: /rrl_node/joint_command
       type: sensor_msgs/msg/JointState
@@ -94,7 +94,29 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-    message_count: 1233
+    message_count: 1353
+  - topic_metadata:
+      name: /rrl_node/markers
+      type: visualization_msgs/msg/MarkerArray
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: unknown
+        depth: 0
+        reliability: reliable
+        durability: volatile
+        deadline:
+          sec: 9223372036
+          nsec: 854775807
+        lifespan:
+          sec: 9223372036
+          nsec: 854775807
+        liveliness: automatic
+        liveliness_lease_duration:
+          sec: 9223372036
+          nsec: 854775807
+        avoid_ros_namespace_conventions: false
+      type_description_hash: RIHS01_86cb8800b6fb05b5eff1abd7a56f62a5641d3ae9a1c29e78e67e704f1d067dcf
+    message_count: 134
   - topic_metadata:
       name: /rrl_node/move_to/_service_event
       type: krpm_interfaces/srv/MoveTo_Event
@@ -138,7 +160,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_1025ddc6b9552d191f89ef1a8d2f60f3d373e28b283d8891ddcc974e8c55397f
-    message_count: 1233
+    message_count: 1333
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -146,9 +168,9 @@ rosbag2_bagfile_information:
   files:
   - path: bag_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797335420730421169
+      nanoseconds_since_epoch: 1797340477222069684
     duration:
-      nanoseconds: 13137530760
-    message_count: 9098
+      nanoseconds: 15452102281
+    message_count: 10681
   custom_data: null
   ros_distro: ''
