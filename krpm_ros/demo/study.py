@@ -3,8 +3,9 @@
 Arms: the paper's planar arm with 4 joints and with 7 (links of 4/7 m, the same reach; +-160 deg), the
 Panda, the UR5 and the xArm7 (config/README.md says where their files come from).  Maneuvers,
 from each arm's default pose: the paper's Figures 5 and 6 on the 4-joint arm, then targets = the
-hand poses of joint vectors drawn from numpy's default_rng(seed): uniform inside the limits, and
-near a limit (one joint within 5% of its range of it).  Each goal move is the paper's straight line
+hand poses of joint vectors drawn from numpy's default_rng(seed): uniform inside the limits, near a
+limit (one joint within 5% of its range of it), and near a singular configuration (the worst-conditioned
+J J^T of 20 candidates each).  Each goal move is the paper's straight line
 (s = 80 and the trim, no hard limits, no fallback), so what a weighting does is what is measured.
 """
 
@@ -18,7 +19,7 @@ import numpy as np
 from krpm_ros.core.arm import Arm, planar_arm
 from krpm_ros.core.arm_file import arm_from_urdf, find_arm_file, load_arm
 from krpm_ros.core.goal_move import goal_move
-from krpm_ros.core.kinematics import forward_kinematics, planar_pose
+from krpm_ros.core.kinematics import forward_kinematics, jacobian, planar_pose
 from krpm_ros.core.weighting import ALGORITHMS, TOLERANCE, make_weighting
 
 STEPS = 80
@@ -50,7 +51,7 @@ def maneuvers(arm: Arm, count: int, seed: int) -> list:
 
     Args:
         arm: the arm.
-        count: random targets of each kind (uniform, near a limit).
+        count: random targets of each kind (uniform, near a limit, near a singular configuration).
         seed: of numpy's default_rng.
 
     Returns:
@@ -71,6 +72,14 @@ def maneuvers(arm: Arm, count: int, seed: int) -> list:
         q[joint] = low[joint] + 0.05 * span[joint] * rng.uniform() if rng.uniform() < 0.5 else \
             high[joint] - 0.05 * span[joint] * rng.uniform()
         found.append(('near_limit', start, forward_kinematics(arm, q)))
+    # Near a singular configuration: the worst-conditioned of 20 candidates per target, drawn uniformly
+    # and near q = 0 (a stretched arm, singular for the planar arm and the UR5).
+    candidates = [rng.uniform(low, high) for _ in range(10 * count)]
+    candidates += [np.clip(np.clip(0.0, low, high) + rng.normal(0.0, 0.05, arm.n), low, high)
+                   for _ in range(10 * count)]
+    conditions = [np.linalg.cond(J @ J.T) for J in (jacobian(arm, q) for q in candidates)]
+    for k in np.argsort(conditions)[::-1][:count]:
+        found.append(('near_singular', start, forward_kinematics(arm, candidates[k])))
     return found
 
 

@@ -1,11 +1,17 @@
 """The study (krpm_ros.demo.study): it runs on every arm x weighting, writes its table and plot, and
 measures the paper's Figure 4 finding the way the paper's own maneuver shows it."""
 
+import numpy as np
+
 from conftest import CONFIG, deg
+from krpm_ros.core.goal_move import goal_move
+from krpm_ros.core.kinematics import jacobian
+from krpm_ros.core.weighting import make_weighting
 from krpm_ros.core.arm_file import load_arm
 from krpm_ros.core.kinematics import planar_pose
 from krpm_ros.core.weighting import ALGORITHMS
-from krpm_ros.demo.study import PAPER_ALGORITHMS, ends_in_zone, figure4_findings, run_study, study_arms, write_study
+from krpm_ros.demo.study import (PAPER_ALGORITHMS, ends_in_zone, figure4_findings, maneuvers, run_study, study_arms,
+                                 write_study)
 
 
 def test_the_study_covers_every_arm_and_weighting(tmp_path):
@@ -15,7 +21,7 @@ def test_the_study_covers_every_arm_and_weighting(tmp_path):
     assert [(r.arm, r.algorithm) for r in rows] == [(a, w) for a in arms for w in ALGORITHMS]
     assert len(lines) == len(rows) and 'reached inside the limits' in lines[0]
     for r in rows:
-        assert r.moves == (6 if r.arm == 'krpm4' else 4)  # 2 uniform + 2 near a limit (+ Figures 5, 6)
+        assert r.moves == (8 if r.arm == 'krpm4' else 6)  # 2 uniform, near a limit, near a singular (+ Figs 5, 6)
         assert 0.0 <= r.reached_inside <= 1.0 and r.violations + r.stopped <= r.moves and r.time_ms > 0.0
     found = figure4_findings({'krpm4': study_arms(CONFIG)['krpm4']}, range(1))
     table = write_study(rows, tmp_path, found).read_text()
@@ -35,3 +41,16 @@ def test_every_arm_has_figure4_like_maneuvers():
     found = figure4_findings(study_arms(CONFIG), range(1))
     assert {name: count for name, (count, _) in found.items()} == dict.fromkeys(found, 1)
     assert all(set(inside) == set(PAPER_ALGORITHMS) for _, inside in found.values())
+
+
+def test_the_near_singular_targets_are_near_singular_configurations():
+    for name, arm in study_arms(CONFIG).items():
+        moves = maneuvers(arm, 5, 2026)
+        def condition(label):
+            # the targets' joint angles are not kept: their hand poses are reached from the start, so
+            # judge by the trim's end (the straight line reaches them, or stops SINGULAR near them)
+            results = [goal_move(arm, start, target, 80, make_weighting('none')) for l, start, target in moves
+                       if l == label]
+            return np.median([np.linalg.cond(jacobian(arm, r.final_positions) @ jacobian(arm, r.final_positions).T)
+                              for r in results])
+        assert condition('near_singular') > 10 * condition('uniform'), name
