@@ -91,7 +91,7 @@ class CommandShaper:
 
     velocity: the rates, every period.  position and trajectory: while the arm is driven (moving), the
     commanded angles, integrated from the rates from where the arm was when the motion began; once it
-    stops, one last command that holds them, then nothing (the controllers hold the last command; a
+    stops, one last command that holds the arm where it is, then nothing (the controllers hold the last command; a
     position command every idle period would fight whoever else moves the arm).  An executed move_to
     on the trajectory interface is its whole plan, sent once; if it ends in anything but success
     (stopped, failed) the arm is held where it is.
@@ -144,11 +144,15 @@ class CommandShaper:
         return JointCommand(TRAJECTORY, rates, TimedPath((angles + rates * period)[None], np.array([period])))
 
     def _hold(self, q, period):
-        """The last command of a motion that ended: the angles commanded, or after a plan that did not
-        succeed, where the arm is; None when it was held already (or a plan succeeded: its end holds)."""
+        """The last command of a motion that ended: where the arm is (the integrated angles lead the
+        measured ones by the drive's lag; holding them would carry a settled hand off its target), the
+        angles commanded before the first joint_states; None when it was held already, or after a sent
+        plan that succeeded (its end holds)."""
         plan, commanded = self.plan, self.commanded
         self.plan = self.commanded = None
         still = np.zeros(self.arm.n)
         if plan is not None:
             return None if plan.code == Code.OK or q is None else self._command(q, still, period)
-        return None if commanded is None else self._command(commanded, still, period)
+        if commanded is None:
+            return None
+        return self._command(commanded if q is None else q, still, period)

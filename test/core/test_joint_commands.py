@@ -36,9 +36,11 @@ def test_position_integrates_the_rates_from_where_the_arm_was(krpm4):
 def test_position_holds_once_when_the_motion_stops_then_sends_nothing(krpm4):
     shaper, q = CommandShaper(krpm4, POSITION), krpm4.default_positions
     last = drive(shaper, q, 5)[-1]
-    hold = shaper.shape(np.zeros(4), q, False, 1.0, PERIOD)
-    assert np.array_equal(hold.values, last.values)
-    assert shaper.shape(np.zeros(4), q, False, 1.01, PERIOD) is None
+    settled = q + 1e-6  # where the arm came to rest: the drive lagged the integrated angles
+    assert not np.allclose(last.values, settled, atol=1e-6)
+    hold = shaper.shape(np.zeros(4), settled, False, 1.0, PERIOD)
+    assert np.array_equal(hold.values, settled)  # held where it is, not pulled on to the commanded angles
+    assert shaper.shape(np.zeros(4), settled, False, 1.01, PERIOD) is None
     again = shaper.shape(W, q - 0.1, True, 2.0, PERIOD)  # a new motion starts from where the arm is now
     assert np.allclose(again.values, q - 0.1 + PERIOD * W)
 
