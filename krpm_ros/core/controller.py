@@ -573,6 +573,6 @@ class Controller:
         if out is None:
             shaper.reset()
             return None
-        moving = self.mode in (Mode.TWIST, Mode.POSE, Mode.TRAJECTORY)
+        moving = self.mode in (Mode.TWIST, Mode.POSE, Mode.TRAJECTORY, Mode.JOINT_JOG)
         period = 1.0 / self.parameters['rate']
         return shaper.shape(out.rates, self.q, moving, self.now(), period, self.execution)

@@ -6,6 +6,7 @@ import pytest
 
 from test_controller import Clock, fed, still_path
 from krpm_ros.core.controller import Controller, Mode
+from krpm_ros.core.joint_commands import POSITION, CommandShaper
 from krpm_ros.core.kinematics import forward_kinematics, jacobian, planar_pose, task_vector
 from krpm_ros.core.parameters import RRL_NODE, defaults
 from krpm_ros.core.status import Code
@@ -97,6 +98,16 @@ def test_a_joint_jog_is_ramped_by_the_acceleration_limits(krpm4, clock):
     assert change[0, 2] == pytest.approx(krpm4.acceleration_limits[2])  # the bound is met, not undershot
     np.testing.assert_allclose(rates[0][0] / rates[0][2], -0.5)  # the jog's direction kept while ramping
     np.testing.assert_allclose(rates[-1], [-0.5, 0.0, 1.0, 0.0])
+
+
+def test_a_joint_jog_drives_the_position_interface(controller, clock):
+    fed(controller, clock)
+    shaper, q = CommandShaper(controller.arm, POSITION), controller.arm.default_positions
+    controller.joint_jog(['joint1'], np.array([0.5]))
+    for _ in range(3):
+        clock.t += 0.01
+        command = controller.joint_command(shaper, controller.tick(clock()))
+    np.testing.assert_allclose(command.values, q + [0.5 * 0.03, 0.0, 0.0, 0.0])  # integrated, not held
 
 
 def test_a_joint_jog_is_scaled_to_the_velocity_limits_direction_kept(controller, clock):
