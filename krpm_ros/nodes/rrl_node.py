@@ -221,6 +221,8 @@ class RRLNode(LoopNode):
 
     def _tick(self, tick):
         out = self.controller.tick(tick)
+        if out is not None:  # checked once, before the command interface and ~/joint_command see them
+            out.rates = self._safe(out.rates)
         self._send(self.controller.joint_command(self.shaper, out))
         if out is not None:  # None while paused: another controller may drive the arm
             self._publish(out.rates, self.q_header_stamp)
@@ -237,12 +239,12 @@ class RRLNode(LoopNode):
         return rates
 
     def _send(self, command):
-        """Publish a JointCommand on the interface's topic (nothing for None; angles NaN or outside the
-        reach limits are refused, logged)."""
+        """Publish a JointCommand on the interface's topic (nothing for None; its rates were checked by
+        _safe, angles NaN or outside the reach limits are refused, logged)."""
         if command is None:
             return
         if command.interface == VELOCITY:
-            self.command_pub.publish(float64_multi_array_cdr(self._safe(command.values)))
+            self.command_pub.publish(float64_multi_array_cdr(command.values))
             return
         angles = command.values if command.interface == POSITION else command.path.positions
         if not (np.all(np.isfinite(angles)) and np.all(angles >= self.arm.lower) and np.all(angles <= self.arm.upper)):
@@ -259,7 +261,7 @@ class RRLNode(LoopNode):
     def _publish(self, rates, stamp=None):
         """Publish joint rates on ~/joint_command, with the stamp of the joint_states they came from."""
         sec, nanosec = stamp or divmod(self.clock_handle.get_now().nanoseconds, 1_000_000_000)
-        self.velocity_pub.publish(self.encode_velocity(sec, nanosec, velocity=self._safe(rates)))
+        self.velocity_pub.publish(self.encode_velocity(sec, nanosec, velocity=rates))
 
     def _publish_status(self):
         report = self.controller.status()
