@@ -6,8 +6,9 @@
 - trajectory: a JointTrajectory on joint_trajectory_controller/joint_trajectory, which
               joint_trajectory_controller follows from where it is, its points linearly interpolated here.
 
-rrl_node's side is CommandShaper: position integrates the RRL rates into commanded angles; trajectory
-sends, while servoing, one point a period ahead as moveit_servo does (its composeTrajectoryMessage: header
+rrl_node's side is CommandShaper: position integrates the RRL rates into commanded angles while
+servoing, and for an executed move_to sends the plan's reference angles of the moment; trajectory sends,
+while servoing, one point a period ahead as moveit_servo does (its composeTrajectoryMessage: header
 stamp 0 = start on receipt, time_from_start = the publish period), and for an executed move_to the whole
 timed plan in one message.  The arm's side (mock_arm_node, sim_arm_node) is received_trajectory.
 """
@@ -89,12 +90,15 @@ def reference(path: TimedPath, t: float) -> tuple[np.ndarray, np.ndarray]:
 class CommandShaper:
     """What rrl_node publishes each period on its command interface, from the rates the controller computed.
 
-    velocity: the rates, every period.  position and trajectory: while the arm is driven (moving), the
-    commanded angles, integrated from the rates from where the arm was when the motion began; once it
-    stops, one last command that holds the arm where it is, then nothing (the controllers hold the last command; a
-    position command every idle period would fight whoever else moves the arm).  An executed move_to
-    on the trajectory interface is its whole plan, sent once; if it ends in anything but success
-    (stopped, failed) the arm is held where it is.
+    velocity: the rates, every period.  position and trajectory: while the arm is servoed (twist, pose,
+    jog), the commanded angles, integrated from the rates from where the arm was when the motion began;
+    once it stops, one last command that holds the arm where it is, then nothing (the controllers hold
+    the last command; a position command every idle period would fight whoever else moves the arm).
+    An executed move_to is its plan: on the position interface the reference angles of the moment,
+    every period (the position controller closes the loop on them: integrating the tracking rates,
+    which already feed back the measured lag, would count it twice and overshoot the target), on the
+    trajectory interface the whole plan, sent once.  A plan that succeeds is held at its end; one that
+    ends otherwise (stopped, failed) holds the arm where it is.
     """
 
     def __init__(self, arm: Arm, interface: str):
@@ -121,11 +125,11 @@ class CommandShaper:
             return JointCommand(VELOCITY, rates)
         if not moving or q is None or (self.plan is not None and execution is not self.plan):
             return self._hold(q, period)  # stopped, or the plan sent has ended
-        if self.interface == TRAJECTORY and execution is not None:
-            if self.plan is execution:
-                return None  # the arm follows the plan sent
-            self.plan, self.commanded = execution, None
-            return JointCommand(TRAJECTORY, path=execution.path)
+        if execution is not None:
+            first, self.plan, self.commanded = self.plan is None, execution, None
+            if self.interface == POSITION:
+                return JointCommand(POSITION, reference(execution.path, now - execution.start)[0])
+            return JointCommand(TRAJECTORY, path=execution.path) if first else None  # None: it follows the plan sent
         if self.commanded is None:
             self.commanded, self.last_time = q.copy(), now - period
         # The time that passed (a late tick must not slow the arm), but no leap after a stall
@@ -144,15 +148,17 @@ class CommandShaper:
         return JointCommand(TRAJECTORY, rates, TimedPath((angles + rates * period)[None], np.array([period])))
 
     def _hold(self, q, period):
-        """The last command of a motion that ended: where the arm is (the integrated angles lead the
-        measured ones by the drive's lag; holding them would carry a settled hand off its target), the
-        angles commanded before the first joint_states; None when it was held already, or after a sent
-        plan that succeeded (its end holds)."""
+        """The last command of a motion that ended: a plan that succeeded, its end (the trajectory
+        interface: nothing, the plan sent ends there); otherwise where the arm is (the integrated angles
+        lead the measured ones by the drive's lag; holding them would carry a settled hand off its
+        target), the angles commanded before the first joint_states; None when it was held already."""
         plan, commanded = self.plan, self.commanded
         self.plan = self.commanded = None
         still = np.zeros(self.arm.n)
         if plan is not None:
-            return None if plan.code == Code.OK or q is None else self._command(q, still, period)
+            if plan.code == Code.OK:
+                return JointCommand(POSITION, plan.path.positions[-1]) if self.interface == POSITION else None
+            return None if q is None else self._command(q, still, period)
         if commanded is None:
             return None
         return self._command(commanded if q is None else q, still, period)

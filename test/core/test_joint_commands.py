@@ -72,6 +72,17 @@ def test_trajectory_sends_an_executed_plan_once_and_no_hold_after_success(krpm4)
     assert shaper.shape(np.zeros(4), q + 0.1, False, 1.01, PERIOD) is None
 
 
+def test_position_follows_an_executed_plan_and_holds_its_end(krpm4):
+    shaper, q, ex = CommandShaper(krpm4, POSITION), krpm4.default_positions, execution(krpm4)
+    lagging = q - 0.02  # the measured angles and the tracking rates do not enter: the plan's reference does
+    assert np.allclose(shaper.shape(W, lagging, True, 0.0, PERIOD, ex).values, q)
+    assert np.allclose(shaper.shape(W, lagging, True, 0.5, PERIOD, ex).values, q + 0.05)
+    ex.code = Code.OK
+    hold = shaper.shape(np.zeros(4), q + 0.099, True, 1.2, PERIOD, None)  # reached, the arm not quite there
+    assert np.array_equal(hold.values, q + 0.1)
+    assert shaper.shape(np.zeros(4), q + 0.1, False, 1.21, PERIOD) is None
+
+
 def test_trajectory_holds_where_the_arm_is_when_a_plan_is_aborted(krpm4):
     shaper, q, ex = CommandShaper(krpm4, TRAJECTORY), krpm4.default_positions, execution(krpm4)
     shaper.shape(W, q, True, 0.0, PERIOD, ex)

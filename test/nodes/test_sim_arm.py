@@ -5,8 +5,8 @@ keep the reach limits, the hand stays near the straight line, and a constant twi
 One session (sim_arm_node + rrl_node) per interface and arm file: Figure 4's arm has joint 3 limited
 at -100 deg, Figure 6's the +-160 deg of config/krpm4.yaml.  Everything is measured from the
 simulated joint_states; `pytest -s` prints the path deviations and speeds (2-core machine: Figure 4
-30-100 mm velocity and position, about 31 mm trajectory; Figure 6 10-16 mm; hand speeds within 0.3%
-of 0.1 m/s).
+30-75 mm velocity, 17-21 mm position, about 31 mm trajectory; Figure 6 9-16 mm; hand speeds within
+0.3% of 0.1 m/s).
 """
 
 import time
@@ -30,11 +30,12 @@ from krpm_ros.demo.maneuvers import BY_NAME
 
 MANEUVERS = [BY_NAME['figure4_graded'], BY_NAME['figure6_graded']]
 # The hand's largest distance from the straight line to the target during execution, m: the plan's own
-# (8 and 10 mm for these) plus the overshoot past the target's end of the line. The plan starts and
-# stops at rest within the acceleration limits, but rrl_node's tracking feedback acts on the measured
-# joints while the drives lag: through the velocity and position interfaces Figure 4's hand overshoots
-# its target by 25-75 mm (path deviations of 31-73 mm in 6 runs here, once 100 mm through the position
-# interface), through the trajectory interface by about 25 mm.
+# (8 and 10 mm for these) plus the drives' lag and the overshoot past the target's end of the line.
+# The plan starts and stops at rest within the acceleration limits.  Through the velocity interface
+# rrl_node's tracking feedback acts on the measured joints while the drive lags, and Figure 4's hand
+# overshoots its target by 25-75 mm (path deviations of 31-73 mm in 6 runs here); the position
+# interface sends the plan's reference angles (17-21 mm), the trajectory interface the whole plan (about
+# 31 mm).
 PATH_DEVIATION = 0.15
 SETTLED = 1e-6  # m and rad: where the hand is after settling
 # rrl_node ends an execution when the hand is this close: a velocity servo has no position to hold, and the
