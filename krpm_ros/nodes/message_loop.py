@@ -112,8 +112,7 @@ class MessageLoop:
     def wait(self, timeout):
         """Sleep until a message arrives on a subscription, wake() is called, or `timeout` s pass.
 
-        Returns the (waking) subscriptions that have messages: only those are worth a take
-        (an empty take costs as much as a wait here).
+        Returns the (waking) subscriptions that have messages.
         """
         wait_set = self._wait_set
         wait_set.clear_entities()

@@ -20,8 +20,9 @@ the services refuse) and declares the per-joint parameters once the arm is known
 The decisions are krpm_ros.core.controller's: this node declares, converts and publishes.
 
 The control loop runs in a thread of its own (krpm_ros.nodes.message_loop), off the executor: it
-takes joint_states, twist_cmd and pose_cmd itself, computes a command per joint_states message
-(at most `rate` a second; see _control_loop) and publishes ~/status.  Services and parameters
+takes joint_states, twist_cmd, pose_cmd and joint_jog itself, computes a command per joint_states
+message (at most `rate` a second; see _control_loop) and publishes ~/status.  ~/joint_command and
+~/markers are published only while someone subscribes.  Services and parameters
 run in the executor of the main thread.  On shutdown the node logs its latency.
 """
 
@@ -108,13 +109,15 @@ class RRLNode(LoopNode):
         self.joint_state_sub = self.loop.subscribe(JointState, 'joint_states', qos_profile_sensor_data,
                                                    event_callbacks=quiet_sub, raw=True)
         self.decode_joint_state = JointStateDecoder()
-        self.twist_sub = self.loop.subscribe(TwistStamped, '~/twist_cmd', 10)
-        self.pose_sub = self.loop.subscribe(PoseStamped, '~/pose_cmd', 10)
+        # The commands do not wake the loop: it takes them at each wake-up, at most a period after they came
+        # (every wake-up costs far more CPU than the tick's work; joint_states pace the loop).
+        self.twist_sub = self.loop.subscribe(TwistStamped, '~/twist_cmd', 10, wake=False)
+        self.pose_sub = self.loop.subscribe(PoseStamped, '~/pose_cmd', 10, wake=False)
         self.interface = p['command_interface']
         self.shaper = CommandShaper(self.arm, self.interface)
         self.command_pub = self.create_publisher(JointTrajectory if self.interface == TRAJECTORY else Float64MultiArray,
                                                  TOPICS[self.interface], 10, event_callbacks=quiet_pub)
-        self.jog_sub = self.loop.subscribe(JointState, '~/joint_jog', 10)
+        self.jog_sub = self.loop.subscribe(JointState, '~/joint_jog', 10, wake=False)
         self.velocity_pub = self.create_publisher(JointState, '~/joint_command', 10, event_callbacks=quiet_pub)
         self.hand_pose_pub = self.create_publisher(PoseStamped, '~/hand_pose', 10, event_callbacks=quiet_pub)
         self.encode_velocity = JointStateEncoder(self.arm.joint_names, self.arm.base_frame, filled=('velocity',))
@@ -192,6 +195,7 @@ class RRLNode(LoopNode):
         A tick is due every period; a message less than half a period early is computed at once, an
         earlier one at the due time (faster joint_states are thinned out).  Half a period past the
         due time without a message, the loop ticks with the last one: stale inputs still stop the arm.
+        The commands (twist, pose, jog) are taken at every wake-up, before the tick.
         """
         clock = time.monotonic
         due = status_due = clock()
@@ -203,14 +207,13 @@ class RRLNode(LoopNode):
                 break
             self.woke = time.time_ns()
             fresh = False
-            for subscription in ready:
-                if subscription is self.joint_state_sub:
-                    for msg, info in take_all(subscription):
-                        if self._on_joint_state(msg):
-                            fresh, self.q_received = True, info['received_timestamp']
-                else:
-                    for msg, _ in take_all(subscription):
-                        handlers[subscription](msg)
+            if ready:  # joint_states, the one waking subscription
+                for msg, info in take_all(self.joint_state_sub):
+                    if self._on_joint_state(msg):
+                        fresh, self.q_received = True, info['received_timestamp']
+            for subscription, handler in handlers.items():
+                for msg, _ in take_all(subscription):
+                    handler(msg)
             now = clock()
             if now >= due + slack or (fresh and now >= due - slack):
                 self._tick(now)
@@ -225,7 +228,9 @@ class RRLNode(LoopNode):
             out.rates = self._safe(out.rates)
         self._send(self.controller.joint_command(self.shaper, out))
         if out is not None:  # None while paused: another controller may drive the arm
-            self._publish(out.rates, self.q_header_stamp)
+            # ~/joint_command: not for nobody (each publish costs a few wake-ups of the middleware's threads)
+            if self.velocity_pub.get_subscription_count():
+                self._publish(out.rates, self.q_header_stamp)
             if self.q_received:  # the first tick of this joint_states message
                 self.controller.record_latency(self.q_received, self.woke, time.time_ns())
         self.q_received = 0
@@ -292,6 +297,8 @@ class RRLNode(LoopNode):
         if q is None:
             return
         self.trail.add(self.controller.hand_pose().position)
+        if not self.markers_pub.get_subscription_count():  # building the scene is most of the executor's work
+            return
         target, plan = self.shown_plan
         shapes = scene(self.arm, q, out.weights, out.limit_margins, self.controller.parameters['tolerance'],
                        np.array(self.trail.points), target, plan)
