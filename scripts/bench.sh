@@ -26,11 +26,13 @@ mkdir -p out/bench
 # One core for the core timings (the machine has 2; the other takes the noise).
 if ((QUICK)); then
   taskset -c 1 python bench/core_bench.py --targets 200 --repeat 10
+  python bench/wake_cost.py --seconds 2
   python bench/node_latency.py --seconds 10
   python bench/service_round_trip.py --calls 100
   python bench/node_memory.py --minutes 1
 else
   taskset -c 1 python bench/core_bench.py
+  python bench/wake_cost.py
   python bench/node_latency.py --seconds 30
   python bench/service_round_trip.py --calls 500
   python bench/node_memory.py --minutes 10
