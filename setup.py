@@ -1,10 +1,17 @@
 """ament_python package krpm_ros (built with colcon; see scripts/setup.sh)."""
 import os
+import subprocess
+import sys
 from glob import glob
 
 from setuptools import find_packages, setup
+from setuptools.command.develop import develop
+from setuptools.command.install import install
 
 package_name = 'krpm_ros'
+# The arm warm_up compiles the kernels with, from the source tree: the package share may not be
+# on AMENT_PREFIX_PATH yet while colcon builds.
+WARM_UP_ARM = os.path.join(os.path.dirname(os.path.realpath(__file__)), 'config', 'krpm4.yaml')
 
 
 def files(pattern):
@@ -23,6 +30,42 @@ def tree(src, dst):
     return entries
 
 
+def compile_kernels(package_root):
+    """Compile the core's numba kernels for the package under package_root, in a subprocess.
+
+    numba caches a kernel in the __pycache__ beside the source file it was imported from (keyed
+    on that file's path and stamp), so the package is imported from package_root, first on the
+    path and as the working folder, not from the source tree.  A failure (numba missing at build
+    time, say) is a warning: rrl_node compiles at start when its cache is missing, and says so.
+    """
+    env = {**os.environ, 'PYTHONPATH': os.pathsep.join(filter(None, [package_root, os.environ.get('PYTHONPATH')]))}
+    run = subprocess.run([sys.executable, '-m', 'krpm_ros.core.warm_up', WARM_UP_ARM], cwd=package_root, env=env,
+                         capture_output=True, text=True)
+    if run.returncode == 0:
+        print(run.stdout.strip())
+    else:
+        lines = (run.stderr or run.stdout).strip().splitlines() or ['no output']
+        print(f'WARNING: krpm_ros: the core was not compiled for {package_root} ({lines[-1]}); '
+              'rrl_node will compile it at its first start (about a minute) and say so', file=sys.stderr)
+
+
+class InstallCompiled(install):
+    """`setup.py install` (colcon build), then the kernels compiled for the installed copy."""
+
+    def run(self):
+        super().run()
+        compile_kernels(os.path.abspath(self.install_lib))
+
+
+class DevelopCompiled(develop):
+    """`setup.py develop` (colcon build --symlink-install), then the kernels compiled for the linked tree."""
+
+    def run(self):
+        super().run()
+        if not self.uninstall:
+            compile_kernels(os.path.abspath(self.egg_path))
+
+
 share = os.path.join('share', package_name)
 setup(
     name=package_name,
@@ -38,6 +81,7 @@ setup(
     maintainer_email='krpm@example.com',
     description='Optimal resolved rate control of redundant arms with reach-limit avoidance.',
     license='Apache-2.0',
+    cmdclass={'install': InstallCompiled, 'develop': DevelopCompiled},
     entry_points={
         'console_scripts': [
             'rrl_node = krpm_ros.nodes.rrl_node:main',

@@ -1,14 +1,20 @@
 """Compile (or load from the cache) every kernel of the core before a control loop needs it.
 
 At the top of the core: it imports the modules whose kernels it runs, none of
-which imports it.  rrl_node calls `warm_up` before its loop starts;
-scripts/setup.sh runs this module once after an install (`python -m
-krpm_ros.core.warm_up`), so the nodes load the cached kernels instead of compiling.
+which imports it.  rrl_node calls `warm_up` before its loop starts (at once when
+`cache_ready()`, else in a thread while it says so).  The kernels are compiled for
+the tree they are installed in: setup.py's install and develop commands run this
+module after colcon copies or links the package (`python -m krpm_ros.core.warm_up
+ARM_FILE`), and scripts/setup.sh runs it once more, so the nodes load the cached
+kernels instead of compiling.
 """
 
+import argparse
+import sys
 import time
 
 import numpy as np
+from numba.core.dispatcher import Dispatcher
 
 from krpm_ros.core.arm import Arm
 from krpm_ros.core.arm_file import find_arm_file, load_arm
@@ -38,6 +44,8 @@ def warm_up(arm: Arm) -> float:
     target = forward_kinematics(arm, np.where(finite, (arm.lower + arm.upper) / 2.0, 0.0) + 0.1)
     graded = make_weighting('graded')  # every algorithm runs through the same compiled dispatch
     goal_move(arm, arm.default_positions, target, 5, graded)
+    # No trim: NOT_CONVERGED, so the joint-space fallback runs too (its search and its line)
+    goal_move(arm, arm.default_positions, target, 5, graded, max_nr_iterations=0, fallback='joint_space')
     limited_ik(arm, target, [arm.default_positions], graded, restarts=0)
     servo = Servo(arm, ServoSettings(arm.velocity_limits, graded))
     servo.twist(arm.default_positions, np.full(arm.m, 0.01))
@@ -49,9 +57,62 @@ def warm_up(arm: Arm) -> float:
     return time.perf_counter() - start
 
 
-def main() -> None:
-    """Compile (or load from the cache) every kernel: scripts/setup.sh runs this once."""
-    seconds = warm_up(load_arm(find_arm_file()))
+def kernels() -> list:
+    """Every compiled function of the core that is imported (all that `warm_up` runs, once this module is).
+
+    Returns:
+        The numba Dispatchers found in the krpm_ros.core modules, each once.
+    """
+    found = {}
+    for name, module in list(sys.modules.items()):
+        if name.startswith('krpm_ros.core'):
+            found.update({id(v): v for v in vars(module).values() if isinstance(v, Dispatcher)})
+    return list(found.values())
+
+
+def uncached_kernels() -> list:
+    """The kernels of the core that have no cached version for this machine: `warm_up` would compile them.
+
+    Reads numba's private cache API (Dispatcher._cache, its _cache_file._load_index() and
+    codegen().magic_tuple(), as in numba 0.68.1, which requirements/ros.txt pins;
+    test/core/test_warm_up.py guards it): a kernel's index is keyed by (signature, target
+    machine, ...) and loads empty when the cache file is missing, written by another numba
+    version, or stale for its source file (numba stamps the file's modification time and size).
+
+    Returns:
+        The numba Dispatchers without a cached version; empty when all are cached.
+    """
+    missing = []
+    for kernel in kernels():
+        machine = kernel.targetctx.codegen().magic_tuple()
+        if not any(key[1] == machine for key in kernel._cache._cache_file._load_index()):
+            missing.append(kernel)
+    return missing
+
+
+def cache_ready() -> bool:
+    """True when every kernel of the core has a cached version for this machine (see uncached_kernels)."""
+    return not uncached_kernels()
+
+
+def cache_folder(kernel: Dispatcher) -> str:
+    """The folder of a kernel's cache (its source's __pycache__, or under NUMBA_CACHE_DIR)."""
+    return kernel._cache.cache_path
+
+
+def main(argv=None) -> None:
+    """Compile (or load from the cache) every kernel: `python -m krpm_ros.core.warm_up [ARM_FILE]`.
+
+    setup.py runs it after installing the package (with the source tree's arm file: the package
+    share may not be found yet), scripts/setup.sh after building.
+
+    Args:
+        argv: the arguments (default sys.argv[1:]): an optional arm file, else the package's default arm.
+    """
+    parser = argparse.ArgumentParser(prog='python -m krpm_ros.core.warm_up',
+                                     description='Compile (or load from the cache) every kernel of the core.')
+    parser.add_argument('arm_file', nargs='?', default='', help="an arm file (default: the package's krpm4.yaml)")
+    seconds = warm_up(load_arm(find_arm_file(parser.parse_args(argv).arm_file)))
     print(f'[krpm_ros] compiled core ready in {seconds:.1f} s')
 
 

@@ -15,8 +15,11 @@ Services    ~/move_to (krpm_interfaces/MoveTo), ~/stop (std_srvs/Trigger), ~/pau
 Actions     ~/move_to (krpm_interfaces/action/MoveTo: the service's request and response as goal and
             result, with feedback; one goal at a time, cancel stops the arm)
 The parameters are those of krpm_ros.core.parameters (ARM, RRL_NODE), documented in config/rrl_node.yaml.
-With robot_description_topic true it waits for the URDF on robot_description (~/status says so,
-the services refuse) and declares the per-joint parameters once the arm is known.
+Until it can drive the arm, ~/status says why (mode idle, code NO_JOINT_STATE) and the services
+refuse with that reason: with robot_description_topic true it waits for the URDF on
+robot_description and declares the per-joint parameters once the arm is known; when the compiled
+core is missing or stale for this install (krpm_ros.core.warm_up.cache_ready), it compiles it in a
+thread first.
 The decisions are krpm_ros.core.controller's: this node declares, converts and publishes.
 
 The control loop runs in a thread of its own (krpm_ros.nodes.message_loop), off the executor: it
@@ -26,6 +29,7 @@ run in the executor of the main thread.  On shutdown the node logs its latency.
 """
 
 import sys
+import threading
 import time
 
 import numpy as np
@@ -52,7 +56,7 @@ from krpm_ros.core.joint_commands import POSITION, TOPICS, TRAJECTORY, VELOCITY,
 from krpm_ros.core.markers import Trail, scene
 from krpm_ros.core.parameters import RRL_NODE, converted
 from krpm_ros.core.status import Code
-from krpm_ros.core.warm_up import warm_up
+from krpm_ros.core.warm_up import cache_folder, kernels, uncached_kernels, warm_up
 from krpm_ros.nodes.conversions import (JointStateReader, fill_plan_response, jog_from_msg, marker_array,
                                         pose_from_msg, pose_to_msg, trajectory_msg, twist_to_task)
 from krpm_ros.nodes.fixed_cdr import JointStateDecoder, JointStateEncoder, float64_multi_array_cdr
@@ -61,6 +65,7 @@ from krpm_ros.nodes.support import LoopNode, declare, spin, take_typed
 
 SHUTDOWN_ACK_TIMEOUT = 1.0  # s: how long shutdown waits for the subscribers to acknowledge the zero command
 NO_ARM = 'waiting for robot_description (the URDF topic, transient local, as robot_state_publisher publishes it)'
+COMPILING = 'compiling the core (numba kernels, not cached for this install); the control loop starts when done'
 INTROSPECTION = {name: getattr(ServiceIntrospectionState, name.upper())
                  for name in RRL_NODE['service_introspection'].choices}
 
@@ -86,37 +91,31 @@ class RRLNode(LoopNode):
         self.move_to_action = ActionServer(self, MoveToAction, '~/move_to', self._on_move_to_goal,
                                            goal_callback=self._on_goal, cancel_callback=self._on_cancel,
                                            callback_group=group)
-        self.waiting = None
-        if self.arm is None:  # say so in ~/status until the arm comes
-            self.waiting = self.create_timer(1.0 / RRL_NODE['status_rate'].default, self._publish_waiting)
+        self.not_ready = self.waiting = None  # why the node cannot drive the arm yet; its ~/status timer
+        if self.arm is None:
+            self._wait(NO_ARM)
         self.when_arm(self._start)
 
+    def _wait(self, reason):
+        """Until _run: ~/status says `reason` each status period and the services refuse with it."""
+        self.not_ready = reason
+        if self.waiting is None:
+            self.waiting = self.create_timer(1.0 / RRL_NODE['status_rate'].default, self._publish_waiting)
+
+    def _refusal(self):
+        """Why a service cannot be served now, or None."""
+        return None if self.not_ready is None else f'not ready: {self.not_ready}'
+
     def _start(self):
-        """Everything that needs the arm: parameters, controller, the loop's topics; then the loop."""
+        """Everything that needs the arm: parameters, controller, publishers; the loop once the core is compiled."""
         self.controller = Controller(self.arm, declare(self, RRL_NODE, self.arm), self.now)
         p = self.controller.parameters
-        seconds = warm_up(self.arm)  # before any subscription: the loop never waits for the compiler
-        if seconds > 1.0:
-            self.get_logger().info(f'compiled the core in {seconds:.1f} s (first start after an install or edit)')
-        self.joints = JointStateReader(self.arm.joint_names)
-        self.q_header_stamp = None  # (sec, nanosec) of the last accepted joint_states: the stamp of its commands
-        self.q_received = self.woke = 0  # ns: the latest joint_states arrived, the loop woke up
-
-        self.loop = MessageLoop(self, 'control loop')
-        quiet_sub, quiet_pub = SubscriptionEventCallbacks(use_default_callbacks=False), self.quiet_pub
-        # joint_states and the two commands as CDR bytes (nodes/fixed_cdr.py): no message objects per tick
-        self.joint_state_sub = self.loop.subscribe(JointState, 'joint_states', qos_profile_sensor_data,
-                                                   event_callbacks=quiet_sub, raw=True)
-        self.decode_joint_state = JointStateDecoder()
-        self.twist_sub = self.loop.subscribe(TwistStamped, '~/twist_cmd', 10)
-        self.pose_sub = self.loop.subscribe(PoseStamped, '~/pose_cmd', 10)
         self.interface = p['command_interface']
         self.shaper = CommandShaper(self.arm, self.interface)
         self.command_pub = self.create_publisher(JointTrajectory if self.interface == TRAJECTORY else Float64MultiArray,
-                                                 TOPICS[self.interface], 10, event_callbacks=quiet_pub)
-        self.jog_sub = self.loop.subscribe(JointState, '~/joint_jog', 10)
-        self.velocity_pub = self.create_publisher(JointState, '~/joint_command', 10, event_callbacks=quiet_pub)
-        self.hand_pose_pub = self.create_publisher(PoseStamped, '~/hand_pose', 10, event_callbacks=quiet_pub)
+                                                 TOPICS[self.interface], 10, event_callbacks=self.quiet_pub)
+        self.velocity_pub = self.create_publisher(JointState, '~/joint_command', 10, event_callbacks=self.quiet_pub)
+        self.hand_pose_pub = self.create_publisher(PoseStamped, '~/hand_pose', 10, event_callbacks=self.quiet_pub)
         self.encode_velocity = JointStateEncoder(self.arm.joint_names, self.arm.base_frame, filled=('velocity',))
         self._introspect(p['service_introspection'])
         self.markers_pub = self.create_publisher(MarkerArray, '~/markers', 10)
@@ -125,15 +124,69 @@ class RRLNode(LoopNode):
         take_typed(self, RRL_NODE)
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
+        missing = uncached_kernels()
+        if not missing:
+            self._run(warm_up(self.arm))  # loads the cached kernels
+            return
+        self.get_logger().warning(
+            f'the compiled core is missing or stale for this install ({len(missing)} of {len(kernels())} kernels '
+            f'not cached in {cache_folder(missing[0])}): compiling it now, about a second per kernel (under a '
+            f'minute on most machines); meanwhile ~/status says so and the services refuse. colcon build '
+            f'compiles it for the installed package (setup.py), or run: python -m krpm_ros.core.warm_up')
+        self._wait(COMPILING)
+        compiled = []  # the seconds it took, or the error: from the compile thread to the executor's
+        done = self.create_guard_condition(lambda: self._compiled(compiled[0], done))
+        threading.Thread(target=self._compile, args=(compiled, done), name='compile the core', daemon=True).start()
+
+    def _compile(self, compiled, done):
+        """The compile thread: warm_up, then wake the executor (_compiled) with its seconds or its error."""
+        try:
+            compiled.append(warm_up(self.arm))
+        except Exception as e:  # any: said by _compiled, which stops the node
+            compiled.append(e)
+        done.trigger()
+
+    def _compiled(self, seconds, done):
+        """In the executor: the compile thread is done; start the loop, or stop the node if compiling failed."""
+        self.destroy_guard_condition(done)
+        if isinstance(seconds, Exception):
+            self.start_failure = f'compiling the core failed: {seconds!r}'  # alive() is False: spin stops, exit 1
+            self.get_logger().error(self.start_failure)
+            return
+        self._run(seconds)
+
+    def _run(self, seconds):
+        """The loop's subscriptions, then the loop (after warm_up: the loop never waits for the compiler).
+
+        Args:
+            seconds: how long warm_up took.
+        """
+        if seconds > 1.0:
+            self.get_logger().info(f'compiled the core in {seconds:.1f} s (first start after an install or edit)')
+        p = self.controller.parameters
+        self.joints = JointStateReader(self.arm.joint_names)
+        self.q_header_stamp = None  # (sec, nanosec) of the last accepted joint_states: the stamp of its commands
+        self.q_received = self.woke = 0  # ns: the latest joint_states arrived, the loop woke up
+
+        self.loop = MessageLoop(self, 'control loop')
+        quiet_sub = SubscriptionEventCallbacks(use_default_callbacks=False)
+        # joint_states and the two commands as CDR bytes (nodes/fixed_cdr.py): no message objects per tick
+        self.joint_state_sub = self.loop.subscribe(JointState, 'joint_states', qos_profile_sensor_data,
+                                                   event_callbacks=quiet_sub, raw=True)
+        self.decode_joint_state = JointStateDecoder()
+        self.twist_sub = self.loop.subscribe(TwistStamped, '~/twist_cmd', 10)
+        self.pose_sub = self.loop.subscribe(PoseStamped, '~/pose_cmd', 10)
+        self.jog_sub = self.loop.subscribe(JointState, '~/joint_jog', 10)
         if self.waiting is not None:
             self.destroy_timer(self.waiting)
+        self.not_ready = self.waiting = None
         self.loop.start(self._control_loop)
         self.get_logger().info(
             f"{self.arm.name}: {self.arm.n} joints {list(self.arm.joint_names)}, {self.arm.kind} task, "
             f"{p['rate']:g} Hz, weighting '{p['algorithm']}'")
 
     def _publish_waiting(self):
-        msg = Status(mode=Status.MODE_IDLE, code=int(Code.NO_JOINT_STATE), message=NO_ARM)
+        msg = Status(mode=Status.MODE_IDLE, code=int(Code.NO_JOINT_STATE), message=self.not_ready)
         msg.header.stamp = self.get_clock().now().to_msg()
         self.status_pub.publish(msg)
 
@@ -300,23 +353,23 @@ class RRLNode(LoopNode):
 
     # --- services -------------------------------------------------------------------------------
     def _on_stop(self, request, response):
-        if self.controller is None:
-            response.success, response.message = False, f'no arm yet: {NO_ARM}'
+        if refusal := self._refusal():
+            response.success, response.message = False, refusal
             return response
         aborted = self.controller.stop()
         response.success, response.message = True, 'stopped' + (' (move_to aborted)' if aborted else '')
         return response
 
     def _on_pause(self, request, response):
-        if self.controller is None:
-            response.success, response.message = False, f'no arm yet: {NO_ARM}'
+        if refusal := self._refusal():
+            response.success, response.message = False, refusal
             return response
         response.success, response.message = True, self.controller.pause(request.data)
         return response
 
     async def _on_move_to(self, request, response):
-        if self.controller is None:
-            response.code, response.message = int(Code.NO_JOINT_STATE), f'no arm yet: {NO_ARM}'
+        if refusal := self._refusal():
+            response.code, response.message = int(Code.NO_JOINT_STATE), refusal
             return response
         started = time.perf_counter()
         target, problem = pose_from_msg(request.target)
@@ -349,7 +402,10 @@ class RRLNode(LoopNode):
     # --- the ~/move_to action: the service's handler, with feedback, one goal at a time, cancel ------
     def _on_goal(self, goal):
         """Accept a goal unless one is active or a move_to executes (as the service answers BUSY)."""
-        if self.controller is None or self.goal_active or (goal.execute and self.controller.execution is not None):
+        if refusal := self._refusal():
+            self.get_logger().info(f'move_to action: goal rejected, {refusal}')
+            return GoalResponse.REJECT
+        if self.goal_active or (goal.execute and self.controller.execution is not None):
             self.get_logger().info('move_to action: goal rejected, busy (a goal or a move_to is running)')
             return GoalResponse.REJECT
         self.goal_active = True

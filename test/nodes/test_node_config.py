@@ -97,7 +97,7 @@ def test_arm_from_the_robot_description_topic(client, tmp_path):
         wait_for(lambda: client.status.last() is not None, 30, 'rrl_node did not start')
         assert client.status.last().message.startswith('waiting for robot_description')
         stop = client.call(Trigger, '/rrl_node/stop', Trigger.Request())
-        assert not stop.success and 'no arm yet: waiting for robot_description' in stop.message
+        assert not stop.success and stop.message.startswith('not ready: waiting for robot_description'), stop.message
         # As robot_state_publisher: transient local, published before mock_arm_node starts
         publisher = client.node.create_publisher(String, '/robot_description', ROBOT_DESCRIPTION_QOS)
         publisher.publish(String(data=(CONFIG / 'panda.urdf').read_text()))
