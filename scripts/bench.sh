@@ -5,6 +5,7 @@
 #   bash scripts/bench.sh            # full run (most of it the 10-minute memory run at 1 kHz)
 #   bash scripts/bench.sh --quick    # shorter runs of everything
 # Each benchmark that starts nodes isolates its ROS domain itself (test/ros_support.py: isolate_ros).
+# bench/start_time.py builds a fresh colcon workspace (a few minutes): a user's first start.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
@@ -29,10 +30,12 @@ if ((QUICK)); then
   python bench/node_latency.py --seconds 10
   python bench/service_round_trip.py --calls 100
   python bench/node_memory.py --minutes 1
+  python bench/start_time.py
 else
   taskset -c 1 python bench/core_bench.py
   python bench/node_latency.py --seconds 30
   python bench/service_round_trip.py --calls 500
   python bench/node_memory.py --minutes 10
+  python bench/start_time.py
 fi
 echo "[bench] figures in out/bench/*.json"
