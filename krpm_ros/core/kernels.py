@@ -4,8 +4,9 @@ The per-step kernels (kinematics, RRL, weights, the goal-move loop) are
 compiled by numba to machine code at first use and cached next to the
 sources (__pycache__; NUMBA_CACHE_DIR moves it), so a step runs as one
 machine-code call instead of many numpy calls on 3x3..6x7 arrays.
-krpm_ros.core.warm_up compiles them all at once (scripts/setup.sh runs it;
-rrl_node calls it before its loop starts).
+krpm_ros.core.warm_up compiles them all at once (setup.py's install and
+develop commands, so colcon build, and scripts/setup.sh run it; rrl_node calls
+it before its loop starts).
 
 The kernel API: a compiled function named `*_kernel` (or `algorithm_weights`)
 is what another module of the core calls inside its own kernels.  An arm
