@@ -7,9 +7,10 @@ import threading
 import pytest
 
 from test_bags import JS, PREFIX, TOPICS, interrupt, publish_load, published_counts
-from ros_support import NodeProcess, RosClient
+from ros_support import NodeProcess, RosClient, wait_for
 
-from std_msgs.msg import String  # noqa: E402 (ros_support sets the environment)
+from rclpy.duration import Duration  # noqa: E402 (ros_support sets the environment)
+from std_msgs.msg import String
 
 from krpm_ros.bag.reader import read_info
 
@@ -28,7 +29,7 @@ def hidden_topic():
             publisher.publish(String(data='hidden'))
     thread = threading.Thread(target=publish, daemon=True)
     thread.start()
-    yield
+    yield publisher
     closing.set()
     thread.join(2.0)
     client.close()
@@ -41,6 +42,10 @@ def test_record_all_takes_every_topic_and_hidden_ones_only_when_asked(hidden_top
     recorder = NodeProcess('bag_record', tmp_path, cli=cli)
     try:
         counts = published_counts(publish_load())  # it waits until -a has subscribed to its three topics
+        if hidden_too:  # -a takes topics as discovery brings them: the hidden one may come after the three
+            wait_for(lambda: hidden_topic.get_subscription_count() > 0, 20, '-a did not subscribe to the hidden topic')
+            hidden_topic.publish(String(data='hidden'))
+            assert hidden_topic.wait_for_all_acked(Duration(seconds=10)), 'the recorder did not take a hidden message'
         assert interrupt(recorder) == 0, recorder.output()
     finally:
         recorder.stop()
