@@ -1,9 +1,9 @@
-"""acceleration_limits and the ~/move_to action, on the running nodes (mock_arm_node + rrl_node, paper's arm).
+"""acceleration_limits and the ~/move_to action, on the running nodes (rrl_node and an arm, paper's arm).
 
 Rates are read from ~/joint_command (stamped with the joint_states they came from), the arm from
 joint_states; the action is driven by an rclpy ActionClient in this process, as `ros2 action
-send_goal` would.  The kinematic mock integrates every command exactly: the physics-simulated arm
-will replace it here when it comes.
+send_goal` would.  Each test runs on both arms: the kinematic mock, which integrates every command
+exactly, and the physics-simulated one (sim_arm_node: a velocity servo with inertia and hard stops).
 """
 
 import threading
@@ -25,6 +25,7 @@ from std_srvs.srv import Trigger
 
 from krpm_ros.core.arm_file import load_arm
 from krpm_ros.core.kinematics import planar_pose
+from krpm_ros.core.parameters import SIM_ARM_NODE
 from krpm_ros.core.status import Code
 from krpm_ros.nodes.conversions import pose_to_msg
 
@@ -39,11 +40,12 @@ CHATTER_LIMIT = 1.0  # sign changes per second of a joint's rate near its reach 
 STEP_SLACK = 1e-9
 
 
-@pytest.fixture(scope='module')
-def pair(tmp_path_factory):
+@pytest.fixture(scope='module', params=['mock_arm_node', 'sim_arm_node'])
+def pair(tmp_path_factory, request):
     with arm_and_rrl_node(tmp_path_factory.mktemp('acceleration_logs'), ARM_FILE,
                           mock_params={'initial_positions': START.tolist()},
-                          rrl_params={'joint_state_timeout': 1.0}) as client:
+                          rrl_params={'joint_state_timeout': 1.0}, arm_node=request.param) as client:
+        client.arm_node = request.param
         # Deep: every command is judged against the one before, and a loaded machine delays this reader.
         client.joint_command = client.record(JointState, '/rrl_node/joint_command', qos=1000)
         client.tapped = client.tap(JointState, '/joint_states', reliable=False)
@@ -55,10 +57,10 @@ def pair(tmp_path_factory):
 
 
 def reset(ros, q=START):
-    """Stop, wait for the ramp to end, put the mock arm at q, forget what was recorded."""
+    """Stop, wait for the ramp to end, put the arm at q (at rest), forget what was recorded."""
     ros.call(Trigger, '/rrl_node/stop', Trigger.Request())
     wait_for(lambda: not np.any(ros.joint_command.last().velocity), 5, 'the arm did not stop')
-    assert ros.call(ResetJoints, '/mock_arm_node/reset', ResetJoints.Request(positions=list(q))).success
+    assert ros.call(ResetJoints, f'/{ros.arm_node}/reset', ResetJoints.Request(positions=list(q))).success
     for recorder in (ros.joint_states, ros.joint_command, ros.tapped):
         recorder.clear()
     ros.tapped.take()
@@ -110,11 +112,17 @@ def test_a_halt_from_full_speed_keeps_the_limits_and_ends_within_the_stopping_di
     travelled = np.abs(arm[-1] - q[last])
     # The arm applies each command until the next: w0 for a period more than the ramp assumes, and each
     # command of the halt for as long as the next comes late (a loaded machine pauses processes), at most w0.
+    # The simulated arm's velocity servos lag the commands by 1 / velocity_gain: each joint goes on about
+    # w0 * lag further; and the joints push each other through the mass matrix as they brake (each servo's
+    # gain is scaled by its own inertia only): up to a tenth of the largest joint's stop on the others.
     late = np.maximum(np.diff(t[last:stop + 1]) - 1 / RATE, 0.0).sum()
-    margin = np.abs(rates[last]) * (1 / RATE + late)
+    simulated = pair.arm_node == 'sim_arm_node'
+    lag = 1.0 / SIM_ARM_NODE['velocity_gain'].default if simulated else 0.0
+    margin = np.abs(rates[last]) * (1 / RATE + late + lag) + (0.1 * predicted.max() if simulated else 0.0)
     print(f'largest step / (limit / rate) {worst:.6f}; travelled {np.degrees(travelled).round(3)} deg after the '
           f'last full-speed command, ruckig predicts {np.degrees(predicted).round(3)} deg in {duration:.3f} s '
-          f'(+ a period and the commands\' lateness, {late:.3f} s: {np.degrees(margin).round(3)})')
+          f'(+ a period, the commands\' lateness {late:.3f} s and the drive\'s lag {lag:.3f} s: '
+          f'{np.degrees(margin).round(3)})')
     assert worst <= 1 + STEP_SLACK
     assert np.all(travelled <= predicted + margin + 1e-6)
     assert np.all(travelled >= 0.5 * predicted)  # it ramped: a step to zero would travel one period's worth
