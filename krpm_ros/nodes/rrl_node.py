@@ -12,8 +12,8 @@ Publishes   on command_interface's topic: velocity_controller/commands or positi
             (visualization_msgs/MarkerArray, krpm_ros.core.markers' shapes, `marker_rate` a second)
 Services    ~/move_to (krpm_interfaces/MoveTo), ~/stop (std_srvs/Trigger), ~/pause (std_srvs/SetBool:
             true publishes no command until false, as moveit_servo's pause_servo)
-Actions     ~/move_to (krpm_interfaces/action/MoveTo: the service's request and response as goal and
-            result, with feedback; one goal at a time, cancel stops the arm)
+Actions     ~/move_to (krpm_interfaces/action/MoveTo, krpm_ros.nodes.move_to_action: the service's
+            request and response as goal and result, with feedback; one goal at a time, cancel stops the arm)
 The parameters are those of krpm_ros.core.parameters (ARM, RRL_NODE), documented in config/rrl_node.yaml.
 Until it can drive the arm, ~/status says why (mode idle, code NO_JOINT_STATE) and the services
 refuse with that reason: with robot_description_topic true it waits for the URDF on
@@ -35,11 +35,9 @@ import time
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped, TwistStamped
-from krpm_interfaces.action import MoveTo as MoveToAction
 from krpm_interfaces.msg import Status
 from krpm_interfaces.srv import MoveTo
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.duration import Duration
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
@@ -62,6 +60,7 @@ from krpm_ros.nodes.conversions import (JointStateReader, fill_plan_response, jo
                                         pose_from_msg, pose_to_msg, trajectory_msg, twist_to_task)
 from krpm_ros.nodes.fixed_cdr import JointStateDecoder, JointStateEncoder, float64_multi_array_cdr
 from krpm_ros.nodes.message_loop import MessageLoop, take_all
+from krpm_ros.nodes.move_to_action import MoveToActionServer
 from krpm_ros.nodes.support import LoopNode, declare, spin, take_typed
 
 SHUTDOWN_ACK_TIMEOUT = 1.0  # s: how long shutdown waits for the subscribers to acknowledge the zero command
@@ -80,7 +79,6 @@ class RRLNode(LoopNode):
         # The executor runs the services in the main thread; an executing move_to waits there as a
         # coroutine, not a blocked thread, so the group must be reentrant.
         group = ReentrantCallbackGroup()
-        self.services_group = group
         # QoS-event handlers would be waitables of the executor's wait set; the loop's entities go without:
         # a best-effort subscription and volatile reliable publishers are compatible with any peer.
         self.quiet_pub = PublisherEventCallbacks(use_default_callbacks=False)
@@ -88,10 +86,7 @@ class RRLNode(LoopNode):
         self.move_to_service = self.create_service(MoveTo, '~/move_to', self._on_move_to, callback_group=group)
         self.create_service(Trigger, '~/stop', self._on_stop, callback_group=group)
         self.create_service(SetBool, '~/pause', self._on_pause, callback_group=group)
-        self.goal_active = False  # a ~/move_to action goal is accepted and not yet answered: refuse others
-        self.move_to_action = ActionServer(self, MoveToAction, '~/move_to', self._on_move_to_goal,
-                                           goal_callback=self._on_goal, cancel_callback=self._on_cancel,
-                                           callback_group=group)
+        self.move_to_action = MoveToActionServer(self, group)
         self.not_ready = self.waiting = None  # why the node cannot drive the arm yet; its ~/status timer
         if self.arm is None:
             self._wait(NO_ARM)
@@ -405,48 +400,6 @@ class RRLNode(LoopNode):
         response.code, response.message = int(execution.code), execution.message
         response.position_error, response.orientation_error = self.controller.hand_errors(target)
         return response
-
-    # --- the ~/move_to action: the service's handler, with feedback, one goal at a time, cancel ------
-    def _on_goal(self, goal):
-        """Accept a goal unless one is active or a move_to executes (as the service answers BUSY)."""
-        if refusal := self._refusal():
-            self.get_logger().info(f'move_to action: goal rejected, {refusal}')
-            return GoalResponse.REJECT
-        if self.goal_active or (goal.execute and self.controller.execution is not None):
-            self.get_logger().info('move_to action: goal rejected, busy (a goal or a move_to is running)')
-            return GoalResponse.REJECT
-        self.goal_active = True
-        return GoalResponse.ACCEPT
-
-    def _on_cancel(self, goal_handle):
-        """Stop the arm (it ramps down within acceleration_limits); the goal then ends canceled."""
-        self.controller.stop('canceled (move_to action)')
-        return CancelResponse.ACCEPT
-
-    async def _on_move_to_goal(self, goal_handle):
-        result = MoveToAction.Result()
-        timer = self.create_timer(1.0 / self.controller.parameters['status_rate'],
-                                  lambda: self._publish_feedback(goal_handle), callback_group=self.services_group)
-        try:
-            # The goal has the service request's fields, the result the response's.
-            await self._on_move_to(goal_handle.request, result)
-        finally:
-            self.destroy_timer(timer)
-            self.goal_active = False
-        if goal_handle.is_cancel_requested:
-            goal_handle.canceled()
-        elif result.success:
-            goal_handle.succeed()
-        else:
-            goal_handle.abort()
-        return result
-
-    def _publish_feedback(self, goal_handle):
-        progress = self.controller.progress()
-        if progress is not None and goal_handle.is_active:
-            share, linear, angular, code = progress
-            goal_handle.publish_feedback(MoveToAction.Feedback(progress=share, position_error=linear,
-                                                               orientation_error=angular, code=int(code)))
 
     def _wake(self, done):
         """An execution ended (in the loop thread, or in ~/stop or ~/pause): resume the move_to waiting for `done`."""
