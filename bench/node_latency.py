@@ -1,7 +1,7 @@
 """rrl_node's control loop with mock_arm_node, both as processes: achieved rate, latency, CPU (issue 6, item 4).
 
     source env.sh && python bench/node_latency.py [--rates 100 500 1000] [--seconds 30] [--repeat 1]
-        [--taskset CPUS] [--rt PRIORITY] [--idle] [--json out/bench/node_latency.json]
+        [--taskset CPUS] [--rt PRIORITY] [--idle] [--busy] [--json out/bench/node_latency.json]
 
 For each rate R, mock_arm_node publishes joint_states at R Hz and rrl_node runs its loop at
 `rate` R while a twist stream (bench/node_rig.py) keeps it solving the RRL every tick.
@@ -20,11 +20,15 @@ The bench taps both topics off its executor and reads the middleware's timestamp
 - CPU: user + sys of each node over the window, share of one core.
 With --repeat N every figure is the median over N runs with min and max beside it.
 --idle: no twist, so rrl_node only sends zero rates (no RRL solve): the node's own cost.
+--busy: a process spins the whole time (one core busy, the nodes not pinned), for issue 16's
+target under load: 500 Hz held in >= 98% of the periods with a p99 latency <= 2 ms.
 Nothing else of the bench runs during the window except this process (taking messages every 2 ms).
 """
 
 import argparse
 import re
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -109,12 +113,13 @@ TARGETS = [('rrl_us_per_command', None, 250.0, 'max'),  # 100 us per joint_state
            ('mock_us_per_step', None, 100.0, 'max'),
            ('computed_share', '1000', 0.99, 'min'),
            ('latency_p99_ms', '1000', 1.0, 'max')]
+BUSY_TARGETS = [('computed_share', '500', 0.98, 'min'), ('latency_p99_ms', '500', 2.0, 'max')]
 
 
-def print_targets(figures):
+def print_targets(figures, targets):
     """Each figure that has a target, beside it (medians over the runs): a quiet machine is what they are for."""
     rows = []
-    for name, rate, bound, kind in TARGETS:
+    for name, rate, bound, kind in targets:
         for r, figure in figures.items():
             if rate in (None, r):
                 value = figure['summary'][name]['median']
@@ -142,9 +147,12 @@ def main():
                         help='run both nodes with SCHED_FIFO at PRIORITY (chrt -f; as a deployed controller '
                              'would run; needs the right to)')
     parser.add_argument('--idle', action='store_true', help='no twist: zero rates, no RRL solve (node overhead)')
+    parser.add_argument('--busy', action='store_true', help='a process keeps one core busy the whole time')
     add_json_option(parser, 'node_latency')
     args = parser.parse_args()
     prefix = (('taskset', '-c', args.taskset) if args.taskset else ()) + (('chrt', '-f', str(args.rt)) if args.rt else ())
+    # One core kept busy the whole time, at the nodes' priority (not niced): they take their share from it.
+    spinner = subprocess.Popen([sys.executable, '-c', 'while True: pass']) if args.busy else None
     client = RosClient('krpm_bench')
     taps = (client.tap(JointState, '/rrl_node/joint_command'), client.tap(JointState, '/joint_states', reliable=False))
     runs = {rate: [] for rate in args.rates}
@@ -155,6 +163,8 @@ def main():
                 runs[rate].append(one_run(client, rate, args.seconds, prefix, taps, not args.idle))
     finally:
         client.close()
+        if spinner is not None:
+            spinner.kill()
 
     rows, figures = [], {}
     for rate, results in runs.items():
@@ -199,9 +209,9 @@ def main():
     print('latency: joint_states stamp -> command sent by rrl_node; in node: joint_states received by rrl_node ->'
           ' command published (its log, warm-up included); compute: the part after its loop woke up;'
           ' at bench: -> command received by this process')
-    print_targets(figures)
+    print_targets(figures, BUSY_TARGETS if args.busy else TARGETS)
     write_json(args.json, {'benchmark': 'node_latency', 'seconds': args.seconds, 'repeat': args.repeat,
-                           'taskset': args.taskset, 'rt_priority': args.rt, 'idle': args.idle, 'target': '1000 Hz held, p99 latency <= 1 ms',
+                           'taskset': args.taskset, 'rt_priority': args.rt, 'idle': args.idle, 'busy': args.busy, 'target': '1000 Hz held, p99 latency <= 1 ms',
                            'rates': figures})
 
 

@@ -109,18 +109,20 @@ class MessageLoop:
             self.failed = True
             self.node.get_logger().error(f'{self.name} failed, stopping:\n{traceback.format_exc()}')
 
-    def wait(self, timeout):
-        """Sleep until a message arrives on a subscription, wake() is called, or `timeout` s pass.
+    def wait(self, timeout, messages=True):
+        """Sleep until a message arrives on a (waking) subscription, wake() is called, or `timeout` s pass.
 
-        Returns the (waking) subscriptions that have messages.
+        messages: false sleeps through the messages too (they wait in their queues).
+        Returns the waking subscriptions that have messages.
         """
         wait_set = self._wait_set
         wait_set.clear_entities()
-        for subscription in self._waking:
+        waking = self._waking if messages else ()
+        for subscription in waking:
             wait_set.add_subscription(subscription.handle)
         wait_set.add_guard_condition(self._guard.handle)
         wait_set.wait(max(int(timeout * 1e9), 0))
-        return [s for i, s in enumerate(self._waking) if wait_set.is_ready('subscription', i)]
+        return [s for i, s in enumerate(waking) if wait_set.is_ready('subscription', i)]
 
     def wake(self):
         """Make wait() return now."""

@@ -243,19 +243,23 @@ class RRLNode(LoopNode):
         A tick is due every period; a message less than half a period early is computed at once, an
         earlier one at the due time (faster joint_states are thinned out).  Half a period past the
         due time without a message, the loop ticks with the last one: stale inputs still stop the arm.
+        While thinning out, the loop sleeps until the next tick is half a period off and then takes
+        the newest message, rather than waking for each (every wake-up costs more CPU than a tick).
         The commands (twist, pose, jog) are taken at every wake-up, before the tick.
         """
         clock = time.monotonic
         due = status_due = clock()
+        thinning = False  # joint_states came faster than `rate`: sleep to the tick instead of waking for each
         handlers = {self.twist_sub: self._on_twist, self.pose_sub: self._on_pose, self.jog_sub: self._on_joint_jog}
         while not loop.closing:
             slack = 0.5 / self.controller.parameters['rate']
-            ready = loop.wait(min(due + slack, status_due) - clock())
+            until = due - slack if thinning else due + slack
+            ready = loop.wait(min(until, status_due) - clock(), messages=not thinning)
             if loop.closing:
                 break
             self.woke = time.time_ns()
             fresh = False
-            if ready:  # joint_states, the one waking subscription
+            if ready or thinning:  # joint_states, the one waking subscription
                 for msg, info in take_all(self.joint_state_sub):
                     if self._on_joint_state(msg):
                         fresh, self.q_received = True, info['received_timestamp']
@@ -263,6 +267,10 @@ class RRLNode(LoopNode):
                 for msg, _ in take_all(subscription):
                     handler(msg)
             now = clock()
+            if thinning and now >= due - slack:
+                thinning = fresh  # none came meanwhile: wait for the next again
+            elif fresh and now < due - slack:
+                thinning = True
             if now >= due + slack or (fresh and now >= due - slack):
                 self._tick(now)
                 due = max(due + 2.0 * slack, now + slack)  # no burst of ticks to catch up after a pause

@@ -8,7 +8,6 @@ puppet's 400 Hz feeder shares this process's interpreter with it.
 
 import re
 import threading
-import time
 from contextlib import contextmanager
 
 import numpy as np
@@ -41,21 +40,29 @@ class Feeder:
         self.node, self.names, self.q, self.hz = node, list(names), list(q), hz
         self.pub = node.create_publisher(JointState, topic, qos_profile_sensor_data)
         self.stamps = set()
+        self.since_set = set()  # the stamps of the messages with the angles last set
         self.count = 0
         self.lock = threading.Lock()
         self.closing = threading.Event()
         self.thread = threading.Thread(target=self._run, daemon=True)
         self.thread.start()
 
-    def set(self, names, q):
+    def set(self, names, q, client=None):
+        """Feed these names and angles from now on; with `client` (its joint_command recorded), wait
+        until rrl_node has computed a command from one of their messages."""
         with self.lock:
             self.names, self.q = list(names), [float(v) for v in q]
+            self.since_set = set()
+        if client is not None:
+            wait_for(lambda: any(stamp_key(m) in self.since_set for m in client.joint_command.snapshot()), 5,
+                     'rrl_node did not take the new joint_states')
 
     def _run(self):
         while not self.closing.wait(1.0 / self.hz):
             with self.lock:
                 msg = JointState(name=self.names, position=self.q)
-            msg.header.stamp = self.node.get_clock().now().to_msg()
+                msg.header.stamp = self.node.get_clock().now().to_msg()
+                self.since_set.add(stamp_key(msg))
             self.stamps.add(stamp_key(msg))
             self.pub.publish(msg)
             self.count += 1
@@ -145,13 +152,11 @@ def test_joint_states_are_matched_by_name(puppet):
     names = list(reversed(ARM.joint_names)) + ['gripper']
     q = np.array([0.3, -0.4, 0.5, -0.6])  # not symmetric: an index match would give other angles
     feeder = puppet.feed(400.0)
-    feeder.set(names, list(reversed(q)) + [0.9])
-    wait_for(lambda: puppet.status.last().code == Code.OK, 5, 'the puppet does not take its joint_states')
-    time.sleep(0.05)  # the feeder's previous angles are overwritten
+    feeder.set(names, list(reversed(q)) + [0.9], puppet)
     plan = puppet_plan(puppet)
     assert plan.success, plan.message
     np.testing.assert_array_equal(plan.trajectory.points[0].positions, q)
-    feeder.set(ARM.joint_names, START)
+    feeder.set(ARM.joint_names, START, puppet)
 
 
 def test_thinned_to_rate_and_each_command_carries_its_joint_states_stamp(puppet):
@@ -219,7 +224,7 @@ def test_singular_through_the_node(puppet):
             rates = np.array(puppet.commands.last().data)
             assert np.any(rates) and np.all(np.abs(rates) <= ARM.velocity_limits)
     finally:
-        feeder.set(ARM.joint_names, START)
+        feeder.set(ARM.joint_names, START, puppet)
 
 
 def test_not_converged_through_the_node(puppet):
