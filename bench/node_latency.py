@@ -17,7 +17,9 @@ The bench taps both topics off its executor and reads the middleware's timestamp
 - achieved rate: commands per second; "computed" = share of the joint_states messages
   published in the window that got a command of their own; the loop rate rrl_node reports
   in ~/status (median, min).
-- CPU: user + sys of each node over the window, share of one core.
+- CPU: user + sys of each node, share of one core, over a window of its own before the taps
+  exist (nothing of the bench on the hot topics, as deployed: the pair, the twist stream,
+  ~/status); per message: rrl_node's per tick (its loop rate in ~/status), the mock's per step.
 With --repeat N every figure is the median over N runs with min and max beside it.
 --idle: no twist, so rrl_node only sends zero rates (no RRL solve): the node's own cost.
 --busy: a process spins the whole time (one core busy, the nodes not pinned), for issue 16's
@@ -33,7 +35,7 @@ import time
 
 import numpy as np
 
-from node_rig import NodeRig, RosClient  # noqa: E402  (sets the ROS environment first)
+from node_rig import NodeRig, RosClient, wait_for  # noqa: E402  (sets the ROS environment first)
 from report import add_json_option, over_runs, print_table, progress, spread, summary, write_json  # noqa: E402
 
 from sensor_msgs.msg import JointState  # noqa: E402
@@ -68,32 +70,48 @@ def analyse(commands, joint_states, statuses, seconds, cpu):
     }
 
 
-def one_run(client, rate, seconds, prefix, taps, twist=True):
-    commands, joint_states = taps
+def one_run(client, rate, seconds, prefix, twist=True):
+    """Two windows of `seconds`: the CPU with nothing of the bench on the hot topics (as deployed: only the
+    pair, the twist stream and ~/status), then the latency with this process tapping both topics."""
     rig = NodeRig(client, rate, prefix=prefix, twist=twist)
+    taps = ()
     try:
         rig.wait_until_up()
+        rig.run(WARMUP)
+        rig.status.clear()
+        cpu0, t0 = rig.cpu(), time.monotonic()
+        def cpu_report(elapsed):
+            if int(elapsed) % 5 == 0:
+                progress(f'{rate:g} Hz, CPU: {elapsed:.0f}/{seconds:g} s')
+        rig.run(seconds, report=cpu_report)
+        elapsed = time.monotonic() - t0
+        cpu = {name: (value - cpu0[name]) / elapsed for name, value in rig.cpu().items()}
+        ticks = float(np.median([m.loop_rate for m in rig.status.snapshot()]))  # rrl_node's own count, per s
+        # A tap on each topic: ~/joint_command is published only while someone subscribes
+        taps = (client.tap(JointState, '/rrl_node/joint_command'), client.tap(JointState, '/joint_states',
+                                                                              reliable=False))
+        wait_for(lambda: taps[0].take() > 0, 10, 'no ~/joint_command: its tap was not discovered')
         rig.run(WARMUP, taps)
         for tap in taps:
             tap.clear()
         rig.status.clear()
-        cpu0, t0 = rig.cpu(), time.monotonic()
+        t1 = time.monotonic()
+        commands, joint_states = taps
 
         def report(elapsed):
             if int(elapsed) % 5 == 0:
-                progress(f'{rate:g} Hz: {elapsed:.0f}/{seconds:g} s, {len(commands.messages)} commands')
+                progress(f'{rate:g} Hz, latency: {elapsed:.0f}/{seconds:g} s, {len(commands.messages)} commands')
         rig.run(seconds, taps, report=report)
-        elapsed = time.monotonic() - t0
-        cpu = {name: (value - cpu0[name]) / elapsed for name, value in rig.cpu().items()}
-        result = analyse(commands.messages, joint_states.messages, rig.status.snapshot(), elapsed, cpu)
-        # CPU per message (issue 16, item 1): rrl_node per command tick (its joint_states take included),
-        # the mock per integration step (one joint_states each)
-        result['rrl_us_per_command'] = cpu['rrl_node'] * elapsed / max(len(commands.messages), 1) * 1e6
-        result['mock_us_per_step'] = cpu['mock_arm_node'] * elapsed / max(len(joint_states.messages), 1) * 1e6
+        result = analyse(commands.messages, joint_states.messages, rig.status.snapshot(), time.monotonic() - t1,
+                         cpu)
+        # CPU per message (issue 16, item 1): rrl_node per command tick (its joint_states takes included),
+        # the mock per integration step (one joint_states each, at `rate`)
+        result['rrl_us_per_command'] = cpu['rrl_node'] / max(ticks, 1.0) * 1e6
+        result['mock_us_per_step'] = cpu['mock_arm_node'] / rate * 1e6
     finally:
         codes = rig.stop()
-    for tap in taps:
-        tap.clear()
+        for tap in taps:
+            client.node.destroy_subscription(tap.subscription)
     result['exit_codes'] = codes
     result['in_node_ms'] = in_node_latency(rig.rrl.output())
     return result
@@ -154,13 +172,12 @@ def main():
     # One core kept busy the whole time, at the nodes' priority (not niced): they take their share from it.
     spinner = subprocess.Popen([sys.executable, '-c', 'while True: pass']) if args.busy else None
     client = RosClient('krpm_bench')
-    taps = (client.tap(JointState, '/rrl_node/joint_command'), client.tap(JointState, '/joint_states', reliable=False))
     runs = {rate: [] for rate in args.rates}
     try:
         for k in range(args.repeat):
             for rate in args.rates:
                 progress(f'run {k + 1}/{args.repeat}: {rate:g} Hz for {args.seconds:g} s')
-                runs[rate].append(one_run(client, rate, args.seconds, prefix, taps, not args.idle))
+                runs[rate].append(one_run(client, rate, args.seconds, prefix, not args.idle))
     finally:
         client.close()
         if spinner is not None:
