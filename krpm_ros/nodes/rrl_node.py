@@ -41,7 +41,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.duration import Duration
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
-from rclpy.qos import qos_profile_sensor_data, qos_profile_services_default
+from rclpy.qos import QoSProfile, qos_profile_sensor_data, qos_profile_services_default
 from rclpy.service_introspection import ServiceIntrospectionState
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
@@ -63,6 +63,11 @@ from krpm_ros.nodes.message_loop import MessageLoop, take_all
 from krpm_ros.nodes.move_to_action import MoveToActionServer
 from krpm_ros.nodes.support import LoopNode, declare, spin, take_typed
 
+# Sensor-data QoS (best effort: it hears every publisher), deeper than its 5: while thinning, the loop takes a
+# tick's worth of messages at once (50: 5 kHz joint_states into a 100 Hz loop), and every one is checked.
+JOINT_STATES_QOS = QoSProfile(depth=50, history=qos_profile_sensor_data.history,
+                              reliability=qos_profile_sensor_data.reliability,
+                              durability=qos_profile_sensor_data.durability)
 SHUTDOWN_ACK_TIMEOUT = 1.0  # s: how long shutdown waits for the subscribers to acknowledge the zero command
 NO_ARM = 'waiting for robot_description (the URDF topic, transient local, as robot_state_publisher publishes it)'
 COMPILING = 'compiling the core (numba kernels, not cached for this install); the control loop starts when done'
@@ -167,7 +172,7 @@ class RRLNode(LoopNode):
         self.loop = MessageLoop(self, 'control loop')
         quiet_sub = SubscriptionEventCallbacks(use_default_callbacks=False)
         # joint_states and the two commands as CDR bytes (nodes/fixed_cdr.py): no message objects per tick
-        self.joint_state_sub = self.loop.subscribe(JointState, 'joint_states', qos_profile_sensor_data,
+        self.joint_state_sub = self.loop.subscribe(JointState, 'joint_states', JOINT_STATES_QOS,
                                                    event_callbacks=quiet_sub, raw=True)
         self.decode_joint_state = JointStateDecoder()
         # The commands do not wake the loop: it takes them at each wake-up, at most a period after they came

@@ -167,9 +167,8 @@ def test_bad_joint_states_are_ignored(fresh):
            JointState(name=names, position=[0.0, math.nan, 0.0, 0.0]),
            JointState(name=names, position=[0.0] * 3),  # lengths disagree
            JointState(name=names + [names[0]], position=[0.0] * 5)]  # duplicated
-    for msg in bad:
+    for msg in bad:  # at once: rrl_node's queue holds a tick's worth (the mock's 5 and these), each one checked
         fresh.js_pub.publish(msg)
-        time.sleep(0.05)  # joint_states has sensor-data QoS (keep last 5): do not flood it
     wait_for(lambda: fresh.status.last().bad_messages >= before + 4, 3, 'bad joint states not counted')
     response = move_to(fresh, planar_pose(3, 0, 0), execute=False)  # it plans from the real state
     assert response.success
