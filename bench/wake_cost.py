@@ -59,7 +59,7 @@ def control_tick():
     controller = Controller(arm, {name: spec.convert(spec.default_for(arm)) for name, spec in RRL_NODE.items()},
                             lambda: clock[0])
     joint_states = JointStateEncoder(arm.joint_names, '', ('position', 'velocity'))(
-        1000, 0, position=arm.default_positions, velocity=np.zeros(arm.n))
+        1000, 0, arm.default_positions, np.zeros(arm.n))
     decode, reader = JointStateDecoder(), JointStateReader(arm.joint_names)
     encode_velocity = JointStateEncoder(arm.joint_names, arm.base_frame, ('velocity',))
     shaper, twist = CommandShaper(arm, VELOCITY), np.array([0.01, 0.0, 0.0])
@@ -73,7 +73,7 @@ def control_tick():
         out = controller.tick(time.monotonic())
         command = controller.joint_command(shaper, out)
         float64_multi_array_cdr(command.values)
-        encode_velocity(msg.sec, msg.nanosec, velocity=out.rates)
+        encode_velocity(msg.sec, msg.nanosec, out.rates)
     return tick
 
 

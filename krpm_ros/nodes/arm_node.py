@@ -10,7 +10,8 @@ Services    ~/reset (krpm_interfaces/ResetJoints)
 The latest command, of any interface, drives the arm.  The loop runs in a thread of its own
 (krpm_ros.nodes.message_loop), off the executor: it sleeps until the next step, takes the commands that
 came meanwhile and publishes joint_states; the reset service and parameters run in the executor.
-A subclass makes the arm move: _velocity, _position, _trajectory, _reset and _advance.
+A subclass makes the arm move: _velocity, _position, _trajectory, _reset and _advance (which returns
+the arrays of its JOINT_STATE_FIELDS).
 """
 
 import threading
@@ -37,6 +38,8 @@ class ArmNode(LoopNode):
     name: the node's name.  specs: its parameter table (rate, command_timeout, initial_positions and its own).
     """
 
+    JOINT_STATE_FIELDS = ('position', 'velocity')  # what joint_states carry: _advance returns them, in this order
+
     def __init__(self, name, specs):
         super().__init__(name)
         self.specs = specs
@@ -57,8 +60,7 @@ class ArmNode(LoopNode):
             self.loop.subscribe(JointTrajectory, TOPICS[TRAJECTORY], 10, wake=False): self._on_trajectory}
         # Reliable as joint_state_broadcaster (rclcpp::SystemDefaultsQoS): a default subscriber hears it.
         self.pub = self.create_publisher(JointState, 'joint_states', 10)
-        self.encoders = {filled: JointStateEncoder(self.arm.joint_names, '', filled)
-                         for filled in (('position', 'velocity'), ('position', 'velocity', 'effort'))}
+        self.encode_joint_states = JointStateEncoder(self.arm.joint_names, '', self.JOINT_STATE_FIELDS)
         self.create_service(ResetJoints, '~/reset', self._on_reset)
         take_typed(self, self.specs)
         self.add_on_set_parameters_callback(self._check_parameters)
@@ -124,13 +126,8 @@ class ArmNode(LoopNode):
                     for msg, _ in take_all(subscription):
                         handler(msg)
                 now_ns = self.clock_handle.get_now().nanoseconds  # one clock read a step, without an rclpy Time
-                q, velocity, effort = self._advance(now_ns * 1e-9)
-            sec, nanosec = divmod(now_ns, 1_000_000_000)
-            if effort is None:
-                self.pub.publish(self.encoders['position', 'velocity'](sec, nanosec, position=q, velocity=velocity))
-            else:
-                self.pub.publish(self.encoders['position', 'velocity', 'effort'](sec, nanosec, position=q,
-                                                                                 velocity=velocity, effort=effort))
+                state = self._advance(now_ns * 1e-9)
+            self.pub.publish(self.encode_joint_states(*divmod(now_ns, 1_000_000_000), *state))
             due = max(due + self.dt, time.monotonic() - self.dt)  # after a pause: on again, no burst
 
     def _on_reset(self, request, response):

@@ -125,7 +125,8 @@ def _write_string(out, text):
 class JointStateEncoder:
     """sensor_msgs/JointState bytes to publish: fixed names and frame, a new stamp and values each time.
 
-    filled: which of position, velocity, effort carry n values (the others are empty).
+    filled: which of position, velocity, effort carry n values (the others are empty), in the order
+    the values are given to each call.
     """
 
     def __init__(self, names, frame_id, filled):
@@ -144,13 +145,13 @@ class JointStateEncoder:
                 self._slots[field] = len(out)
                 out += bytes(8 * count)
         self._buffer = out
-        self._values = {field: np.frombuffer(out, FLOAT64, self.n, at) for field, at in self._slots.items()}
+        self._values = [np.frombuffer(out, FLOAT64, self.n, self._slots[field]) for field in filled]
 
-    def __call__(self, sec, nanosec, **values):
-        """The bytes of the message with this stamp and the filled fields' values (n each)."""
+    def __call__(self, sec, nanosec, *values):
+        """The bytes of the message with this stamp and the filled fields' values (n each, in filled's order)."""
         STAMP.pack_into(self._buffer, HEADER, sec, nanosec)
-        for field, slot in self._values.items():
-            slot[:] = values[field]
+        for slot, value in zip(self._values, values, strict=True):
+            slot[:] = value
         return bytes(self._buffer)
 
 

@@ -63,7 +63,7 @@ class MockArmNode(ArmNode):
         q = np.clip(q, self.arm.lower, self.arm.upper)  # hard stops
         velocity = (q - self.q) / dt if dt > 0 else np.zeros(self.arm.n)
         self.q = q
-        return q, velocity, None
+        return q, velocity
 
 
 def main(args=None):

@@ -327,7 +327,7 @@ class RRLNode(LoopNode):
     def _publish(self, rates, stamp=None):
         """Publish joint rates on ~/joint_command, with the stamp of the joint_states they came from."""
         sec, nanosec = stamp or divmod(self.clock_handle.get_now().nanoseconds, 1_000_000_000)
-        self.velocity_pub.publish(self.encode_velocity(sec, nanosec, velocity=rates))
+        self.velocity_pub.publish(self.encode_velocity(sec, nanosec, rates))
 
     def _publish_status(self):
         report = self.controller.status()

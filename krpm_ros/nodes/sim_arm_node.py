@@ -21,6 +21,8 @@ from krpm_ros.sim.simulator import SimSettings, SimulatedArm
 class SimArmNode(ArmNode):
     """Steps the physics and publishes joint_states at a fixed rate."""
 
+    JOINT_STATE_FIELDS = ('position', 'velocity', 'effort')  # sim.state(): angles, rates, drive torques
+
     def __init__(self):
         super().__init__('sim_arm_node', SIM_ARM_NODE)
 

@@ -57,7 +57,7 @@ def test_joint_states_written_are_the_bytes_of_rosbags_and_read_back_by_rclpy(fi
     encode = JointStateEncoder(joints, 'base_link', filled)
     values = {field: np.linspace(-1.5, 2.5, len(joints)) + k for k, field in enumerate(filled)}
     for sec, nanosec in [(1_700_000_000, 123_456_789), (0, 0)]:
-        raw = encode(sec, nanosec, **values)
+        raw = encode(sec, nanosec, *values.values())
         arrays = [values.get(field, []) for field in ('position', 'velocity', 'effort')]
         assert raw == rosbags_joint_state(sec, nanosec, 'base_link', joints, *arrays)
         msg = deserialize_message(raw, JointState)
@@ -98,6 +98,6 @@ def test_big_endian_bytes_take_rclpys_own_reader():
 
 
 def test_a_name_that_is_no_utf8_is_read_as_a_name_no_joint_has_not_an_error():
-    raw = JointStateEncoder(['jx'], 'base', ('position',))(1, 2, position=[0.5])
+    raw = JointStateEncoder(['jx'], 'base', ('position',))(1, 2, [0.5])
     view = JointStateDecoder()(raw.replace(b'jx\x00', b'j\xff\x00'))
     assert view.name == ('j\ufffd',) and view.position.tolist() == [0.5]
