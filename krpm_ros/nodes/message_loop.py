@@ -109,15 +109,15 @@ class MessageLoop:
             self.failed = True
             self.node.get_logger().error(f'{self.name} failed, stopping:\n{traceback.format_exc()}')
 
-    def wait(self, timeout, messages=True):
+    def wait(self, timeout, skip=()):
         """Sleep until a message arrives on a (waking) subscription, wake() is called, or `timeout` s pass.
 
-        messages: false sleeps through the messages too (they wait in their queues).
+        skip: waking subscriptions to sleep through this time (their messages wait in their queues).
         Returns the waking subscriptions that have messages.
         """
         wait_set = self._wait_set
         wait_set.clear_entities()
-        waking = self._waking if messages else ()
+        waking = [s for s in self._waking if s not in skip]
         for subscription in waking:
             wait_set.add_subscription(subscription.handle)
         wait_set.add_guard_condition(self._guard.handle)

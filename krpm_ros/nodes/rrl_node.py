@@ -175,11 +175,10 @@ class RRLNode(LoopNode):
         self.joint_state_sub = self.loop.subscribe(JointState, 'joint_states', JOINT_STATES_QOS,
                                                    event_callbacks=quiet_sub, raw=True)
         self.decode_joint_state = JointStateDecoder()
-        # The commands do not wake the loop: it takes them at each wake-up, at most a period after they came
-        # (every wake-up costs far more CPU than the tick's work; joint_states pace the loop).
-        self.twist_sub = self.loop.subscribe(TwistStamped, '~/twist_cmd', 10, wake=False)
-        self.pose_sub = self.loop.subscribe(PoseStamped, '~/pose_cmd', 10, wake=False)
-        self.jog_sub = self.loop.subscribe(JointState, '~/joint_jog', 10, wake=False)
+        # The commands wake the loop and are taken as they come: one taken later could act after a ~/stop
+        self.twist_sub = self.loop.subscribe(TwistStamped, '~/twist_cmd', 10)
+        self.pose_sub = self.loop.subscribe(PoseStamped, '~/pose_cmd', 10)
+        self.jog_sub = self.loop.subscribe(JointState, '~/joint_jog', 10)
         if self.waiting is not None:
             self.destroy_timer(self.waiting)
         self.not_ready = self.waiting = None
@@ -248,9 +247,9 @@ class RRLNode(LoopNode):
         A tick is due every period; a message less than half a period early is computed at once, an
         earlier one at the due time (faster joint_states are thinned out).  Half a period past the
         due time without a message, the loop ticks with the last one: stale inputs still stop the arm.
-        While thinning out, the loop sleeps until the next tick is half a period off and then takes
-        the newest message, rather than waking for each (every wake-up costs more CPU than a tick).
-        The commands (twist, pose, jog) are taken at every wake-up, before the tick.
+        While thinning out, the loop sleeps through joint_states until the next tick is half a period
+        off and then takes the newest message, rather than waking for each (every wake-up costs more
+        CPU than a tick); the commands (twist, pose, jog) still wake it.
         """
         clock = time.monotonic
         due = status_due = clock()
@@ -259,18 +258,19 @@ class RRLNode(LoopNode):
         while not loop.closing:
             slack = 0.5 / self.controller.parameters['rate']
             until = due - slack if thinning else due + slack
-            ready = loop.wait(min(until, status_due) - clock(), messages=not thinning)
+            ready = loop.wait(min(until, status_due) - clock(), skip=(self.joint_state_sub,) if thinning else ())
             if loop.closing:
                 break
             self.woke = time.time_ns()
             fresh = False
-            if ready or thinning:  # joint_states, the one waking subscription
+            if thinning or self.joint_state_sub in ready:
                 for msg, info in take_all(self.joint_state_sub):
                     if self._on_joint_state(msg):
                         fresh, self.q_received = True, info['received_timestamp']
-            for subscription, handler in handlers.items():
-                for msg, _ in take_all(subscription):
-                    handler(msg)
+            for subscription in ready:
+                if subscription is not self.joint_state_sub:
+                    for msg, _ in take_all(subscription):
+                        handlers[subscription](msg)
             now = clock()
             if thinning and now >= due - slack:
                 thinning = fresh  # none came meanwhile: wait for the next again
