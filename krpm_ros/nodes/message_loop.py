@@ -109,20 +109,18 @@ class MessageLoop:
             self.failed = True
             self.node.get_logger().error(f'{self.name} failed, stopping:\n{traceback.format_exc()}')
 
-    def wait(self, timeout, skip=()):
+    def wait(self, timeout):
         """Sleep until a message arrives on a (waking) subscription, wake() is called, or `timeout` s pass.
 
-        skip: waking subscriptions to sleep through this time (their messages wait in their queues).
         Returns the waking subscriptions that have messages.
         """
         wait_set = self._wait_set
         wait_set.clear_entities()
-        waking = [s for s in self._waking if s not in skip]
-        for subscription in waking:
+        for subscription in self._waking:
             wait_set.add_subscription(subscription.handle)
         wait_set.add_guard_condition(self._guard.handle)
         wait_set.wait(max(int(timeout * 1e9), 0))
-        return [s for i, s in enumerate(waking) if wait_set.is_ready('subscription', i)]
+        return [s for i, s in enumerate(self._waking) if wait_set.is_ready('subscription', i)]
 
     def wake(self):
         """Make wait() return now."""

@@ -63,8 +63,8 @@ from krpm_ros.nodes.message_loop import MessageLoop, take_all
 from krpm_ros.nodes.move_to_action import MoveToActionServer
 from krpm_ros.nodes.support import LoopNode, declare, spin, take_typed
 
-# Sensor-data QoS (best effort: it hears every publisher), deeper than its 5: while thinning, the loop takes a
-# tick's worth of messages at once (50: 5 kHz joint_states into a 100 Hz loop), and every one is checked.
+# Sensor-data QoS (best effort: it hears every publisher), deeper than its 5: a loaded machine may hold the
+# loop back for several messages (50: 10 ms of joint_states at 5 kHz), and every one is checked.
 JOINT_STATES_QOS = QoSProfile(depth=50, history=qos_profile_sensor_data.history,
                               reliability=qos_profile_sensor_data.reliability,
                               durability=qos_profile_sensor_data.durability)
@@ -247,35 +247,26 @@ class RRLNode(LoopNode):
         A tick is due every period; a message less than half a period early is computed at once, an
         earlier one at the due time (faster joint_states are thinned out).  Half a period past the
         due time without a message, the loop ticks with the last one: stale inputs still stop the arm.
-        While thinning out, the loop sleeps through joint_states until the next tick is half a period
-        off and then takes the newest message, rather than waking for each (every wake-up costs more
-        CPU than a tick); the commands (twist, pose, jog) still wake it.
         """
         clock = time.monotonic
         due = status_due = clock()
-        thinning = False  # joint_states came faster than `rate`: sleep to the tick instead of waking for each
         handlers = {self.twist_sub: self._on_twist, self.pose_sub: self._on_pose, self.jog_sub: self._on_joint_jog}
         while not loop.closing:
             slack = 0.5 / self.controller.parameters['rate']
-            until = due - slack if thinning else due + slack
-            ready = loop.wait(min(until, status_due) - clock(), skip=(self.joint_state_sub,) if thinning else ())
+            ready = loop.wait(min(due + slack, status_due) - clock())
             if loop.closing:
                 break
             self.woke = time.time_ns()
             fresh = False
-            if thinning or self.joint_state_sub in ready:
-                for msg, info in take_all(self.joint_state_sub):
-                    if self._on_joint_state(msg):
-                        fresh, self.q_received = True, info['received_timestamp']
             for subscription in ready:
-                if subscription is not self.joint_state_sub:
+                if subscription is self.joint_state_sub:
+                    for msg, info in take_all(subscription):
+                        if self._on_joint_state(msg):
+                            fresh, self.q_received = True, info['received_timestamp']
+                else:
                     for msg, _ in take_all(subscription):
                         handlers[subscription](msg)
             now = clock()
-            if thinning and now >= due - slack:
-                thinning = fresh  # none came meanwhile: wait for the next again
-            elif fresh and now < due - slack:
-                thinning = True
             if now >= due + slack or (fresh and now >= due - slack):
                 self._tick(now)
                 due = max(due + 2.0 * slack, now + slack)  # no burst of ticks to catch up after a pause
