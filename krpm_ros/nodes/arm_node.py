@@ -92,27 +92,28 @@ class ArmNode(LoopNode):
     def _values(self, raw, what):
         """The n finite values of Float64MultiArray bytes, or None (warned)."""
         values = float64_multi_array_data(raw)
-        if values.shape != (self.arm.n,) or not np.all(np.isfinite(values)):
+        if values.shape != (self.arm.n,) or not np.isfinite(values).all():
             self.get_logger().warning(f'command ignored: need {self.arm.n} finite {what}, got {values.tolist()}',
                                       throttle_duration_sec=2.0)
             return None
         return values
 
-    def _on_velocity(self, msg):
+    # The handlers of the commands taken in a step; now: the step's time, s of the node's clock
+    def _on_velocity(self, msg, now):
         if (w := self._values(msg, 'rates')) is not None:
-            self._velocity(w, self.now())
+            self._velocity(w, now)
 
-    def _on_position(self, msg):
+    def _on_position(self, msg, now):
         if (q := self._values(msg, 'angles')) is not None:
             self._position(q)
 
-    def _on_trajectory(self, msg):
+    def _on_trajectory(self, msg, now):
         names, times, positions, stamp = trajectory_from_msg(msg)
         path, problem = received_trajectory(self.arm.joint_names, names, times, positions, self._reference())
         if path is None:
             self.get_logger().warning(f'trajectory ignored: {problem}', throttle_duration_sec=2.0)
             return
-        self._trajectory(path, stamp or self.now())  # stamp 0: start now, as joint_trajectory_controller
+        self._trajectory(path, stamp or now)  # stamp 0: start now, as joint_trajectory_controller
 
     def _step_loop(self, loop):
         """The body of the loop thread: a step every dt, on a fixed schedule."""
@@ -122,11 +123,13 @@ class ArmNode(LoopNode):
             if loop.closing:
                 break
             with self.lock:
-                for subscription, handler in self.command_subs.items():
-                    for msg, _ in take_all(subscription):
-                        handler(msg)
                 now_ns = self.clock_handle.get_now().nanoseconds  # one clock read a step, without an rclpy Time
-                state = self._advance(now_ns * 1e-9)
+                now = now_ns * 1e-9
+                for subscription in loop.polled(time.monotonic()):
+                    handler = self.command_subs[subscription]
+                    for msg, _ in take_all(subscription):
+                        handler(msg, now)
+                state = self._advance(now)
             self.pub.publish(self.encode_joint_states(*divmod(now_ns, 1_000_000_000), *state))
             due = max(due + self.dt, time.monotonic() - self.dt)  # after a pause: on again, no burst
 

@@ -6,7 +6,9 @@ node's entities in Python, which costs more CPU than the control step itself
 subscriptions therefore go in a LoopGroup, which no executor ever runs, and
 one thread waits on a small wait set kept for the whole loop (those
 subscriptions and a guard condition to wake it) and takes their messages
-with the same calls the executor makes (`handle.take_message`).  Services,
+with the same calls the executor makes (`handle.take_message`).  A loop on a
+fixed schedule (an arm node) has no waking subscription: it sleeps on a lock,
+and takes from the subscriptions that have publishers (MessageLoop.polled).  Services,
 parameters and the other subscriptions stay in the node's ordinary executor
 in the main thread, where signals are handled (krpm_ros.nodes.support.spin).
 """
@@ -24,6 +26,9 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 # The longest a thread holding the GIL keeps it from a waiting loop thread, s (Python's default: 5 ms).
 # A move_to plan in the executor thread is a long stretch of Python; the control loop must not wait for it.
 SWITCH_INTERVAL = 0.0002
+# s between two looks at which non-waking subscriptions have publishers (MessageLoop.polled); the most a
+# message of a publisher that came (or came and went) since the last look waits in the queue.
+POLL_ALL_PERIOD = 0.02
 
 
 class LoopGroup(CallbackGroup):
@@ -66,11 +71,16 @@ class MessageLoop:
         self.group = LoopGroup()
         self.subscriptions = []
         self._waking = []  # the subscriptions whose messages end a wait()
+        self._polled, self._published, self._poll_all_due = [], [], 0.0  # the others: see polled()
         self.closing = False
         self.failed = False
         self._guard = GuardCondition(None, None, context=node.context)
+        # With no waking subscription, wait() sleeps on this lock (held; wake() releases it): one C call
+        # instead of a wait set's dozen (rcl's wait goes through three layers of the middleware).
+        self._sleeper = threading.Lock()
+        self._sleeper.acquire()
         self._thread = None
-        self._wait_set = None
+        self._wait_set = self._by_pointer = None
 
     def subscribe(self, msg_type, topic, qos, wake=True, **kwargs):
         """A subscription whose messages only this loop takes (its callback is never called).
@@ -80,8 +90,7 @@ class MessageLoop:
         subscription = self.node.create_subscription(msg_type, topic, never_called, qos, callback_group=self.group,
                                                      **kwargs)
         self.subscriptions.append(subscription)
-        if wake:
-            self._waking.append(subscription)
+        (self._waking if wake else self._polled).append(subscription)
         return subscription
 
     def start(self, body):
@@ -95,6 +104,7 @@ class MessageLoop:
         gc.collect()
         gc.freeze()
         self._wait_set = _rclpy.WaitSet(len(self._waking), 1, 0, 0, 0, 0, self.node.context.handle)
+        self._by_pointer = {s.handle.pointer: s for s in self._waking}  # what the wait set names them by
         self._thread = threading.Thread(target=self._run, args=(body,), name=self.name, daemon=True)
         self._thread.start()
 
@@ -109,22 +119,46 @@ class MessageLoop:
             self.failed = True
             self.node.get_logger().error(f'{self.name} failed, stopping:\n{traceback.format_exc()}')
 
-    def wait(self, timeout):
+    def wait(self, timeout, skip=()):
         """Sleep until a message arrives on a (waking) subscription, wake() is called, or `timeout` s pass.
 
-        Returns the waking subscriptions that have messages.
+        skip: waking subscriptions to sleep through this time (their messages wait in their queues).
+        Returns the waking subscriptions (not skipped) that have messages.
         """
+        if not self._waking:
+            self._sleeper.acquire(True, max(timeout, 0.0))
+            return []
         wait_set = self._wait_set
         wait_set.clear_entities()
         for subscription in self._waking:
-            wait_set.add_subscription(subscription.handle)
+            if subscription not in skip:
+                wait_set.add_subscription(subscription.handle)
         wait_set.add_guard_condition(self._guard.handle)
         wait_set.wait(max(int(timeout * 1e9), 0))
-        return [s for i, s in enumerate(self._waking) if wait_set.is_ready('subscription', i)]
+        return [self._by_pointer[p] for p in wait_set.get_ready_entities('subscription')]  # one call, not n
+
+    def polled(self, now):
+        """The non-waking subscriptions worth a take_all now (monotonic time `now`, s).
+
+        A failed take costs as much as a message taken (rclpy makes a message to take into first), and
+        an arm node polls three command topics of which one is in use; so a look every POLL_ALL_PERIOD
+        at which have publishers picks the ones taken meanwhile.  Every look also returns all of
+        them: what a publisher sent before it left, or since it came, is taken then.
+        """
+        if now < self._poll_all_due:
+            return self._published
+        self._poll_all_due = now + POLL_ALL_PERIOD
+        self._published = [s for s in self._polled if s.get_publisher_count()]
+        return self._polled
 
     def wake(self):
         """Make wait() return now."""
         self._guard.trigger()
+        if not self._waking:
+            try:
+                self._sleeper.release()
+            except RuntimeError:  # already released: a wake() is pending
+                pass
 
     def stop(self, timeout=2.0):
         """Ask the body to end (it checks loop.closing after each wait) and wait for the thread."""

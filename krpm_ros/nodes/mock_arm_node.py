@@ -60,7 +60,7 @@ class MockArmNode(ArmNode):
             q = self.target
         else:
             q = self.q + (self.w if now - self.w_stamp <= timeout else 0.0) * dt
-        q = np.clip(q, self.arm.lower, self.arm.upper)  # hard stops
+        q = np.minimum(np.maximum(q, self.arm.lower), self.arm.upper)  # hard stops (np.clip: 4 calls more in Python)
         velocity = (q - self.q) / dt if dt > 0 else np.zeros(self.arm.n)
         self.q = q
         return q, velocity

@@ -11,9 +11,11 @@ import pytest
 from ros_support import arm_and_rrl_node, set_parameter, wait_for
 
 from geometry_msgs.msg import PoseStamped  # noqa: E402 (ros_support sets the environment)
+from krpm_interfaces.srv import ResetJoints
 from rcl_interfaces.msg import ParameterType
 from rcl_interfaces.srv import GetParameters
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+from std_msgs.msg import Float64MultiArray
 
 from krpm_ros.core.kinematics import forward_kinematics
 from krpm_ros.nodes.conversions import pose_from_msg
@@ -105,3 +107,21 @@ def test_hand_pose_is_the_forward_kinematics_of_the_joint_states(ros, krpm4):
     assert problem is None
     np.testing.assert_allclose(got.position, expected.position, rtol=0, atol=1e-9)
     np.testing.assert_allclose(got.rotation, expected.rotation, rtol=0, atol=1e-9)
+
+
+def test_a_command_from_a_publisher_that_is_gone_still_moves_the_arm(ros):
+    # `ros2 topic pub --once` publishes one message and exits; the arm node polls the topics with publishers
+    # each step and all of them each MessageLoop.POLL_ALL_PERIOD, so the message is still taken.
+    target = [0.5, 0.25, -0.5, 0.25]
+    publisher = ros.node.create_publisher(Float64MultiArray, '/position_controller/commands', 10)
+    try:
+        wait_for(publisher.get_subscription_count, 10, 'mock_arm_node not discovered on position_controller/commands')
+        ros.joint_states.clear()
+        publisher.publish(Float64MultiArray(data=target))
+    finally:
+        ros.node.destroy_publisher(publisher)
+    try:
+        wait_for(lambda: (last := ros.joint_states.last()) is not None and np.allclose(last.position, target),
+                 5, 'the arm did not go to the angles of the one position command')
+    finally:
+        assert ros.call(ResetJoints, '/mock_arm_node/reset', ResetJoints.Request()).success
