@@ -166,17 +166,12 @@ class Controller:
         more = f' ({unsaid} more ignored since the last warning)' if unsaid else ''
         return f'{text}{more}'
 
-    def stamp_problem(self, stamp: float) -> str | None:
-        """Why a joint_states stamp is not usable, or None (stamp 0: unstamped, judged by arrival).
-
-        Args:
-            stamp: the header stamp, s of the node's clock.
-        Returns:
-            The reason, or None.
-        """
+    def _stamp_problem(self, stamp, now):
+        """Why a joint_states stamp (s of the node's clock; 0: unstamped, judged by arrival) is not
+        usable at `now`, or None."""
         if stamp == 0.0:
             return None
-        now, timeout = self.now(), self.parameters['joint_state_timeout']
+        timeout = self.parameters['joint_state_timeout']
         if now - stamp > timeout:
             return (f'stamp {now - stamp:.3f} s old > joint_state_timeout {timeout} s '
                     '(late, or the clocks of the hosts disagree)')
@@ -197,12 +192,13 @@ class Controller:
             (accepted, the warning to log or None); not accepted, and not counted as refused, while
             the node's clock is at zero (use_sim_time before the first /clock).
         """
-        if self.now() == 0.0:  # sim time before the first /clock: no age to judge it by, not a bad message
+        now = self.now()  # one clock read a message: there is one a tick at the control rate
+        if now == 0.0:  # sim time before the first /clock: no age to judge it by, not a bad message
             return False, None
-        problem = problem or self.stamp_problem(stamp)
+        problem = problem or self._stamp_problem(stamp, now)
         if problem:
             return False, self.reject('joint_states', problem)
-        self.q, self.q_stamp, self.q_header_time = q, self.now(), stamp
+        self.q, self.q_stamp, self.q_header_time = q, now, stamp
         return True, None
 
     def twist(self, v: np.ndarray | None, problem: str | None, frame_id: str = '') -> str | None:

@@ -73,8 +73,18 @@ def limit_margins(arm: Arm, positions: np.ndarray) -> np.ndarray:
     Returns:
         (n,) min over the rows of min(q_i - lower_i, upper_i - q_i), rad; < 0 where a joint passed a limit.
     """
-    positions = np.atleast_2d(positions)
-    return np.minimum(positions - arm.lower, arm.upper - positions).min(axis=0)
+    return limit_margins_kernel(np.ascontiguousarray(positions, dtype=float).reshape(-1, arm.n), arm.lower, arm.upper)
+
+
+@compiled
+def limit_margins_kernel(rows: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """limit_margins of (k, n) rows (compiled: the servo asks for them every control period)."""
+    margins = np.full(rows.shape[1], np.inf)
+    for row in rows:
+        for i in range(row.shape[0]):
+            # np.minimum, not min: a NaN angle gives a NaN margin (never one that passes a >= 0 check)
+            margins[i] = np.minimum(np.minimum(margins[i], row[i] - lower[i]), upper[i] - row[i])
+    return margins
 
 
 def path_deviation(path: np.ndarray, start: np.ndarray, end: np.ndarray) -> float:

@@ -294,7 +294,8 @@ def clamp_parts(arm: Arm, dx: np.ndarray, linear: float, angular: float) -> np.n
     Returns:
         (m,) the clamped copy of dx.
     """
-    return clamp_parts_kernel(*as_floats(dx), arm.translation_dim, float(linear), float(angular))
+    # (not as_floats: the servo calls this every period)
+    return clamp_parts_kernel(np.ascontiguousarray(dx, dtype=float), arm.translation_dim, float(linear), float(angular))
 
 
 def planar_pose(X: float, Z: float, P: float) -> Pose:

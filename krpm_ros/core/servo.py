@@ -14,7 +14,7 @@ from typing import Mapping
 import numpy as np
 
 from krpm_ros.core.arm import Arm
-from krpm_ros.core.goal_move import limit_margins
+from krpm_ros.core.goal_move import limit_margins, limit_margins_kernel
 from krpm_ros.core.kernels import compiled
 from krpm_ros.core.kinematics import Pose, clamp_parts, forward_kinematics, part_norms, task_error
 from krpm_ros.core.parameters import RRL_NODE
@@ -77,6 +77,7 @@ class ServoOutput:
     at_target: bool = False  # pose(): the hand is within the tolerances of the target
 
 
+@compiled
 def scale_to_limits(rates: np.ndarray, limits: np.ndarray) -> tuple[np.ndarray, float]:
     """Joint rates scaled by one factor, so that every |w_i| <= limit_i and the direction is kept.
 
@@ -84,7 +85,7 @@ def scale_to_limits(rates: np.ndarray, limits: np.ndarray) -> tuple[np.ndarray, 
     and so the hand motion J w of eq. 3.
 
     Args:
-        rates: (n,) joint rates w, rad/s.
+        rates: (n,) joint rates w, rad/s (float arrays, as every kernel takes).
         limits: (n,) largest joint rates, rad/s (> 0).
     Returns:
         (the scaled rates, the factor in (0, 1] applied).
@@ -94,10 +95,50 @@ def scale_to_limits(rates: np.ndarray, limits: np.ndarray) -> tuple[np.ndarray, 
         >>> rates, float(factor)
         (array([ 1. , -0.5]), 0.5)
     """
-    ratio = np.max(np.abs(rates) / limits)
+    ratio = 0.0
+    for i in range(rates.shape[0]):
+        ratio = np.maximum(ratio, abs(rates[i]) / limits[i])  # np.maximum: a NaN rate makes the ratio NaN
     if ratio <= 1.0:
         return rates, 1.0
     return rates / ratio, 1.0 / ratio
+
+
+@compiled
+def limited_rates_kernel(rates: np.ndarray, velocity_limits: np.ndarray, q: np.ndarray, lower: np.ndarray,
+                         upper: np.ndarray) -> tuple:
+    """What Servo._limited computes for every command, in one compiled call (each numpy call of a
+    control period costs several microseconds): the rates scale_to_limits, whether they are all finite,
+    their signs, and the limit_margins of the joint angles q.
+
+    Returns:
+        (rates (n,), scale, finite, signs (n,), margins (n,)).
+    """
+    scaled, scale = scale_to_limits(rates, velocity_limits)
+    finite, signs = True, np.empty_like(scaled)
+    for i in range(scaled.shape[0]):
+        finite = finite and np.isfinite(scaled[i])
+        signs[i] = np.sign(scaled[i])
+    return scaled, scale, finite, signs, limit_margins_kernel(q.reshape(1, q.shape[0]), lower, upper)
+
+
+@compiled
+def within_limits(rates: np.ndarray, limits: np.ndarray) -> bool:
+    """Whether joint rates may be commanded: every w_i finite and |w_i| <= limit_i (to rounding).
+
+    Args:
+        rates: (n,) joint rates, rad/s.
+        limits: (n,) largest joint rates, rad/s (finite).
+    Returns:
+        True when all are.
+
+    Example:
+        >>> within_limits(np.array([1.0, -0.5]), np.array([1.0, 1.0])), within_limits(np.array([np.nan]), np.ones(1))
+        (True, False)
+    """
+    for i in range(rates.shape[0]):
+        if not (np.isfinite(rates[i]) and abs(rates[i]) <= limits[i] * (1.0 + 1e-9)):
+            return False
+    return True
 
 
 @compiled
@@ -268,10 +309,13 @@ class Servo:
         return out
 
     def _limited(self, q, rates, weights, condition):
-        rates, scale = scale_to_limits(rates, self.settings.velocity_limits)
-        if not np.all(np.isfinite(rates)):  # cannot happen with finite inputs; never command it
+        arm = self.arm
+        rates, scale, finite, signs, margins = limited_rates_kernel(
+            np.ascontiguousarray(rates, dtype=float), self.settings.velocity_limits, np.ascontiguousarray(q, dtype=float),
+            arm.lower, arm.upper)
+        if not finite:  # cannot happen with finite inputs; never command it
             return self.stop(q, Code.INVALID_REQUEST, 'non-finite rates computed; stopped')
-        self.direction = np.sign(rates)
+        self.direction = signs
         code, message = (Code.OK, '') if scale == 1.0 else (
             Code.VELOCITY_LIMITED, f'rates scaled by {scale:.3g} to the joint velocity limits')
-        return ServoOutput(rates, weights, limit_margins(self.arm, q), condition, scale, code, message)
+        return ServoOutput(rates, weights, margins, condition, scale, code, message)

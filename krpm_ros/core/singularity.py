@@ -79,12 +79,12 @@ def approach(arm: Arm, q: np.ndarray, rates: np.ndarray, weights: np.ndarray, co
     Returns:
         Approach: the scale in [0, 1] and the seconds to the threshold at the unscaled rates.
     """
+    if condition_now < PROBE_FROM * singular_condition:  # first: the test of almost every period, one float's
+        return Approach(1.0, np.inf)
     rates = np.asarray(rates, dtype=float)
     if not np.any(rates):
         return Approach(1.0, np.inf)
     g_goal = STOP_AT ** -0.5 * singular_condition ** -0.5
-    if condition_now < PROBE_FROM * singular_condition:
-        return Approach(1.0, np.inf)
     g = condition_now ** -0.5
     falling = (g - condition(arm, np.asarray(q, dtype=float) + PROBE * rates, weights) ** -0.5) / PROBE
     if not falling > 0.0:  # moving away from (or along) the singular configuration: never slowed

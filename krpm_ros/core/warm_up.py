@@ -23,7 +23,7 @@ from krpm_ros.core.goal_move import goal_move
 from krpm_ros.core.ik import limited_ik
 from krpm_ros.core.kinematics import forward_kinematics
 from krpm_ros.core.rotations import matrix_quaternion, matrix_quaternions
-from krpm_ros.core.servo import Servo, ServoSettings, limit_rate_change
+from krpm_ros.core.servo import Servo, ServoSettings, limit_rate_change, within_limits
 from krpm_ros.core.weighting import make_weighting
 
 
@@ -51,6 +51,7 @@ def warm_up(arm: Arm) -> float:
     servo.twist(arm.default_positions, np.full(arm.m, 0.01))
     servo.pose(arm.default_positions, target)
     limit_rate_change(np.zeros(arm.n), np.ones(arm.n), arm.acceleration_limits, 0.01)  # each control period
+    within_limits(np.zeros(arm.n), arm.velocity_limits)  # rrl_node's check of every command
     pose_to_base(arm, arm.default_positions, len(arm.frames) - 1, target)  # the chain's frames (twist_to_base too)
     matrix_quaternion(target.rotation)  # the poses a node publishes
     matrix_quaternions(target.rotation[None])

@@ -41,7 +41,9 @@ class JointStateReader:
                 return None, f'missing joints {missing}'
             if len(self._index) > 16:  # a publisher that reorders names every message: do not grow
                 self._index.clear()
-            self._index[names] = np.array([names.index(j) for j in self.joint_names])
+            # None: the arm's joints, in its order (as its driver sends them): no index to pick them with
+            self._index[names] = None if names == self.joint_names else np.array(
+                [names.index(j) for j in self.joint_names])
         return self._index[names], None
 
     def read(self, msg):
@@ -51,8 +53,12 @@ class JointStateReader:
         index, problem = self._indices(msg.name)
         if problem:
             return None, problem
-        q = np.asarray(msg.position, dtype=float)[index]
-        if not np.all(np.isfinite(q)):
+        # a copy: the positions of a raw take are a read-only view of its bytes, and a read-only
+        # array is another signature for the compiled core (warm_up compiles the writable one)
+        q = np.array(msg.position, dtype=float)
+        if index is not None:
+            q = q[index]
+        if not np.isfinite(q).all():
             return None, 'NaN or infinite position'
         return q, None
 

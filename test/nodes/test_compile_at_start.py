@@ -3,13 +3,22 @@ upgrade): it says so once, serves ~/status and answers its services at once whil
 
 import os
 
+import numpy as np
 from ros_support import NodeProcess, RosClient, move_to, wait_for
 
 from krpm_interfaces.msg import Status  # noqa: E402 (ros_support sets the environment)
 from std_srvs.srv import SetBool, Trigger
 
+from krpm_ros.core.arm_file import find_arm_file, load_arm
+from krpm_ros.core.controller import Controller
+from krpm_ros.core.joint_commands import VELOCITY, CommandShaper
 from krpm_ros.core.kinematics import planar_pose
+from krpm_ros.core.parameters import RRL_NODE, defaults
+from krpm_ros.core.servo import within_limits
 from krpm_ros.core.status import Code
+from krpm_ros.core.warm_up import kernels, warm_up
+from krpm_ros.nodes.conversions import JointStateReader
+from krpm_ros.nodes.fixed_cdr import JointStateDecoder, JointStateEncoder
 
 
 def test_rrl_node_says_it_compiles_and_answers_meanwhile(tmp_path):
@@ -36,3 +45,24 @@ def test_rrl_node_says_it_compiles_and_answers_meanwhile(tmp_path):
     finally:
         ros.close()
         assert node.stop() == 0, node.output()
+
+
+def test_a_control_tick_from_raw_joint_states_compiles_nothing():
+    # The loop hands the core what a raw take decodes to; a kernel called with another layout than warm_up's
+    # (a read-only view of the message's bytes is another numba type) compiles in the first control period:
+    # seconds in which the arm gets no command.
+    arm = load_arm(find_arm_file())
+    warm_up(arm)
+    signatures = {kernel: len(kernel.signatures) for kernel in kernels()}
+    controller = Controller(arm, defaults(RRL_NODE, arm), lambda: 1000.0)
+    raw = JointStateEncoder(arm.joint_names, '', ('position', 'velocity'))(1000, 0, arm.default_positions,
+                                                                           np.zeros(arm.n))
+    q, problem = JointStateReader(arm.joint_names).read(JointStateDecoder()(raw))
+    assert controller.joint_state(q, problem, 1000.0) == (True, None)
+    assert controller.twist(np.array([0.05, 0.0, 0.0]), None) is None
+    out = controller.tick(1.0)
+    assert out.code == Code.OK and np.abs(out.rates).max() > 0.01, out  # solved the RRL (eq. 8), not stopped
+    assert within_limits(out.rates, controller.servo.settings.velocity_limits)
+    controller.joint_command(CommandShaper(arm, VELOCITY), out)
+    compiled_meanwhile = [kernel.__name__ for kernel in kernels() if len(kernel.signatures) != signatures[kernel]]
+    assert compiled_meanwhile == []
