@@ -52,27 +52,29 @@ def control_tick():
     from krpm_ros.core.joint_commands import VELOCITY, CommandShaper
     from krpm_ros.core.parameters import RRL_NODE
     from krpm_ros.nodes.conversions import JointStateReader
-    from krpm_ros.nodes.fixed_cdr import JointStateDecoder, JointStateEncoder, float64_multi_array_cdr
+    from krpm_ros.nodes.fixed_cdr import Float64MultiArrayEncoder, JointStateDecoder, JointStateEncoder
 
     arm = load_arm(find_arm_file())
+    # The node's clock stands still: the one joint_states message (stamped 1000 s) stays fresh however many ticks
+    # run, so every tick solves the RRL for the twist (a clock that ran would make it stale: a stop, no RRL).
     clock = [1000.0]
     controller = Controller(arm, {name: spec.convert(spec.default_for(arm)) for name, spec in RRL_NODE.items()},
                             lambda: clock[0])
     joint_states = JointStateEncoder(arm.joint_names, '', ('position', 'velocity'))(
         1000, 0, arm.default_positions, np.zeros(arm.n))
-    decode, reader = JointStateDecoder(), JointStateReader(arm.joint_names)
+    decode, reader = JointStateDecoder(arrays=('position',)), JointStateReader(arm.joint_names)
     encode_velocity = JointStateEncoder(arm.joint_names, arm.base_frame, ('velocity',))
+    encode_command = Float64MultiArrayEncoder(arm.n)
     shaper, twist = CommandShaper(arm, VELOCITY), np.array([0.01, 0.0, 0.0])
 
     def tick():
-        clock[0] += 1e-3
         msg = decode(joint_states)
         q, problem = reader.read(msg)
         controller.joint_state(q, problem, msg.sec + msg.nanosec * 1e-9)
         controller.twist(twist, None, '')
         out = controller.tick(time.monotonic())
         command = controller.joint_command(shaper, out)
-        float64_multi_array_cdr(command.values)
+        encode_command(command.values)
         encode_velocity(msg.sec, msg.nanosec, out.rates)
     return tick
 
@@ -102,7 +104,7 @@ def raw_topic(rate, seconds):
     from rclpy.qos import qos_profile_sensor_data
     from std_msgs.msg import Float64MultiArray
 
-    from krpm_ros.nodes.fixed_cdr import float64_multi_array_cdr
+    from krpm_ros.nodes.fixed_cdr import Float64MultiArrayEncoder
     peer = subprocess.Popen([sys.executable, __file__, PEER, str(seconds)], stdout=subprocess.PIPE, text=True)
     rclpy.init()
     node = rclpy.create_node('wake_cost_publisher')
@@ -113,7 +115,7 @@ def raw_topic(rate, seconds):
             raise RuntimeError('the subscribing process was not discovered in 30 s')
         time.sleep(0.01)
     time.sleep(0.5)  # the peer is waiting on its wait set
-    data = float64_multi_array_cdr(np.arange(4.0))
+    data = Float64MultiArrayEncoder(4)(np.arange(4.0))
     start, k, cpu = time.monotonic(), 0, cpu_seconds()
     while time.monotonic() < start + seconds:
         pub.publish(data)

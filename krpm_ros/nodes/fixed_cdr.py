@@ -34,6 +34,9 @@ UINT32 = struct.Struct('<I')
 STAMP = struct.Struct('<iI')  # builtin_interfaces/Time: int32 sec, uint32 nanosec
 FLOAT64 = np.dtype('<f8')
 JOINT_STATE_ARRAYS = ('position', 'velocity', 'effort')
+EMPTY = np.empty(0)  # the arrays a JointStateDecoder does not read
+EMPTY.flags.writeable = False
+EMPTY_LAYOUT = CDR_LE + bytes(8)  # Float64MultiArray's start when its layout is empty: dim count 0, data_offset 0
 
 
 class JointStateView(NamedTuple):
@@ -68,7 +71,7 @@ def _read_float64s(raw, offset):
     (count,) = UINT32.unpack_from(raw, offset)
     offset += 4
     if not count:
-        return np.empty(0), offset
+        return EMPTY, offset
     offset = _padded(offset, 8)
     return np.frombuffer(raw, FLOAT64, count, offset), offset + 8 * count
 
@@ -76,38 +79,42 @@ def _read_float64s(raw, offset):
 class JointStateDecoder:
     """sensor_msgs/JointState bytes (a raw take) -> JointStateView.
 
-    The names are decoded once: a driver sends the same names every message, so after the first
-    only their bytes are compared (a name sequence is self-delimiting, so bytes that begin with
-    the last one's whole sequence hold the same names).
+    The frame and the names are decoded once: a driver sends the same ones every message, so after
+    the first only their bytes are compared (a string and a name sequence are self-delimiting, so
+    bytes that begin with the last message's whole frame and names hold the same ones).
+
+    arrays: the fields of JOINT_STATE_ARRAYS to read (those after the last of them are not read and
+    come empty: rrl_node reads the positions only).
     """
 
-    def __init__(self):
-        self._block, self._names = None, ()  # the bytes of the last name sequence, and its names
+    def __init__(self, arrays=JOINT_STATE_ARRAYS):
+        self._count = max((JOINT_STATE_ARRAYS.index(field) + 1 for field in arrays), default=0)
+        self._block, self._frame_id, self._names = None, '', ()  # the bytes of the last frame and names, decoded
 
     def __call__(self, raw):
         if raw[:HEADER] != CDR_LE:
             return _view(deserialize_message(raw, JointState))
         sec, nanosec = STAMP.unpack_from(raw, HEADER)
-        frame_id, offset = _read_string(raw, HEADER + STAMP.size)
-        offset = _padded(offset, 4)
+        offset = HEADER + STAMP.size
         if self._block is not None and raw.startswith(self._block, offset):
-            names, offset = self._names, offset + len(self._block)
+            offset += len(self._block)
         else:
-            names, offset = self._read_names(raw, offset)
-        arrays = []
-        for _ in JOINT_STATE_ARRAYS:
-            values, offset = _read_float64s(raw, offset)
-            arrays.append(values)
-        return JointStateView(sec, nanosec, frame_id, names, *arrays)
+            offset = self._read_frame_and_names(raw, offset)
+        arrays = [EMPTY] * len(JOINT_STATE_ARRAYS)
+        for k in range(self._count):
+            arrays[k], offset = _read_float64s(raw, offset)
+        return JointStateView(sec, nanosec, self._frame_id, self._names, *arrays)
 
-    def _read_names(self, raw, offset):
+    def _read_frame_and_names(self, raw, start):
+        frame_id, offset = _read_string(raw, start)
+        offset = _padded(offset, 4)
         (count,) = UINT32.unpack_from(raw, offset)
         names, end = [], offset + 4
         for _ in range(count):
             name, end = _read_string(raw, end)
             names.append(name)
-        self._block, self._names = raw[offset:end], tuple(names)
-        return self._names, end
+        self._block, self._frame_id, self._names = raw[start:end], frame_id, tuple(names)
+        return end
 
 
 def _view(msg):
@@ -155,16 +162,26 @@ class JointStateEncoder:
         return bytes(self._buffer)
 
 
-def float64_multi_array_cdr(data):
-    """std_msgs/Float64MultiArray bytes of `data` with an empty layout (what a JointGroupVelocityController reads)."""
-    data = np.asarray(data, dtype=FLOAT64)
-    # dim count 0, data_offset 0, data count; the doubles then start 8-aligned after 4 bytes of padding
-    return b''.join((CDR_LE, UINT32.pack(0), UINT32.pack(0), UINT32.pack(len(data)),
-                     bytes(4) if len(data) else b'', data.tobytes()))
+class Float64MultiArrayEncoder:
+    """std_msgs/Float64MultiArray bytes of n values with an empty layout (what a JointGroupVelocityController
+    reads): the bytes are laid out once, each call writes the values into them."""
+
+    def __init__(self, n):
+        # dim count 0, data_offset 0, data count; the doubles then start 8-aligned after 4 bytes of padding
+        self._buffer = bytearray(b''.join((EMPTY_LAYOUT, UINT32.pack(n), bytes(4) if n else b'', bytes(8 * n))))
+        self._values = np.frombuffer(self._buffer, FLOAT64, n, len(self._buffer) - 8 * n)
+
+    def __call__(self, data):
+        """The bytes of the message whose data are `data` (n values)."""
+        self._values[:] = data
+        return bytes(self._buffer)
 
 
 def float64_multi_array_data(raw):
     """The data (float64 array, read-only) of std_msgs/Float64MultiArray bytes (a raw take); the layout is skipped."""
+    if raw.startswith(EMPTY_LAYOUT):  # as every command sender writes it: the data at a fixed place
+        (count,) = UINT32.unpack_from(raw, len(EMPTY_LAYOUT))
+        return np.frombuffer(raw, FLOAT64, count, _padded(len(EMPTY_LAYOUT) + 4, 8)) if count else np.empty(0)
     if raw[:HEADER] != CDR_LE:
         return np.asarray(deserialize_message(raw, Float64MultiArray).data, dtype=float)
     (dims,) = UINT32.unpack_from(raw, HEADER)

@@ -54,11 +54,12 @@ from krpm_ros.core.controller import Controller
 from krpm_ros.core.joint_commands import POSITION, TOPICS, TRAJECTORY, VELOCITY, CommandShaper, JointCommand
 from krpm_ros.core.markers import Trail, scene
 from krpm_ros.core.parameters import RRL_NODE, converted
+from krpm_ros.core.servo import within_limits
 from krpm_ros.core.status import Code
 from krpm_ros.core.warm_up import cache_folder, kernels, uncached_kernels, warm_up
 from krpm_ros.nodes.conversions import (JointStateReader, fill_plan_response, jog_from_msg, marker_array,
                                         pose_from_msg, pose_to_msg, trajectory_msg, twist_to_task)
-from krpm_ros.nodes.fixed_cdr import JointStateDecoder, JointStateEncoder, float64_multi_array_cdr
+from krpm_ros.nodes.fixed_cdr import Float64MultiArrayEncoder, JointStateDecoder, JointStateEncoder
 from krpm_ros.nodes.message_loop import MessageLoop, take_all
 from krpm_ros.nodes.move_to_action import MoveToActionServer
 from krpm_ros.nodes.support import LoopNode, declare, spin, take_typed
@@ -115,9 +116,14 @@ class RRLNode(LoopNode):
         self.shaper = CommandShaper(self.arm, self.interface)
         self.command_pub = self.create_publisher(JointTrajectory if self.interface == TRAJECTORY else Float64MultiArray,
                                                  TOPICS[self.interface], 10, event_callbacks=self.quiet_pub)
-        self.velocity_pub = self.create_publisher(JointState, '~/joint_command', 10, event_callbacks=self.quiet_pub)
+        # ~/joint_command is published only while heard: the executor follows its subscriber count (matched events)
+        self.joint_command_heard = False
+        self.velocity_pub = self.create_publisher(
+            JointState, '~/joint_command', 10, event_callbacks=PublisherEventCallbacks(
+                matched=self._on_joint_command_matched, use_default_callbacks=False))
         self.hand_pose_pub = self.create_publisher(PoseStamped, '~/hand_pose', 10, event_callbacks=self.quiet_pub)
         self.encode_velocity = JointStateEncoder(self.arm.joint_names, self.arm.base_frame, filled=('velocity',))
+        self.encode_array = Float64MultiArrayEncoder(self.arm.n)  # the velocity and position commands
         self._introspect(p['service_introspection'])
         self.markers_pub = self.create_publisher(MarkerArray, '~/markers', 10)
         self.trail, self.shown_plan, self.marker_timer = Trail(), (None, ()), None  # shown_plan: (target, hand path)
@@ -174,7 +180,7 @@ class RRLNode(LoopNode):
         # joint_states and the two commands as CDR bytes (nodes/fixed_cdr.py): no message objects per tick
         self.joint_state_sub = self.loop.subscribe(JointState, 'joint_states', JOINT_STATES_QOS,
                                                    event_callbacks=quiet_sub, raw=True)
-        self.decode_joint_state = JointStateDecoder()
+        self.decode_joint_state = JointStateDecoder(arrays=('position',))  # JointStateReader reads no more
         # The commands wake the loop and are taken as they come: one taken later could act after a ~/stop
         self.twist_sub = self.loop.subscribe(TwistStamped, '~/twist_cmd', 10)
         self.pose_sub = self.loop.subscribe(PoseStamped, '~/pose_cmd', 10)
@@ -245,29 +251,35 @@ class RRLNode(LoopNode):
         """The body of the control loop thread: a tick per joint_states message, at most `rate` a second.
 
         A tick is due every period; a message less than half a period early is computed at once, an
-        earlier one at the due time (faster joint_states are thinned out).  Half a period past the
-        due time without a message, the loop ticks with the last one: stale inputs still stop the arm.
+        earlier one half a period before the due time with the messages that came meanwhile (faster
+        joint_states are thinned out): until then the loop sleeps through joint_states rather than
+        waking for each (a wake-up costs more CPU than the message); the commands (twist, pose, jog)
+        still wake it.  Half a period past the due time without a message, the loop ticks with the
+        last one: stale inputs still stop the arm.
         """
         clock = time.monotonic
         due = status_due = clock()
+        pending = False  # a joint_states message was accepted that no tick has computed yet
+        skip = (self.joint_state_sub,)
         handlers = {self.twist_sub: self._on_twist, self.pose_sub: self._on_pose, self.jog_sub: self._on_joint_jog}
         while not loop.closing:
             slack = 0.5 / self.controller.parameters['rate']
-            ready = loop.wait(min(due + slack, status_due) - clock())
+            until = due - slack if pending else due + slack
+            ready = loop.wait(min(until, status_due) - clock(), skip if pending else ())
             if loop.closing:
                 break
             self.woke = time.time_ns()
-            fresh = False
+            if pending or self.joint_state_sub in ready:
+                for msg, info in take_all(self.joint_state_sub):
+                    if self._on_joint_state(msg):
+                        pending, self.q_received = True, info['received_timestamp']
             for subscription in ready:
-                if subscription is self.joint_state_sub:
-                    for msg, info in take_all(subscription):
-                        if self._on_joint_state(msg):
-                            fresh, self.q_received = True, info['received_timestamp']
-                else:
+                if subscription is not self.joint_state_sub:
                     for msg, _ in take_all(subscription):
                         handlers[subscription](msg)
             now = clock()
-            if now >= due + slack or (fresh and now >= due - slack):
+            if now >= due + slack or (pending and now >= due - slack):
+                pending = False
                 self._tick(now)
                 due = max(due + 2.0 * slack, now + slack)  # no burst of ticks to catch up after a pause
             if now >= status_due:
@@ -281,7 +293,7 @@ class RRLNode(LoopNode):
         self._send(self.controller.joint_command(self.shaper, out))
         if out is not None:  # None while paused: another controller may drive the arm
             # ~/joint_command: not for nobody (each publish costs a few wake-ups of the middleware's threads)
-            if self.velocity_pub.get_subscription_count():
+            if self.joint_command_heard:
                 self._publish(out.rates, self.q_header_stamp)
             if self.q_received:  # the first tick of this joint_states message
                 self.controller.record_latency(self.q_received, self.woke, time.time_ns())
@@ -289,8 +301,7 @@ class RRLNode(LoopNode):
 
     def _safe(self, rates):
         """The rates, or zero (logged) if any is NaN or over its limit: the last line of defence."""
-        limits = self.controller.servo.settings.velocity_limits
-        if not (np.all(np.isfinite(rates)) and np.all(np.abs(rates) <= limits * (1.0 + 1e-9))):
+        if not within_limits(rates, self.controller.servo.settings.velocity_limits):
             self.get_logger().error(f'refused to publish rates {rates}; zero instead')
             return np.zeros(self.arm.n)
         return rates
@@ -301,14 +312,14 @@ class RRLNode(LoopNode):
         if command is None:
             return
         if command.interface == VELOCITY:
-            self.command_pub.publish(float64_multi_array_cdr(command.values))
+            self.command_pub.publish(self.encode_array(command.values))
             return
         angles = command.values if command.interface == POSITION else command.path.positions
         if not (np.all(np.isfinite(angles)) and np.all(angles >= self.arm.lower) and np.all(angles <= self.arm.upper)):
             self.get_logger().error(f'refused to publish joint angles outside the reach limits or NaN: {angles}')
             return
         if command.interface == POSITION:
-            self.command_pub.publish(float64_multi_array_cdr(angles))
+            self.command_pub.publish(self.encode_array(angles))
         else:  # header stamp 0: start on receipt, as moveit_servo sends it
             msg = trajectory_msg(self.arm.joint_names, command.path)
             if command.values is not None:  # a servoing point: its rates
@@ -319,6 +330,9 @@ class RRLNode(LoopNode):
         """Publish joint rates on ~/joint_command, with the stamp of the joint_states they came from."""
         sec, nanosec = stamp or divmod(self.clock_handle.get_now().nanoseconds, 1_000_000_000)
         self.velocity_pub.publish(self.encode_velocity(sec, nanosec, rates))
+
+    def _on_joint_command_matched(self, info):
+        self.joint_command_heard = info.current_count > 0
 
     def _publish_status(self):
         report = self.controller.status()

@@ -13,7 +13,7 @@ from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from krpm_ros.nodes.fixed_cdr import (JointStateDecoder, JointStateEncoder, float64_multi_array_cdr,
+from krpm_ros.nodes.fixed_cdr import (Float64MultiArrayEncoder, JointStateDecoder, JointStateEncoder,
                                       float64_multi_array_data)
 
 STORE = get_typestore(Stores.ROS2_KILTED)
@@ -51,6 +51,15 @@ def test_the_names_of_a_second_message_are_read_from_the_cache_only_when_their_b
     assert again.position.tolist() == [5.0, 6.0]
 
 
+def test_a_new_frame_with_the_same_names_is_read_and_unread_arrays_come_empty():
+    decode = JointStateDecoder(arrays=('position',))  # as rrl_node reads them
+    encoders = [JointStateEncoder(['j1', 'j2'], frame, ('position', 'velocity')) for frame in ('base', 'tool0')]
+    views = [decode(encoders[k](k, 0, [k, 1.0], [2.0, 3.0])) for k in (0, 1, 0)]
+    assert [(v.frame_id, v.name, v.position.tolist()) for v in views] == [
+        ('base', ('j1', 'j2'), [0.0, 1.0]), ('tool0', ('j1', 'j2'), [1.0, 1.0]), ('base', ('j1', 'j2'), [0.0, 1.0])]
+    assert all(v.velocity.size == 0 and v.effort.size == 0 for v in views)
+
+
 @pytest.mark.parametrize('filled', [('velocity',), ('position', 'velocity'), ('position', 'velocity', 'effort'), ()])
 @pytest.mark.parametrize('joints', [['joint1', 'joint2', 'joint3', 'joint4'], ['a'], [f'panda_joint{i}' for i in range(1, 8)]])
 def test_joint_states_written_are_the_bytes_of_rosbags_and_read_back_by_rclpy(filled, joints):
@@ -68,11 +77,14 @@ def test_joint_states_written_are_the_bytes_of_rosbags_and_read_back_by_rclpy(fi
 
 @given(floats)
 def test_float64_multi_arrays_written_are_the_bytes_of_rosbags_and_read_back_by_rclpy(data):
-    raw = float64_multi_array_cdr(data)
+    encode = Float64MultiArrayEncoder(len(data))
+    encode([0.5] * len(data))  # the bytes of one call are not those of the next
+    raw = encode(data)
     layout = T['std_msgs/msg/MultiArrayLayout'](dim=[], data_offset=0)
     assert raw == STORE.serialize_cdr(T['std_msgs/msg/Float64MultiArray'](layout=layout, data=np.array(data, float)),
                                       'std_msgs/msg/Float64MultiArray').tobytes()
     assert list(deserialize_message(raw, Float64MultiArray).data) == data
+    assert float64_multi_array_data(raw).tolist() == data
 
 
 @given(floats, st.lists(st.tuples(st.text(max_size=6).filter(lambda s: '\0' not in s), st.integers(0, 2**32 - 1),
