@@ -20,6 +20,8 @@ The bench taps both topics off its executor and reads the middleware's timestamp
 - CPU: user + sys of each node, share of one core, over a window of its own before the taps
   exist (nothing of the bench on the hot topics, as deployed: the pair, the twist stream,
   ~/status); per message: rrl_node's per tick (its loop rate in ~/status), the mock's per step.
+- cores stolen: on a virtual machine, the CPU time its host gave other guests over both windows
+  (steal, /proc/stat); with a busy host every other figure is worse, so read them beside it.
 With --repeat N every figure is the median over N runs with min and max beside it.
 --idle: no twist, so rrl_node only sends zero rates (no RRL solve): the node's own cost.
 --busy: a process spins the whole time (one core busy, the nodes not pinned), for issue 16's
@@ -36,7 +38,8 @@ import time
 import numpy as np
 
 from node_rig import NodeRig, RosClient, wait_for  # noqa: E402  (sets the ROS environment first)
-from report import add_json_option, over_runs, print_table, progress, spread, summary, write_json  # noqa: E402
+from report import (add_json_option, over_runs, print_table, progress, spread, stolen_seconds, summary,  # noqa: E402
+                    write_json)
 
 from sensor_msgs.msg import JointState  # noqa: E402
 
@@ -79,7 +82,7 @@ def one_run(client, rate, seconds, prefix, twist=True):
         rig.wait_until_up()
         rig.run(WARMUP)
         rig.status.clear()
-        cpu0, t0 = rig.cpu(), time.monotonic()
+        cpu0, t0, stolen0 = rig.cpu(), time.monotonic(), stolen_seconds()
         def cpu_report(elapsed):
             if int(elapsed) % 5 == 0:
                 progress(f'{rate:g} Hz, CPU: {elapsed:.0f}/{seconds:g} s')
@@ -108,6 +111,7 @@ def one_run(client, rate, seconds, prefix, twist=True):
         # the mock per integration step (one joint_states each, at `rate`)
         result['rrl_us_per_command'] = cpu['rrl_node'] / max(ticks, 1.0) * 1e6
         result['mock_us_per_step'] = cpu['mock_arm_node'] / rate * 1e6
+        result['cores_stolen'] = (stolen_seconds() - stolen0) / (time.monotonic() - t0)  # both windows
     finally:
         codes = rig.stop()
         for tap in taps:
@@ -209,6 +213,7 @@ def main():
             'joint_states_per_s': field(['joint_states_per_s']),
             'rrl_us_per_command': field(['rrl_us_per_command']),
             'mock_us_per_step': field(['mock_us_per_step']),
+            'cores_stolen': field(['cores_stolen']),
         }
         figures[f'{rate:g}'] = {'summary': f, 'runs': results}
         rows.append([f'{rate:g}', spread(f['commands_per_s'], 4), spread(f['computed_share']),
@@ -217,15 +222,16 @@ def main():
                      spread(f['compute_p50_ms']), spread(f['compute_p99_ms']),
                      spread(f['latency_at_bench_p99_ms']),
                      spread(f['rrl_cpu'], 2), spread(f['mock_cpu'], 2), spread(f['rrl_us_per_command']),
-                     spread(f['mock_us_per_step'])])
+                     spread(f['mock_us_per_step']), spread(f['cores_stolen'], 2)])
     print(f'\nrrl_node loop, {args.seconds:g} s windows, {args.repeat} run(s) per rate: median [min, max] over runs'
           f"{', nodes under ' + ' '.join(prefix) if prefix else ''}")
     print_table(['rate Hz', 'commands/s', 'computed', 'status min Hz', 'latency p50 ms', 'p99 ms', 'max ms',
                  'in node p50', 'in node p99', 'compute p50', 'compute p99', 'at bench p99 ms', 'rrl CPU',
-                 'mock CPU', 'rrl us/command', 'mock us/step'], rows)
+                 'mock CPU', 'rrl us/command', 'mock us/step', 'cores stolen'], rows)
     print('latency: joint_states stamp -> command sent by rrl_node; in node: joint_states received by rrl_node ->'
           ' command published (its log, warm-up included); compute: the part after its loop woke up;'
-          ' at bench: -> command received by this process')
+          ' at bench: -> command received by this process; cores stolen: CPU the hypervisor gave other guests'
+          ' meanwhile (steal in /proc/stat), which every figure grows with')
     print_targets(figures, BUSY_TARGETS if args.busy else TARGETS)
     write_json(args.json, {'benchmark': 'node_latency', 'seconds': args.seconds, 'repeat': args.repeat,
                            'taskset': args.taskset, 'rt_priority': args.rt, 'idle': args.idle, 'busy': args.busy, 'target': '1000 Hz held, p99 latency <= 1 ms',

@@ -67,6 +67,16 @@ def machine():
             'date': time.strftime('%Y-%m-%dT%H:%M:%S%z')}
 
 
+def stolen_seconds():
+    """CPU time the hypervisor gave to other guests while this machine wanted it (steal, /proc/stat), s, all
+    CPUs together: a virtual machine whose host is busy loses it, and every figure of the nodes grows with it."""
+    import os
+    try:
+        return int(Path('/proc/stat').read_text().split(maxsplit=9)[8]) / os.sysconf('SC_CLK_TCK')
+    except (OSError, IndexError, ValueError):
+        return float('nan')
+
+
 def _allowed_cpus():
     import os
     return os.sched_getaffinity(0)
