@@ -254,12 +254,15 @@ class RRLNode(LoopNode):
         earlier one half a period before the due time with the messages that came meanwhile (faster
         joint_states are thinned out): until then the loop sleeps through joint_states rather than
         waking for each (a wake-up costs more CPU than the message); the commands (twist, pose, jog)
-        still wake it.  Half a period past the due time without a message, the loop ticks with the
-        last one: stale inputs still stop the arm.
+        still wake it.  A message that wakes the loop a period or more after the last one computed is
+        computed at once, and the schedule moves to it: joint_states at the loop's rate are not held
+        back by a schedule whose phase is off theirs.  Half a period past the due time without a message, the
+        loop ticks with the last one: stale inputs still stop the arm.
         """
         clock = time.monotonic
         due = status_due = clock()
         pending = False  # a joint_states message was accepted that no tick has computed yet
+        computed = 0  # ns of the system clock: when the last message a tick computed arrived
         skip = (self.joint_state_sub,)
         handlers = {self.twist_sub: self._on_twist, self.pose_sub: self._on_pose, self.jog_sub: self._on_joint_jog}
         while not loop.closing:
@@ -269,6 +272,7 @@ class RRLNode(LoopNode):
             if loop.closing:
                 break
             self.woke = time.time_ns()
+            slept_through = pending  # the messages taken now came while the loop slept through them
             if pending or self.joint_state_sub in ready:
                 for msg, info in take_all(self.joint_state_sub):
                     if self._on_joint_state(msg):
@@ -278,10 +282,14 @@ class RRLNode(LoopNode):
                     for msg, _ in take_all(subscription):
                         handlers[subscription](msg)
             now = clock()
-            if now >= due + slack or (pending and now >= due - slack):
-                pending = False
+            # a message that woke the loop a period or more after the last one computed: no faster than `rate`
+            spaced = pending and not slept_through and self.q_received - computed >= 2e9 * slack
+            if spaced or now >= due + slack or (pending and now >= due - slack):
+                if pending:
+                    computed, pending = self.q_received, False
                 self._tick(now)
-                due = max(due + 2.0 * slack, now + slack)  # no burst of ticks to catch up after a pause
+                # no burst of ticks to catch up after a pause
+                due = now + 2.0 * slack if spaced else max(due + 2.0 * slack, now + slack)
             if now >= status_due:
                 self._publish_status()
                 status_due = max(status_due + 1.0 / self.controller.parameters['status_rate'], now)
