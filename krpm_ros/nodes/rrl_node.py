@@ -256,8 +256,8 @@ class RRLNode(LoopNode):
         waking for each (a wake-up costs more CPU than the message); the commands (twist, pose, jog)
         still wake it.  A message that wakes the loop a period or more after the last one computed is
         computed at once, and the schedule moves to it: joint_states at the loop's rate are not held
-        back by a schedule whose phase is off theirs.  Half a period past the due time without a message, the
-        loop ticks with the last one: stale inputs still stop the arm.
+        back by a schedule whose phase is off theirs.  Half a period past the due time without a
+        message, the loop ticks with the last one: stale inputs still stop the arm.
         """
         clock = time.monotonic
         due = status_due = clock()
