@@ -56,6 +56,10 @@ def _padded(offset, size):
     return offset + (-(offset - HEADER) % size)
 
 
+# where the doubles of a Float64MultiArray with an empty layout start: after the data count, 8-aligned
+EMPTY_LAYOUT_DATA = _padded(len(EMPTY_LAYOUT) + 4, 8)
+
+
 def _read_string(raw, offset):
     """(string, offset after it) of the CDR string at `offset`."""
     offset = _padded(offset, 4)
@@ -167,9 +171,10 @@ class Float64MultiArrayEncoder:
     reads): the bytes are laid out once, each call writes the values into them."""
 
     def __init__(self, n):
-        # dim count 0, data_offset 0, data count; the doubles then start 8-aligned after 4 bytes of padding
-        self._buffer = bytearray(b''.join((EMPTY_LAYOUT, UINT32.pack(n), bytes(4) if n else b'', bytes(8 * n))))
-        self._values = np.frombuffer(self._buffer, FLOAT64, n, len(self._buffer) - 8 * n)
+        head = EMPTY_LAYOUT + UINT32.pack(n)  # dim count 0, data_offset 0, data count
+        data = EMPTY_LAYOUT_DATA if n else len(head)  # no alignment padding before an empty sequence
+        self._buffer = bytearray(head.ljust(data + 8 * n, b'\x00'))
+        self._values = np.frombuffer(self._buffer, FLOAT64, n, data)
 
     def __call__(self, data):
         """The bytes of the message whose data are `data` (n values)."""
@@ -181,7 +186,7 @@ def float64_multi_array_data(raw):
     """The data (float64 array, read-only) of std_msgs/Float64MultiArray bytes (a raw take); the layout is skipped."""
     if raw.startswith(EMPTY_LAYOUT):  # as every command sender writes it: the data at a fixed place
         (count,) = UINT32.unpack_from(raw, len(EMPTY_LAYOUT))
-        return np.frombuffer(raw, FLOAT64, count, _padded(len(EMPTY_LAYOUT) + 4, 8)) if count else np.empty(0)
+        return np.frombuffer(raw, FLOAT64, count, EMPTY_LAYOUT_DATA) if count else EMPTY
     if raw[:HEADER] != CDR_LE:
         return np.asarray(deserialize_message(raw, Float64MultiArray).data, dtype=float)
     (dims,) = UINT32.unpack_from(raw, HEADER)
