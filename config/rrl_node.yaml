@@ -26,6 +26,8 @@ rrl_node:
     pose_gain: 2.0                # pose servoing, 1/s
     command_timeout: 0.25         # twist / pose commands older than this stop the arm, s
     latch_pose: false             # true: a pose_cmd is a goal servoed to until reached or replaced, no stream
+    halt_messages: 4              # velocity interface: zero commands sent once the arm stops, then none
+                                  # until it moves (as moveit_servo); 0: a command every period
     marker_rate: 10.0             # ~/markers (visualization_msgs/MarkerArray) per second; 0: none
     joint_state_timeout: 0.2      # joint_states older than this stop the arm, s
     nr_tolerance: 1.0e-9          # Newton-Raphson trim tolerance, m and rad

@@ -571,4 +571,5 @@ class Controller:
             return None
         moving = self.mode in (Mode.TWIST, Mode.POSE, Mode.TRAJECTORY, Mode.JOINT_JOG)
         period = 1.0 / self.parameters['rate']
-        return shaper.shape(out.rates, self.q, moving, self.now(), period, self.execution)
+        return shaper.shape(out.rates, self.q, moving, self.now(), period, self.execution,
+                            self.parameters['halt_messages'])

@@ -90,8 +90,11 @@ def reference(path: TimedPath, t: float) -> tuple[np.ndarray, np.ndarray]:
 class CommandShaper:
     """What rrl_node publishes each period on its command interface, from the rates the controller computed.
 
-    velocity: the rates, every period.  position and trajectory: while the arm is servoed (twist, pose,
-    jog), the commanded angles, integrated from the rates from where the arm was when the motion began;
+    velocity: the rates, every period; once they are zero (the arm stopped), `halt_messages` zero
+    commands, then nothing until it moves again, as moveit_servo's num_outgoing_halt_msgs_to_publish
+    (the velocity controller holds the last command; a zero every idle period would fight whoever else
+    commands it, and costs both sides a message).  position and trajectory: while the arm is servoed
+    (twist, pose, jog), the commanded angles, integrated from the rates from where the arm was when the motion began;
     once it stops, one last command that holds the arm where it is, then nothing (the controllers hold
     the last command; a position command every idle period would fight whoever else moves the arm).
     An executed move_to is its plan: on the position interface the reference angles of the moment,
@@ -106,9 +109,10 @@ class CommandShaper:
         self.commanded = None  # (n,) the angles commanded last while moving; None when idle
         self.last_time = None  # node clock at the last integration, s
         self.plan = None  # the execution whose plan was sent (trajectory)
+        self.zeros = 0  # zero velocity commands in a row so far
 
     def shape(self, rates: np.ndarray, q: np.ndarray | None, moving: bool, now: float, period: float,
-              execution=None) -> JointCommand | None:
+              execution=None, halt_messages: int = 0) -> JointCommand | None:
         """This period's command, or None: publish nothing.
 
         Args:
@@ -118,11 +122,13 @@ class CommandShaper:
             now: the node's clock, s.
             period: the control period, 1 / rate, s (a trajectory point's time ahead).
             execution: the executing move_to (core.controller.Execution: its path, code), or None.
+            halt_messages: zero velocity commands sent in a row before the next ones are left out; 0: all sent.
         Returns:
             The JointCommand.
         """
         if self.interface == VELOCITY:
-            return JointCommand(VELOCITY, rates)
+            self.zeros = 0 if rates.any() else self.zeros + 1
+            return None if 0 < halt_messages < self.zeros else JointCommand(VELOCITY, rates)
         if not moving or q is None or (self.plan is not None and execution is not self.plan):
             return self._hold(q, period)  # stopped, or the plan sent has ended
         if execution is not None:
@@ -141,6 +147,7 @@ class CommandShaper:
     def reset(self) -> None:
         """Forget the motion (paused: another controller may move the arm); the next starts from where it is."""
         self.plan = self.commanded = None
+        self.zeros = 0
 
     def _command(self, angles, rates, period):
         if self.interface == POSITION:

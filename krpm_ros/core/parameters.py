@@ -178,6 +178,9 @@ RRL_NODE = table(
          (0.001, 60.0)),
     Spec('latch_pose', bool, False, 'A pose_cmd is a goal servoed to until reached (status: "pose goal '
          'reached") or replaced, without a stream; false: it stops after command_timeout as a twist.'),
+    Spec('halt_messages', int, 4, 'Velocity interface: zero commands sent once the arm stops, then none until it '
+         'moves again (the controller holds the last; as moveit_servo\'s num_outgoing_halt_msgs_to_publish); '
+         '0: a command every period, zeros included.', (0, 1000)),
     Spec('marker_rate', float, 10.0, 'Rate of ~/markers (the arm, joints coloured by weight and limit margin, the '
          'hand trail, the move_to target and plan, limit zones), Hz; 0: none.', (0.0, 100.0)),
     Spec('joint_state_timeout', float, 0.2, 'joint_states older than this, s, stop the arm.', (0.001, 60.0)),

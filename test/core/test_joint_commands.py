@@ -23,6 +23,21 @@ def test_velocity_sends_the_rates_every_period_moving_or_not(krpm4):
     assert np.array_equal(shaper.shape(np.zeros(4), krpm4.default_positions, False, 0.1, PERIOD).values, np.zeros(4))
 
 
+@pytest.mark.parametrize('halt_messages', [1, 4])
+def test_velocity_sends_halt_messages_zeros_once_stopped_then_nothing_until_it_moves(krpm4, halt_messages):
+    shaper, q, still = CommandShaper(krpm4, VELOCITY), krpm4.default_positions, np.zeros(4)
+
+    def sent(rates, ticks):
+        return [shaper.shape(rates, q, False, 0.0, PERIOD, halt_messages=halt_messages) for _ in range(ticks)]
+    assert all(np.array_equal(c.values, W) for c in sent(W, 3))  # moving: every period
+    stopping = sent(still, halt_messages + 5)
+    assert [c is not None and not c.values.any() for c in stopping] == [True] * halt_messages + [False] * 5
+    assert np.array_equal(sent(W, 1)[0].values, W)  # it moves again: sent at once
+    assert sum(c is not None for c in sent(still, 10)) == halt_messages  # and stops again with as many zeros
+    shaper.reset()  # paused: the zeros after the resume are sent again
+    assert sent(still, 1)[0] is not None
+
+
 def test_position_integrates_the_rates_from_where_the_arm_was(krpm4):
     shaper, q = CommandShaper(krpm4, POSITION), krpm4.default_positions
     commands = drive(shaper, q + 0.5, 1) + drive(shaper, q, 9, start=PERIOD)  # later measurements do not count

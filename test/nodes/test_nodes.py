@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from conftest import CONFIG, deg
-from ros_support import (arm_and_rrl_node, move_to, positions, set_parameter, stamps, start_move_to, twist,
-                          wait_for)
+from ros_support import (arm_and_rrl_node, move_to, positions, set_parameter, stamps, start_move_to, stream,
+                          twist, wait_for)
 
 from geometry_msgs.msg import PoseStamped, TwistStamped  # noqa: E402 (ros_support sets the environment)
 from krpm_interfaces.msg import Status
@@ -51,8 +51,9 @@ def fresh(ros):
     time.sleep(0.1)
     for recorder in (ros.joint_states, ros.commands, ros.status):
         recorder.clear()
-    wait_for(lambda: len(ros.joint_states.snapshot()) > 5 and ros.status.last() is not None
-             and ros.commands.last() is not None, 5, 'no joint_states, status or commands after reset')
+    # no command to wait for: idle, rrl_node sends halt_messages zeros and then nothing
+    wait_for(lambda: len(ros.joint_states.snapshot()) > 5 and ros.status.last() is not None, 5,
+             'no joint_states or status after reset')
     return ros
 
 
@@ -157,7 +158,7 @@ def test_bad_twists_are_refused_and_counted(fresh):
     fresh.twist_pub.publish(off_plane)
     wait_for(lambda: fresh.status.last().bad_messages >= before + 4, 3, 'bad twists not counted')
     assert fresh.status.last().mode == Status.MODE_IDLE
-    assert np.all(np.array(fresh.commands.last().data) == 0.0)
+    assert not any(np.any(m.data) for m in fresh.commands.snapshot())  # none moved the arm
 
 
 def test_bad_joint_states_are_ignored(fresh):
@@ -259,10 +260,13 @@ def test_parameters_are_checked_and_changeable_at_run_time(fresh):
 
 
 def test_stale_joint_states_stop_the_arm(fresh):
+    stream(fresh.twist_pub, twist(x=0.05), 0.5)
+    assert np.any(fresh.commands.last().data), 'the twist did not move the arm'
     fresh.mock.process.send_signal(19)  # SIGSTOP: the arm goes silent
-    try:
-        wait_for(lambda: fresh.status.last().code == Code.STALE_JOINT_STATE, 2, 'stale joint states not reported')
-        assert np.all(np.array(fresh.commands.last().data) == 0.0)
+    try:  # the twist still fresh: only the silent arm stops it
+        stream(fresh.twist_pub, twist(x=0.05), 3.0, until=lambda: fresh.status.last().code == Code.STALE_JOINT_STATE)
+        assert fresh.status.last().code == Code.STALE_JOINT_STATE, 'stale joint states not reported'
+        wait_for(lambda: not np.any(fresh.commands.last().data), 1, 'no zero command for the silent arm')
     finally:
         fresh.mock.process.send_signal(18)  # SIGCONT
     wait_for(lambda: fresh.status.last().code != Code.STALE_JOINT_STATE, 3, 'did not resume')

@@ -8,6 +8,7 @@ puppet's 400 Hz feeder shares this process's interpreter with it.
 
 import re
 import threading
+import time
 from contextlib import contextmanager
 
 import numpy as np
@@ -22,7 +23,7 @@ from rclpy.duration import Duration
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
-from std_srvs.srv import Trigger
+from std_srvs.srv import SetBool, Trigger
 
 from krpm_ros.core.arm_file import load_arm
 from krpm_ros.core.kinematics import planar_pose
@@ -136,13 +137,27 @@ def puppet_plan(puppet, target=planar_pose(3, 0, 0), **fields):
     return move_to(puppet, target, execute=False, node='/puppet/rrl_node', **fields)
 
 
-def test_no_joint_state_zero_velocity_and_no_plan(puppet):
-    """README, NO_JOINT_STATE: no joint_states, zero velocity is sent; move_to has nothing to plan from.
+def test_no_joint_state_zero_velocity_then_nothing_and_no_plan(puppet):
+    """README, NO_JOINT_STATE: no joint_states, zero velocity is sent; `halt_messages` (4) zero commands once
+    the arm stops, then none until it moves ("0: zeros every period"); move_to has nothing to plan from.
     (Runs before the puppet is fed: the first test of its session.)"""
     assert puppet.feeder is None
-    wait_for(lambda: len(puppet.commands.snapshot()) >= 5, 5, 'no commands without joint_states')
-    assert all(not np.any(m.data) for m in puppet.commands.snapshot())
     assert puppet.status.last().code == Code.NO_JOINT_STATE
+    # The first zeros went out as the node started, maybe before this client was matched: a pause and a
+    # resume (the motion forgotten) start the count again, now that it is.
+    seen = len(puppet.status.snapshot())
+    assert puppet.call(SetBool, '/puppet/rrl_node/pause', SetBool.Request(data=True)).success
+    # the loop publishes ~/status after its tick: the second one since the call comes after a paused tick
+    wait_for(lambda: len(puppet.status.snapshot()) >= seen + 2, 5, 'no status after the pause')
+    puppet.commands.clear()  # nothing is published while paused
+    assert puppet.call(SetBool, '/puppet/rrl_node/pause', SetBool.Request(data=False)).success
+    wait_for(lambda: len(puppet.commands.snapshot()) >= 4, 5, 'no zero commands after the resume')
+    time.sleep(0.5)  # 25 periods at 50 Hz: nothing more may come
+    commands = puppet.commands.snapshot()
+    assert len(commands) == 4 and all(not np.any(m.data) for m in commands), [m.data for m in commands]
+    with parameters(puppet, node='/puppet/rrl_node', halt_messages=0):  # an int, as `ros2 param set` types it
+        wait_for(lambda: len(puppet.commands.snapshot()) >= 4 + 10, 5, 'halt_messages 0: no zero every period')
+    assert all(not np.any(m.data) for m in puppet.commands.snapshot())
     response = puppet_plan(puppet)
     assert not response.success and response.code == Code.NO_JOINT_STATE, response.message
 
