@@ -125,9 +125,11 @@ class RRLNode(LoopNode):
         self.encode_velocity = JointStateEncoder(self.arm.joint_names, self.arm.base_frame, filled=('velocity',))
         self.encode_array = Float64MultiArrayEncoder(self.arm.n)  # the velocity and position commands
         self._introspect(p['service_introspection'])
-        self.markers_pub = self.create_publisher(MarkerArray, '~/markers', 10)
-        self.trail, self.shown_plan, self.marker_timer = Trail(), (None, ()), None  # shown_plan: (target, hand path)
-        self._time_markers(p['marker_rate'])
+        # ~/markers are built on a timer only while heard (matched events): an idle executor does not wake
+        self.markers_heard, self.marker_timer = False, None
+        self.markers_pub = self.create_publisher(MarkerArray, '~/markers', 10, event_callbacks=PublisherEventCallbacks(
+            matched=self._on_markers_matched, use_default_callbacks=False))
+        self.trail, self.shown_plan = Trail(), (None, ())  # the loop adds to the trail; shown_plan: (target, hand path)
         take_typed(self, RRL_NODE)
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
@@ -216,7 +218,7 @@ class RRLNode(LoopNode):
         if any(c.name == 'service_introspection' for c in changes):
             self._introspect(self.controller.parameters['service_introspection'])
         if any(c.name == 'marker_rate' for c in changes):
-            self._time_markers(self.controller.parameters['marker_rate'])
+            self._time_markers()
 
     def _introspect(self, state):
         self.move_to_service.configure_introspection(self.get_clock(), qos_profile_services_default,
@@ -355,27 +357,32 @@ class RRLNode(LoopNode):
         self.status_pub.publish(msg)
         hand = self.controller.hand_pose()
         if hand is not None:  # stamped as the joint_states it is the forward kinematics of
+            self.trail.add(hand.position)
             pose = PoseStamped(pose=pose_to_msg(*hand))
             pose.header.frame_id = self.arm.base_frame
             pose.header.stamp.sec, pose.header.stamp.nanosec = self.q_header_stamp
             self.hand_pose_pub.publish(pose)
 
     # --- markers (executor thread) --------------------------------------------------------------
-    def _time_markers(self, rate):
+    def _on_markers_matched(self, info):
+        self.markers_heard = info.current_count > 0
+        self._time_markers()
+
+    def _time_markers(self):
+        """A timer at marker_rate while ~/markers has subscribers, none otherwise."""
         if self.marker_timer is not None:
             self.destroy_timer(self.marker_timer)
-        self.marker_timer = self.create_timer(1.0 / rate, self._publish_markers) if rate > 0 else None
+        rate = self.controller.parameters['marker_rate']
+        self.marker_timer = self.create_timer(1.0 / rate, self._publish_markers) if rate > 0 and self.markers_heard \
+            else None
 
     def _publish_markers(self):
         q, out = self.controller.q, self.controller.last  # read once: the loop writes them
         if q is None:
             return
-        self.trail.add(self.controller.hand_pose().position)
-        if not self.markers_pub.get_subscription_count():  # building the scene is most of the executor's work
-            return
         target, plan = self.shown_plan
         shapes = scene(self.arm, q, out.weights, out.limit_margins, self.controller.parameters['tolerance'],
-                       np.array(self.trail.points), target, plan)
+                       np.array(self.trail.points.copy()), target, plan)  # a copy: the loop appends meanwhile
         header = Header(stamp=self.get_clock().now().to_msg(), frame_id=self.arm.base_frame)
         self.markers_pub.publish(marker_array(shapes, header))
 
