@@ -18,6 +18,7 @@ from typing import NamedTuple, Sequence
 import numpy as np
 
 from krpm_ros.core.arm import Arm
+from krpm_ros.core.kernels import compiled
 from krpm_ros.core.status import Code
 from krpm_ros.core.trajectory import TimedPath
 
@@ -87,6 +88,35 @@ def reference(path: TimedPath, t: float) -> tuple[np.ndarray, np.ndarray]:
     return path.sample(t)
 
 
+@compiled
+def hard_stop_step(q, base, rates, dt, lower, upper, velocities):
+    """One step of an arm that goes where it is commanded and stops on its reach limits (mock_arm_node).
+
+        q' = min(max(base + rates dt, lower), upper),   velocities = (q' - q) / dt,   q = q'
+
+    all (n,) float64 arrays, written in place (base may be q itself), in one call where numpy takes
+    one per operation; velocities are zero for dt <= 0.
+
+    Args:
+        q: (n,) the angles before the step, rad; after it on return.
+        base, rates: (n,) where the step starts, rad, and the rates it integrates for dt s, rad/s.
+        dt: s.
+        lower, upper: (n,) the reach limits, rad.
+        velocities: (n,) out: the rates of the step, rad/s.
+
+    Example: a joint at 0.1 rad driven at 1 rad/s for 0.01 s toward its upper limit at 0.105 rad stops on it:
+
+    >>> q, velocities = np.array([0.1]), np.zeros(1)
+    >>> hard_stop_step(q, q, np.array([1.0]), 0.01, np.array([-1.0]), np.array([0.105]), velocities)
+    >>> print(q.round(6), velocities.round(6))
+    [0.105] [0.5]
+    """
+    for i in range(q.shape[0]):
+        p = min(max(base[i] + rates[i] * dt, lower[i]), upper[i])
+        velocities[i] = (p - q[i]) / dt if dt > 0.0 else 0.0
+        q[i] = p
+
+
 class CommandShaper:
     """What rrl_node publishes each period on its command interface, from the rates the controller computed.
 
@@ -94,9 +124,10 @@ class CommandShaper:
     commands, then nothing until it moves again, as moveit_servo's num_outgoing_halt_msgs_to_publish
     (the velocity controller holds the last command; a zero every idle period would fight whoever else
     commands it, and costs both sides a message).  position and trajectory: while the arm is servoed
-    (twist, pose, jog), the commanded angles, integrated from the rates from where the arm was when the motion began;
-    once it stops, one last command that holds the arm where it is, then nothing (the controllers hold
-    the last command; a position command every idle period would fight whoever else moves the arm).
+    (twist, pose, jog), the commanded angles, integrated from the rates from where the arm was when the
+    motion began; once it stops, one last command that holds the arm where it is, then nothing (the
+    controllers hold the last command; a position command every idle period would fight whoever else
+    moves the arm).
     An executed move_to is its plan: on the position interface the reference angles of the moment,
     every period (the position controller closes the loop on them: integrating the tracking rates,
     which already feed back the measured lag, would count it twice and overshoot the target), on the

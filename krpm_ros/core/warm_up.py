@@ -21,6 +21,7 @@ from krpm_ros.core.arm_file import find_arm_file, load_arm
 from krpm_ros.core.frames import pose_to_base
 from krpm_ros.core.goal_move import goal_move
 from krpm_ros.core.ik import limited_ik
+from krpm_ros.core.joint_commands import hard_stop_step
 from krpm_ros.core.kinematics import forward_kinematics
 from krpm_ros.core.rotations import matrix_quaternion, matrix_quaternions
 from krpm_ros.core.servo import Servo, ServoSettings, limit_rate_change, within_limits
@@ -52,6 +53,8 @@ def warm_up(arm: Arm) -> float:
     servo.pose(arm.default_positions, target)
     limit_rate_change(np.zeros(arm.n), np.ones(arm.n), arm.acceleration_limits, 0.01)  # each control period
     within_limits(np.zeros(arm.n), arm.velocity_limits)  # rrl_node's check of every command
+    q = arm.default_positions.copy()
+    hard_stop_step(q, q, np.zeros(arm.n), 0.01, arm.lower, arm.upper, np.empty(arm.n))  # mock_arm_node's step
     pose_to_base(arm, arm.default_positions, len(arm.frames) - 1, target)  # the chain's frames (twist_to_base too)
     matrix_quaternion(target.rotation)  # the poses a node publishes
     matrix_quaternions(target.rotation[None])

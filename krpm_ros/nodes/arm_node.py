@@ -11,7 +11,7 @@ The latest command, of any interface, drives the arm.  The loop runs in a thread
 (krpm_ros.nodes.message_loop), off the executor: it sleeps until the next step, takes the commands that
 came meanwhile and publishes joint_states; the reset service and parameters run in the executor.
 A subclass makes the arm move: _velocity, _position, _trajectory, _reset and _advance (which returns
-the arrays of its JOINT_STATE_FIELDS).
+the arrays of its JOINT_STATE_FIELDS, read before the next step).
 """
 
 import threading
@@ -129,8 +129,9 @@ class ArmNode(LoopNode):
                     handler = self.command_subs[subscription]
                     for msg, _ in take_all(subscription):
                         handler(msg, now)
-                state = self._advance(now)
-            self.pub.publish(self.encode_joint_states(*divmod(now_ns, 1_000_000_000), *state))
+                # encoded under the lock: the arrays may be the model's own, which a reset rewrites
+                raw = self.encode_joint_states(*divmod(now_ns, 1_000_000_000), *self._advance(now))
+            self.pub.publish(raw)
             due = max(due + self.dt, time.monotonic() - self.dt)  # after a pause: on again, no burst
 
     def _on_reset(self, request, response):
