@@ -50,7 +50,7 @@ def control_tick():
     from krpm_ros.core.arm_file import find_arm_file, load_arm
     from krpm_ros.core.controller import Controller
     from krpm_ros.core.joint_commands import VELOCITY, CommandShaper
-    from krpm_ros.core.parameters import RRL_NODE
+    from krpm_ros.core.parameters import RRL_NODE, defaults
     from krpm_ros.nodes.conversions import JointStateReader
     from krpm_ros.nodes.fixed_cdr import Float64MultiArrayEncoder, JointStateDecoder, JointStateEncoder
 
@@ -58,8 +58,7 @@ def control_tick():
     # The node's clock stands still: the one joint_states message (stamped 1000 s) stays fresh however many ticks
     # run, so every tick solves the RRL for the twist (a clock that ran would make it stale: a stop, no RRL).
     clock = [1000.0]
-    controller = Controller(arm, {name: spec.convert(spec.default_for(arm)) for name, spec in RRL_NODE.items()},
-                            lambda: clock[0])
+    controller = Controller(arm, defaults(RRL_NODE, arm), lambda: clock[0])
     joint_states = JointStateEncoder(arm.joint_names, '', ('position', 'velocity'))(
         1000, 0, arm.default_positions, np.zeros(arm.n))
     decode, reader = JointStateDecoder(arrays=('position',)), JointStateReader(arm.joint_names)
