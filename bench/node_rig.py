@@ -22,6 +22,33 @@ LOGS = Path('/tmp/krpm_bench_logs')
 TWIST_PERIOD = 0.02  # s between twist messages (command_timeout is 0.25 s)
 
 
+def rrl_status(client):
+    """The client's recorder of rrl_node's ~/status (one per client, for every rig it runs in turn)."""
+    if not hasattr(client, 'status'):
+        client.status = client.record(Status, '/rrl_node/status')
+    return client.status
+
+
+class TwistStream:
+    """The bench's hand command on rrl_node's ~/twist_cmd (see the module's docstring): drive() publishes the
+    next twist when due; call it every few ms."""
+
+    def __init__(self, client):
+        if not hasattr(client, 'twist_pub'):  # one per client, for every rig it runs in turn
+            client.twist_pub = client.node.create_publisher(TwistStamped, '/rrl_node/twist_cmd', 10)
+        self.pub = client.twist_pub
+        self.started, self.next_twist = time.monotonic(), 0.0
+        self.msg = TwistStamped()
+        self.msg.header.frame_id = 'base_link'
+
+    def drive(self):
+        now = time.monotonic()
+        if now >= self.next_twist:
+            self.msg.twist.linear.x = 0.05 * math.sin(2 * math.pi * (now - self.started) / 4.0)
+            self.pub.publish(self.msg)
+            self.next_twist = now + TWIST_PERIOD
+
+
 class NodeRig:
     """The two nodes at `rate` Hz (mock_arm_node publishes joint_states at it, rrl_node's loop runs at it).
 
@@ -32,19 +59,12 @@ class NodeRig:
                  **rrl_params):
         LOGS.mkdir(exist_ok=True)
         self.client = client
-        self.twist = twist
-        if not hasattr(client, 'twist_pub'):  # one per client, for every rig it runs in turn
-            client.twist_pub = client.node.create_publisher(TwistStamped, '/rrl_node/twist_cmd', 10)
-            client.status = client.record(Status, '/rrl_node/status')
-        self.status = client.status
+        self.twist = TwistStream(client) if twist else None
+        self.status = rrl_status(client)
         self.status.clear()
         self.mock = NodeProcess('mock_arm_node', LOGS, prefix=prefix, rate=float(mock_rate or rate),
                                 **(mock_params or {}))
         self.rrl = NodeProcess('rrl_node', LOGS, cli=rrl_cli, prefix=prefix, rate=float(rate), **rrl_params)
-        self.started = time.monotonic()
-        self.next_twist = 0.0
-        self.msg = TwistStamped()
-        self.msg.header.frame_id = 'base_link'
 
     def wait_until_up(self, timeout=30.0):
         def up():
@@ -54,13 +74,8 @@ class NodeRig:
         wait_for(up, timeout, f'nodes did not come up:\n{self.rrl.output()}\n{self.mock.output()}')
 
     def drive(self):
-        if not self.twist:
-            return
-        now = time.monotonic()
-        if now >= self.next_twist:
-            self.msg.twist.linear.x = 0.05 * math.sin(2 * math.pi * (now - self.started) / 4.0)
-            self.client.twist_pub.publish(self.msg)
-            self.next_twist = now + TWIST_PERIOD
+        if self.twist is not None:
+            self.twist.drive()
 
     def run(self, seconds, taps=(), every=0.002, report=None):
         """Drive for `seconds`, taking the taps' messages every `every` s; report(elapsed) once a second."""

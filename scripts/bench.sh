@@ -29,6 +29,7 @@ if ((QUICK)); then
   taskset -c 1 python bench/core_bench.py --targets 200 --repeat 10
   python bench/wake_cost.py --seconds 2
   python bench/message_cost.py --seconds 10
+  python bench/mock_floor.py --seconds 10
   python bench/node_latency.py --seconds 10
   python bench/node_latency.py --rates 500 --busy --seconds 10 --json out/bench/node_latency_busy.json
   python bench/service_round_trip.py --calls 100
@@ -38,6 +39,7 @@ else
   taskset -c 1 python bench/core_bench.py
   python bench/wake_cost.py
   python bench/message_cost.py --seconds 30 --repeat 3
+  python bench/mock_floor.py --seconds 30
   python bench/node_latency.py --seconds 30
   python bench/node_latency.py --rates 500 --busy --seconds 30 --json out/bench/node_latency_busy.json
   python bench/service_round_trip.py --calls 500
