@@ -59,7 +59,7 @@ class NodeRig:
                  **rrl_params):
         LOGS.mkdir(exist_ok=True)
         self.client = client
-        self.twist = TwistStream(client) if twist else None
+        self.twist, self.stream = twist, TwistStream(client)  # the publisher too when not driven (bench/soak.py's)
         self.status = rrl_status(client)
         self.status.clear()
         self.mock = NodeProcess('mock_arm_node', LOGS, prefix=prefix, rate=float(mock_rate or rate),
@@ -74,8 +74,8 @@ class NodeRig:
         wait_for(up, timeout, f'nodes did not come up:\n{self.rrl.output()}\n{self.mock.output()}')
 
     def drive(self):
-        if self.twist is not None:
-            self.twist.drive()
+        if self.twist:
+            self.stream.drive()
 
     def run(self, seconds, taps=(), every=0.002, report=None):
         """Drive for `seconds`, taking the taps' messages every `every` s; report(elapsed) once a second."""
