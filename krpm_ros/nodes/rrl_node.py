@@ -300,12 +300,12 @@ class RRLNode(LoopNode):
         out = self.controller.tick(tick)
         if out is not None:  # checked once, before the command interface and ~/joint_command see them
             out.rates = self._safe(out.rates)
-        self._send(self.controller.joint_command(self.shaper, out))
+        sent = self._send(self.controller.joint_command(self.shaper, out))
         if out is not None:  # None while paused: another controller may drive the arm
             # ~/joint_command: not for nobody (each publish costs a few wake-ups of the middleware's threads)
             if self.joint_command_heard:
                 self._publish(out.rates, self.q_header_stamp)
-            if self.q_received:  # the first tick of this joint_states message
+            if sent and self.q_received:  # the first command of this joint_states message (none once halted)
                 self.controller.record_latency(self.q_received, self.woke, time.time_ns())
         self.q_received = 0
 
@@ -318,16 +318,16 @@ class RRLNode(LoopNode):
 
     def _send(self, command):
         """Publish a JointCommand on the interface's topic (nothing for None; its rates were checked by
-        _safe, angles NaN or outside the reach limits are refused, logged)."""
+        _safe, angles NaN or outside the reach limits are refused, logged); whether it was published."""
         if command is None:
-            return
+            return False
         if command.interface == VELOCITY:
             self.command_pub.publish(self.encode_array(command.values))
-            return
+            return True
         angles = command.values if command.interface == POSITION else command.path.positions
         if not (np.all(np.isfinite(angles)) and np.all(angles >= self.arm.lower) and np.all(angles <= self.arm.upper)):
             self.get_logger().error(f'refused to publish joint angles outside the reach limits or NaN: {angles}')
-            return
+            return False
         if command.interface == POSITION:
             self.command_pub.publish(self.encode_array(angles))
         else:  # header stamp 0: start on receipt, as moveit_servo sends it
@@ -335,6 +335,7 @@ class RRLNode(LoopNode):
             if command.values is not None:  # a servoing point: its rates
                 msg.points[-1].velocities = command.values.tolist()
             self.command_pub.publish(msg)
+        return True
 
     def _publish(self, rates, stamp=None):
         """Publish joint rates on ~/joint_command, with the stamp of the joint_states they came from."""

@@ -109,6 +109,8 @@ def test_on_shutdown_zero_is_sent_once_and_the_latency_logged(tmp_path):
     with puppet_node(tmp_path, '/quitter', commands='my_controller/commands', rate=100.0) as quitter:
         quitter.feed(200.0)
         wait_for(lambda: quitter.status.last().code == Code.OK, 10, 'the quitter does not take its joint_states')
+        idle = len(quitter.status.snapshot())  # half a second idle first: ticks with no command to publish
+        wait_for(lambda: len(quitter.status.snapshot()) >= idle + 5, 5, 'no status while idle')
         stream(quitter.twist_pub, twist(x=0.05), 1.0)
         assert np.any(quitter.commands.last().data), [(m.code, m.message) for m in quitter.status.snapshot()[-5:]]
         count = len(quitter.commands.snapshot())
@@ -125,6 +127,9 @@ def test_on_shutdown_zero_is_sent_once_and_the_latency_logged(tmp_path):
     assert found, log
     computed, p50, p99, top = int(found[1]), *map(float, found.group(2, 3, 4))
     assert computed > 20 and 0 < p50 <= p99 <= top and p50 < 10.0  # one period at 100 Hz: 10 ms
+    # a latency is of a command published: none of the idle ticks after the halt zeros (4, maybe sent before
+    # this client was matched)
+    assert computed <= len(quitter.commands.snapshot()) + 4, (computed, len(quitter.commands.snapshot()))
 
 
 @pytest.fixture(scope='module')
