@@ -19,6 +19,7 @@ uint8 BAD_INPUT = 13         # an incoming message was rejected (counted in bad_
 uint8 NEAR_SINGULAR = 14     # nearing a singular configuration: slowed to a stop (damping 0) or damped (damping > 0)
 uint8 SLOW_LOOP = 15         # the control loop ran below 90% of its rate over the last second (CPU overloaded)
 uint8 PAUSED = 16            # ~/pause is on: nothing published, move_to refused
+uint8 JOINT_BOUND = 17       # a joint reached its reach limit and is held there, the others do what they can (message names it)
 
 # Modes.
 uint8 MODE_IDLE = 0          # no command: zero velocity

@@ -330,7 +330,7 @@ class Controller:
         if command.mode == Mode.TWIST:
             return self.servo.twist(q, twist_to_base(self.arm, q, command.frame, command.value))
         if command.mode == Mode.JOINT_JOG:
-            return self.servo.jog(q, command.value, 1.0 / p['rate'])
+            return self.servo.jog(q, command.value)
         out = self.servo.pose(q, command.value, p['goal_position_tolerance'], p['goal_orientation_tolerance'])
         if latched and out.at_target:  # reached: idle, the next status says so once
             self.stopped = (Code.OK, f'pose goal reached in {now - command.stamp:.3f} s')

@@ -8,10 +8,11 @@
 
 rrl_node's side is each interface's CommandShaper (COMMAND_INTERFACES: a record per interface, its
 topic, message and shaper; a new interface is a shaper and a record here): position integrates the RRL
-rates into commanded angles while servoing, and for an executed move_to sends the plan's reference angles of the moment; trajectory sends,
-while servoing, one point a period ahead as moveit_servo does (its composeTrajectoryMessage: header
-stamp 0 = start on receipt, time_from_start = the publish period), and for an executed move_to the whole
-timed plan in one message.  The arm's side (mock_arm_node, sim_arm_node) is received_trajectory.
+rates into commanded angles while servoing, and for an executed move_to sends the plan's reference
+angles of the moment; trajectory sends, while servoing, one point a period ahead as moveit_servo does
+(its composeTrajectoryMessage: header stamp 0 = start on receipt, time_from_start = the publish
+period), and for an executed move_to the whole timed plan in one message.  The arm's side
+(mock_arm_node, sim_arm_node) is received_trajectory.
 """
 
 from typing import NamedTuple, Sequence

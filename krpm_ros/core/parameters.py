@@ -191,7 +191,8 @@ RRL_NODE = table(
     Spec('singular_condition', float, SINGULAR_CONDITION,
          'Condition number of J A^-1 J^T above which a step is singular.', (10.0, 1e16)),
     Spec('hard_limits', bool, True,
-         'A move_to plan that passes a reach limit fails (LIMIT_VIOLATED) and is not executed.'),
+         'A move_to plan that passes a reach limit fails (LIMIT_VIOLATED) and is not executed; false: it is '
+         'executed, and the joints stop on their limits (which every command keeps).'),
     Spec('fallback', str, 'joint_space', "When the paper's straight line fails (passes a limit, singular, not "
          'converged): joint_space moves to joint angles inside the limits that reach the target (hand path not '
          'straight); none answers the failure.', choices=FALLBACKS),

@@ -2,8 +2,10 @@
 
 Assembled in one place, `pipeline_for`, in this order:
 
-    Servo (core/servo.py): eq. 8 or joint-space tracking, velocity scaling, singular slowing
+    Servo (core/servo.py): eq. 8 (the joints at their reach limits held) or joint-space tracking,
+                           velocity scaling, singular slowing
       -> AccelerationLimit: each rate changes by at most acceleration_limits * dt
+      -> ReachLimit: a joint faster than its braking bound brakes back onto it; none passes its reach limit
       -> RateGuard: rates not finite or over the velocity limits become zero, said as an error
       -> the command interface's CommandShaper (core/joint_commands.py): rates -> a JointCommand
       -> ReachGuard: angles not finite or outside the reach limits are not sent, said as an error
@@ -23,6 +25,7 @@ from typing import NamedTuple, Protocol, Sequence
 import numpy as np
 
 from krpm_ros.core.arm import Arm
+from krpm_ros.core.hard_limits import brake_to_reach
 from krpm_ros.core.joint_commands import VELOCITY, CommandShaper, JointCommand, shaper_for, within_reach
 from krpm_ros.core.servo import ServoOutput, ServoSettings, limit_rate_change, within_limits
 
@@ -88,6 +91,38 @@ class AccelerationLimit:
 
     def reset(self) -> None:
         self.commanded = np.zeros_like(self.commanded)
+
+
+class ReachLimit:
+    """No joint past its reach limit, whatever the path (twist, pose, jog, move_to, a ramp): a joint faster
+    than its braking bound brakes back onto it within its acceleration limit, and no rate takes its joint
+    past its limit within the next period (hard_limits.brake_to_reach).  The servo plans the braking (the
+    RRL holds the joints and has the others do the task; a jog and a tracked plan brake); this is the last
+    line, for what the acceleration limit's one factor, a lagging arm or a late tick would carry on."""
+
+    def __init__(self, arm: Arm):
+        self.arm = arm
+        self.sent = np.zeros(arm.n)  # the rates of the last tick
+        self.last_tick = None  # monotonic time of the last tick, s
+
+    def __call__(self, state: TickState, rates: np.ndarray) -> Step:
+        dt = state.period if self.last_tick is None else min(max(state.tick - self.last_tick, 1e-9), state.period)
+        self.last_tick = state.tick
+        if state.q is None:
+            self.sent = rates
+            return Step(rates)
+        arm, limits = self.arm, state.settings.hard_limits
+        cut, any_cut = brake_to_reach(rates, self.sent, state.q, arm.lower, arm.upper, limits.accelerations,
+                                      state.period, dt)
+        self.sent = cut
+        if not any_cut:
+            return Step(rates)
+        names = ', '.join(name for name, a, b in zip(arm.joint_names, cut, rates) if a != b)
+        return Step(cut, f'{names} braking for the reach limit')
+
+    def reset(self) -> None:
+        self.sent = np.zeros_like(self.sent)
+        self.last_tick = None
 
 
 class RateGuard:
@@ -179,4 +214,5 @@ def pipeline_for(arm: Arm, interface: str) -> Pipeline:
     Returns:
         The Pipeline.
     """
-    return Pipeline([AccelerationLimit(arm.n), RateGuard()], shaper_for(arm, interface), ReachGuard(arm))
+    return Pipeline([AccelerationLimit(arm.n), ReachLimit(arm), RateGuard()], shaper_for(arm, interface),
+                    ReachGuard(arm))

@@ -5,6 +5,7 @@ from typing import NamedTuple, Optional, Sequence
 import numpy as np
 
 from krpm_ros.core.arm import Arm
+from krpm_ros.core.hard_limits import braking_bounds, scale_to_limits, within_bounds
 from krpm_ros.core.kernels import LOWER, UPPER, as_floats, compiled
 from krpm_ros.core.kinematics import pose_and_jacobian_kernel
 from krpm_ros.core.weighting import KERNEL_GRADIENT_PROJECTION, Weighting, algorithm_weights, null_space_preference
@@ -25,11 +26,15 @@ class RateSolution(NamedTuple):
     rates: joint rates w (n,), zero when singular and undamped.
     condition: condition number of J A^-1 J^T (inf when it is not invertible).
     singular: condition above the threshold.
+    share: of the task velocity the rates do (below 1 when hard limits allow no more: rrl_step).
+    held: (n,) bool, the joints held on a hard limit's bound, or None.
     """
 
     rates: np.ndarray
     condition: float
     singular: bool
+    share: float = 1.0
+    held: np.ndarray | None = None
 
 
 @compiled
@@ -161,6 +166,86 @@ def optimal_rrl_kernel(J: np.ndarray, v: np.ndarray, weights: np.ndarray, dampin
 
 
 @compiled
+def bounded_rrl_kernel(J: np.ndarray, v: np.ndarray, weights: np.ndarray, damping: float, singular_condition: float,
+                       lowest: np.ndarray, highest: np.ndarray) -> tuple:
+    """Eq. 8 under hard bounds on the joint rates, lowest_i <= w_i <= highest_i (each holding 0): the joint
+    that passes its bound first leaves the solution, held on its bound, and eq. 8 is solved for the others
+    and what the held ones leave of v, until all keep their bounds; when too few joints are left for the
+    whole of v, the largest share s of it that every bound allows.
+
+    The saturation in the null space (SNS) of Flacco, De Luca & Khatib (2012), with eq. 8's weights A: with
+    the joints H held at rates w_H, and J_F the columns of the free ones (those of H zero),
+
+        w(s) = w_H + A^-1 J_F^T (J_F A^-1 J_F^T)^-1 (s v - J w_H),   s in [0, 1],
+
+    so J w(s) = s v.  Each pass holds the joint whose bound allows the smallest s; the result is the pass
+    with the largest s, and s = 1 (all of v) ends the search.  Held joints do no part of the task: this is
+    what a redundant arm can do that a uniform slow-down cannot.
+
+    Args:
+        J: (m, n) task Jacobian.
+        v: (m,) task velocity.
+        weights: (n,) the diagonal of A.
+        damping, singular_condition: as optimal_rrl_kernel's; the search ends when the joints left are
+            singular for the task (damping applies to the first pass only: with joints held, damped least
+            squares would trade one task axis for another, and the hand would drift).
+        lowest, highest: (n,) the rate bounds (hard_limits.braking_bounds), lowest <= 0 <= highest.
+    Returns:
+        (rates (n,), condition of the first pass, share s of v done, held (n,) bool: the joints held on a bound).
+    """
+    m, n = J.shape
+    free_columns = J.copy()
+    held = np.zeros(n, dtype=np.bool_)
+    held_rates = np.zeros(n)
+    best, best_share, best_held = np.zeros(n), 0.0, held.copy()  # at rest: always within the bounds
+    first_condition = np.inf
+    for attempt in range(n):
+        left = np.zeros(m)  # -J w_H: what the held joints do of the task, undone by the free ones
+        for r in range(m):
+            for i in range(n):
+                left[r] -= J[r, i] * held_rates[i]
+        at_rest, condition, singular = optimal_rrl_kernel(free_columns, left, weights, damping, singular_condition)
+        whole, _, _ = optimal_rrl_kernel(free_columns, v + left, weights, damping, singular_condition)
+        if attempt == 0:
+            first_condition = condition
+        if singular and (damping == 0.0 or attempt > 0):
+            break  # the joints left cannot do the task: damped, they would do another one (the hand drifts)
+        at_rest += held_rates  # w(0)
+        whole += held_rates  # w(1)
+        share, critical, start_within = np.inf, -1, True  # critical: the joint whose bound allows least of v
+        for i in range(n):
+            if not (lowest[i] - 1e-12 <= at_rest[i] <= highest[i] + 1e-12):
+                start_within = False
+            if lowest[i] - 1e-12 <= whole[i] <= highest[i] + 1e-12:
+                continue
+            bound, change = (highest[i] if whole[i] > highest[i] else lowest[i]), whole[i] - at_rest[i]
+            allowed = (bound - at_rest[i]) / change if change != 0.0 else -np.inf
+            if allowed < share:
+                share, critical = allowed, i
+        if critical < 0:  # all of v within every bound
+            return whole, first_condition, _share_done(J, whole, v), held
+        if start_within and share > best_share:
+            best, best_share, best_held = at_rest + share * (whole - at_rest), share, held.copy()
+        held[critical] = True
+        held_rates[critical] = highest[critical] if whole[critical] > highest[critical] else lowest[critical]
+        free_columns[:, critical] = 0.0
+    return best, first_condition, _share_done(J, best, v), best_held
+
+
+@compiled
+def _share_done(J, rates, v):
+    """(J w) . v / |v|^2: the share of the task velocity v that the rates do (damped: not exactly s)."""
+    done, asked = 0.0, 0.0
+    for r in range(J.shape[0]):
+        row = 0.0
+        for i in range(J.shape[1]):
+            row += J[r, i] * rates[i]
+        done += row * v[r]
+        asked += v[r] * v[r]
+    return done / max(asked, 1e-300)
+
+
+@compiled
 def damped_rrl_kernel(J: np.ndarray, v: np.ndarray, weights: np.ndarray, damping: float) -> np.ndarray:
     """Eq. 8 with damping > 0, w = A^-1 J^T (J A^-1 J^T + damping^2 I)^-1 v, without the condition
     number (its eigenvalues cost more than the solve): for iterations that need only the rates.
@@ -238,7 +323,7 @@ def optimal_rrl(J: np.ndarray, v: np.ndarray, weights: Optional[Sequence[float]]
 
 @compiled
 def _rrl_step(origins, axes, tip, rows, translation_dim, lower, upper, number, params, q, direction, v, damping,
-              singular_condition):
+              singular_condition, velocity_limits, accelerations, period):
     # The servo's entry, called every control period: the arm's layout (in ARM_LAYOUT order) and the
     # weighting's kernel pair come unpacked, as numba's dispatcher types positional arrays faster than
     # tuples of them (bench/core_bench.py measures the step); the kernels below take them whole again.
@@ -252,13 +337,40 @@ def _rrl_step(origins, axes, tip, rows, translation_dim, lower, upper, number, p
         fade = max(0.0, 1.0 - np.log(condition) / np.log(singular_condition))
         rates += fade * null_space_motion_kernel(J, weights, null_space_preference(weighting, q, arm[LOWER],
                                                                                           arm[UPPER], False))
-    return rates, weights, condition, singular
+    held = np.zeros(q.shape[0], dtype=np.bool_)
+    if period <= 0.0:
+        return rates, weights, condition, singular, 1.0, held
+    # The rates as the servo's uniform scale to the velocity limits will send them, against the hard limits
+    lowest, highest = braking_bounds(q, arm[LOWER], arm[UPPER], accelerations, period)
+    scaled, _ = scale_to_limits(rates, velocity_limits)
+    if within_bounds(scaled, lowest, highest):
+        return rates, weights, condition, singular, 1.0, held
+    rates, _, share, held = bounded_rrl_kernel(J, v, weights, damping, singular_condition,
+                                               np.maximum(lowest, -velocity_limits),
+                                               np.minimum(highest, velocity_limits))
+    for i in range(q.shape[0]):  # held at a reach limit: the law would take it past, or it sits on its bound
+        held[i] = (not lowest[i] <= scaled[i] <= highest[i]) or (held[i] and abs(rates[i]) < velocity_limits[i])
+    return rates, weights, condition, singular, share, held
+
+
+class HardLimits(NamedTuple):
+    """What rrl_step needs to keep every joint inside its reach limits (krpm_ros.core.hard_limits).
+
+    velocity_limits, accelerations: (n,) rad/s and rad/s^2 (inf: none).  period: the control period, s.
+    """
+
+    velocity_limits: np.ndarray
+    accelerations: np.ndarray
+    period: float
 
 
 def rrl_step(arm: Arm, weighting: Weighting, q: np.ndarray, direction: np.ndarray, v: np.ndarray,
-             damping: float = 0.0, singular_condition: float = SINGULAR_CONDITION) -> tuple:
+             damping: float = 0.0, singular_condition: float = SINGULAR_CONDITION,
+             hard_limits: HardLimits | None = None) -> tuple:
     """One resolved-rate step at joint angles q: J (eq. 2), the weights A of `weighting`, eq. 8 for v,
-    and for gradient projection its null-space motion (null_space_motion_kernel, not when singular).
+    and for gradient projection its null-space motion (null_space_motion_kernel, not when singular);
+    with hard limits, when the rates scaled to the velocity limits would take a joint past its reach
+    limit (hard_limits.braking_bounds), eq. 8 again with that joint held (bounded_rrl_kernel).
 
     Args:
         arm: the arm.
@@ -267,12 +379,18 @@ def rrl_step(arm: Arm, weighting: Weighting, q: np.ndarray, direction: np.ndarra
         direction: (n,) the sign of each joint's last motion (0 when unknown).
         v: (m,) task velocity.
         damping, singular_condition: as in optimal_rrl.
+        hard_limits: the limits the rates keep; None: the paper's law alone.
 
     Returns:
-        (RateSolution, weights): the solution of eq. 8 and the diagonal of A (n,) it used.
+        (RateSolution, weights): the solution and the diagonal of A (n,) it used.
     """
     floats = np.ascontiguousarray  # (not as_floats: this call is the servo's hot path)
-    rates, weights, condition, singular = _rrl_step(
+    limits = (_NO_LIMITS if hard_limits is None else
+              (hard_limits.velocity_limits, hard_limits.accelerations, float(hard_limits.period)))
+    rates, weights, condition, singular, share, held = _rrl_step(
         *arm.layout, *weighting.kernel, floats(q, dtype=float), floats(direction, dtype=float),
-        floats(v, dtype=float), float(damping), float(singular_condition))
-    return RateSolution(rates, condition, singular), weights
+        floats(v, dtype=float), float(damping), float(singular_condition), *limits)
+    return RateSolution(rates, condition, singular, share, held), weights
+
+
+_NO_LIMITS = (np.ones(1), np.ones(1), 0.0)  # period 0: the kernel checks no bounds

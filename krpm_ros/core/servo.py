@@ -15,10 +15,11 @@ import numpy as np
 
 from krpm_ros.core.arm import Arm
 from krpm_ros.core.goal_move import limit_margins, limit_margins_kernel
+from krpm_ros.core.hard_limits import braking_bounds, scale_to_limits
 from krpm_ros.core.kernels import compiled
 from krpm_ros.core.kinematics import Pose, clamp_parts, forward_kinematics, part_norms, task_error
 from krpm_ros.core.parameters import RRL_NODE
-from krpm_ros.core.rrl import rrl_step
+from krpm_ros.core.rrl import HardLimits, rrl_step
 from krpm_ros.core.singularity import STOP_AT, approach
 from krpm_ros.core.status import Code
 from krpm_ros.core.weighting import FixedWeights, make_weighting
@@ -35,6 +36,8 @@ class ServoSettings:
     pose_gain: 1/s, hand velocity per unit of error when servoing to a pose.
     damping, singular_condition: passed to the RRL (krpm_ros.rrl.optimal_rrl).
     tracking_gain: 1/s, joint-space feedback when following a trajectory.
+    period: the control period, s (1 / rrl_node's rate): how far a joint may go toward its reach limit.
+    hard_limits: derived, what the RRL keeps (krpm_ros.core.hard_limits).
     """
 
     velocity_limits: np.ndarray
@@ -46,6 +49,14 @@ class ServoSettings:
     singular_condition: float = RRL_NODE['singular_condition'].default
     tracking_gain: float = RRL_NODE['tracking_gain'].default
     acceleration_limits: np.ndarray = None
+    period: float = 1.0 / RRL_NODE['rate'].default
+    hard_limits: HardLimits = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        accelerations = (np.full(len(self.velocity_limits), np.inf) if self.acceleration_limits is None
+                         else np.ascontiguousarray(self.acceleration_limits, dtype=float))
+        object.__setattr__(self, 'hard_limits', HardLimits(
+            np.ascontiguousarray(self.velocity_limits, dtype=float), accelerations, float(self.period)))
 
     @classmethod
     def from_parameters(cls, values: Mapping[str, object]) -> 'ServoSettings':
@@ -57,10 +68,11 @@ class ServoSettings:
             The settings; raises ValueError naming a bad value (make_weighting's checks).
         """
         weighting = make_weighting(values['algorithm'], values['abig'], values['tolerance'], values['fixed_weights'])
-        arrays = ('velocity_limits', 'acceleration_limits')
-        scalars = {f.name: values[f.name] for f in fields(cls) if f.name not in (*arrays, 'weighting')}
+        own = ('velocity_limits', 'acceleration_limits', 'weighting', 'period', 'hard_limits')
+        scalars = {f.name: values[f.name] for f in fields(cls) if f.name not in own}
         return cls(np.array(values['velocity_limits'], dtype=float), weighting, **scalars,
-                   acceleration_limits=np.array(values['acceleration_limits'], dtype=float))
+                   acceleration_limits=np.array(values['acceleration_limits'], dtype=float),
+                   period=1.0 / values['rate'])
 
 
 @dataclass(frozen=True)
@@ -76,32 +88,6 @@ class ServoOutput:
     code: Code = Code.OK
     message: str = ''
     at_target: bool = False  # pose(): the hand is within the tolerances of the target
-
-
-@compiled
-def scale_to_limits(rates: np.ndarray, limits: np.ndarray) -> tuple[np.ndarray, float]:
-    """Joint rates scaled by one factor, so that every |w_i| <= limit_i and the direction is kept.
-
-    w' = w / max(1, max_i |w_i| / limit_i): per-joint clipping would change the direction of w,
-    and so the hand motion J w of eq. 3.
-
-    Args:
-        rates: (n,) joint rates w, rad/s (float arrays, as every kernel takes).
-        limits: (n,) largest joint rates, rad/s (> 0).
-    Returns:
-        (the scaled rates, the factor in (0, 1] applied).
-
-    Example:
-        >>> rates, factor = scale_to_limits(np.array([2.0, -1.0]), np.array([1.0, 1.0]))
-        >>> rates, float(factor)
-        (array([ 1. , -0.5]), 0.5)
-    """
-    ratio = 0.0
-    for i in range(rates.shape[0]):
-        ratio = np.maximum(ratio, abs(rates[i]) / limits[i])  # np.maximum: a NaN rate makes the ratio NaN
-    if ratio <= 1.0:
-        return rates, 1.0
-    return rates / ratio, 1.0 / ratio
 
 
 @compiled
@@ -233,7 +219,8 @@ class Servo:
         return self._resolve(q, v)
 
     def track(self, q: np.ndarray, q_ref: np.ndarray, w_ref: np.ndarray) -> ServoOutput:
-        """Rates that follow a joint trajectory: w = w_ref + tracking_gain (q_ref - q), scaled to the limits.
+        """Rates that follow a joint trajectory: w = w_ref + tracking_gain (q_ref - q), held at the reach
+        limits as a jog is (a plan is made inside them: this holds one that is not), scaled to the limits.
 
         Args:
             q: (n,) measured joint angles, rad.
@@ -242,35 +229,40 @@ class Servo:
             The ServoOutput of this period (A = I: no weighting in joint space).
         """
         rates = np.asarray(w_ref, dtype=float) + self.settings.tracking_gain * (np.asarray(q_ref) - q)
-        return self._limited(q, rates, np.ones(self.arm.n), 1.0)
+        return self._braked(q, rates, 'move_to')
 
-    def jog(self, q: np.ndarray, rates: np.ndarray, period: float) -> ServoOutput:
+    def jog(self, q: np.ndarray, rates: np.ndarray) -> ServoOutput:
         """Rates of a joint jog (MoveIt Servo's JointJog), held at the reach limits, scaled to the limits.
 
-        Each rate is cut so that one period at it ends at most on the joint's reach limit,
-        min(0, (lower_i - q_i) / T) <= w_i <= max(0, (upper_i - q_i) / T): a jog into a limit stops
-        on it, a jog away from it (or back from past it) is free; then as every other command, one
-        scale to the velocity limits (direction kept).
+        Each rate is cut to the bounds from which its joint still stops on its reach limit
+        (hard_limits.braking_bounds: within its acceleration limit, and one period ends at most on the
+        limit): a jog into a limit slows and stops on it, a jog away from it (or back from past it) is
+        free; then as every other command, one scale to the velocity limits (direction kept).
 
         Args:
             q: (n,) joint angles, rad.
             rates: (n,) the rates asked, rad/s (0 for a joint that holds).
-            period: T, s, the control period.
         Returns:
-            The ServoOutput of this period (A = I: no weighting in joint space), saying which joints
-            were held at a limit.
+            The ServoOutput of this period (A = I: no weighting in joint space), JOINT_BOUND naming the
+            joints held at a limit.
         """
-        arm = self.arm
-        held = np.clip(rates, np.minimum(0.0, (arm.lower - q) / period), np.maximum(0.0, (arm.upper - q) / period))
+        return self._braked(q, rates, 'joint_jog')
+
+    def _braked(self, q, rates, what):
+        """Joint-space rates cut to the braking bounds, scaled to the velocity limits; the joints cut named."""
+        arm, limits = self.arm, self.settings.hard_limits
+        held = np.clip(rates, *braking_bounds(np.ascontiguousarray(q, dtype=float), arm.lower, arm.upper,
+                                              limits.accelerations, limits.period))
         out = self._limited(q, held, np.ones(arm.n), 1.0)
         stopped = [arm.joint_names[i] for i in np.flatnonzero(held != rates)]
         if stopped and out.code == Code.OK:
-            return replace(out, message=f'joint_jog: {", ".join(stopped)} held at the reach limit')
+            return replace(out, code=Code.JOINT_BOUND, message=f'{what}: {", ".join(stopped)} held at the reach limit')
         return out
 
     def _resolve(self, q, v):
         s = self.settings
-        solution, weights = rrl_step(self.arm, s.weighting, q, self.direction, v, s.damping, s.singular_condition)
+        solution, weights = rrl_step(self.arm, s.weighting, q, self.direction, v, s.damping, s.singular_condition,
+                                     s.hard_limits)
         if solution.singular and s.damping == 0.0:
             out = self.stop(q, Code.SINGULAR, f'singular: condition of J A^-1 J^T {solution.condition:.3g} '
                                               f'> {s.singular_condition:.3g}; stopped')
@@ -278,7 +270,22 @@ class Servo:
         out = self._limited(q, solution.rates, weights, solution.condition)
         if solution.singular:
             return replace(out, code=Code.SINGULAR, message='singular: damped least squares in use')
+        if solution.held.any():
+            return self._joint_bound(out, solution)
         return self._near_singular(q, out)
+
+    def _joint_bound(self, out, solution):
+        """The joints held at their reach limits (rrl_step's hard limits) said, by name, with the share of the
+        command the others do."""
+        if out.code != Code.OK:
+            return out
+        held = [name for name, held in zip(self.arm.joint_names, solution.held) if held]
+        share = solution.share * out.scale
+        doing = ('the others do all of the command' if share >= 1.0 else
+                 f'the others do {np.floor(share * 100):.0f}% of the command' if share > 0.0 else
+                 'stopped: the command needs them')
+        return replace(out, code=Code.JOINT_BOUND, scale=share,
+                       message=f'{", ".join(held)} held at the reach limit; {doing}')
 
     def _near_singular(self, q, out):
         """Undamped: slow the rates while they take the arm toward a singular configuration.

@@ -23,3 +23,4 @@ class Code(IntEnum):
     NEAR_SINGULAR = 14
     SLOW_LOOP = 15
     PAUSED = 16
+    JOINT_BOUND = 17

@@ -34,6 +34,7 @@ from krpm_ros.core.arm import Arm
 from krpm_ros.core.arm_file import find_arm_file, load_arm
 from krpm_ros.core.frames import pose_to_base
 from krpm_ros.core.goal_move import goal_move
+from krpm_ros.core.hard_limits import brake_to_reach
 from krpm_ros.core.ik import limited_ik
 from krpm_ros.core.joint_commands import hard_stop_step
 from krpm_ros.core.kinematics import forward_kinematics
@@ -95,6 +96,11 @@ def _run_kernels(arm):
     servo = Servo(arm, ServoSettings(arm.velocity_limits, graded))
     servo.twist(arm.default_positions, np.full(arm.m, 0.01))
     servo.pose(arm.default_positions, target)
+    servo.jog(arm.default_positions, arm.velocity_limits)
+    edge = np.where(finite, arm.upper, arm.default_positions)  # every limited joint on its upper limit
+    servo.twist(edge, np.full(arm.m, 0.01))  # the RRL with joints held (bounded_rrl_kernel)
+    brake_to_reach(np.ones(arm.n), np.ones(arm.n), edge, arm.lower, arm.upper, arm.acceleration_limits, 0.01,
+                   0.01)  # the pipeline's ReachLimit
     limit_rate_change(np.zeros(arm.n), np.ones(arm.n), arm.acceleration_limits, 0.01)  # each control period
     within_limits(np.zeros(arm.n), arm.velocity_limits)  # rrl_node's check of every command
     q = arm.default_positions.copy()

@@ -15,7 +15,7 @@ from krpm_ros.core.arm import planar_arm
 from krpm_ros.core.goal_move import goal_move
 from krpm_ros.core.kinematics import forward_kinematics, jacobian
 from krpm_ros.core.rrl import optimal_rrl
-from krpm_ros.core.servo import scale_to_limits
+from krpm_ros.core.hard_limits import scale_to_limits
 from krpm_ros.core.status import Code
 from krpm_ros.core.weighting import ALGORITHMS, make_weighting
 

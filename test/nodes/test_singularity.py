@@ -21,7 +21,8 @@ from geometry_msgs.msg import TwistStamped
 from krpm_ros.core.arm_file import load_arm
 from krpm_ros.core.kinematics import forward_kinematics, task_vector
 from krpm_ros.core.rrl import rrl_step
-from krpm_ros.core.servo import Servo, ServoSettings, scale_to_limits
+from krpm_ros.core.hard_limits import scale_to_limits
+from krpm_ros.core.servo import Servo, ServoSettings
 from krpm_ros.core.status import Code
 from krpm_ros.core.weighting import make_weighting
 

@@ -1,0 +1,161 @@
+"""Hard limits on the joint rates: one scale to the velocity limits, and the rates from which every joint
+can still stop on its reach limit.
+
+The paper's weights (eqs. 14-16) make motion near a limit expensive, nothing forbids it: a twist that
+needs a joint past its limit drives it there.  These bounds forbid it, on every path of the servo (the
+RRL solved without the joints that reach them, core/rrl.py bounded_rrl_kernel; a jog; the last stage of
+the pipeline, core/pipeline.py ReachLimit).  An extension of the paper, as MoveIt Servo's
+joint_limit_margins and pink's configuration limits are of theirs.
+"""
+
+import numpy as np
+
+from krpm_ros.core.kernels import compiled
+
+
+@compiled
+def scale_to_limits(rates: np.ndarray, limits: np.ndarray) -> tuple[np.ndarray, float]:
+    """Joint rates scaled by one factor, so that every |w_i| <= limit_i and the direction is kept.
+
+    w' = w / max(1, max_i |w_i| / limit_i): per-joint clipping would change the direction of w,
+    and so the hand motion J w of eq. 3.
+
+    Args:
+        rates: (n,) joint rates w, rad/s (float arrays, as every kernel takes).
+        limits: (n,) largest joint rates, rad/s (> 0).
+    Returns:
+        (the scaled rates, the factor in (0, 1] applied).
+
+    Example:
+        >>> rates, factor = scale_to_limits(np.array([2.0, -1.0]), np.array([1.0, 1.0]))
+        >>> rates, float(factor)
+        (array([ 1. , -0.5]), 0.5)
+    """
+    ratio = 0.0
+    for i in range(rates.shape[0]):
+        ratio = np.maximum(ratio, abs(rates[i]) / limits[i])  # np.maximum: a NaN rate makes the ratio NaN
+    if ratio <= 1.0:
+        return rates, 1.0
+    return rates / ratio, 1.0 / ratio
+
+
+# The share of a joint's acceleration limit its braking toward a reach limit is planned with.  The bounds
+# are taken at the measured angles: a tick that comes late, or an arm whose drives lag its commands (the
+# simulated arm's velocity servos), finds the joint further on than the last command took it, and the
+# bound lower than the curve it followed; the rest of the limit is what it brakes with to get back onto
+# the curve (core/pipeline.py ReachLimit), so that it stops on the limit without braking harder than allowed.
+BRAKING_SHARE = 0.6
+
+
+@compiled
+def stopping_rate(distance: float, acceleration: float, period: float) -> float:
+    """The largest rate toward a limit `distance` away from which a joint still stops on it, braking by at
+    most a T a period.
+
+    Commanded in steps of T, from v = (K + f) a T (0 <= f < 1) and slowed by a T a step, a joint moves at
+    v, v - a T, ..., f a T: a distance D(v) = T ((K + 1) v - a T K (K + 1) / 2).  Its inverse at d,
+
+        K = floor((sqrt(1 + 8 d / (a T^2)) - 1) / 2),   v = (d / T + a T K (K + 1) / 2) / (K + 1),
+
+    so following this bound brakes by exactly a T each period and ends on the limit; K = 0 (or no
+    acceleration limit) is d / T, the next period ends on the limit.  0 at the limit or past it (held
+    there, not pushed back: another controller may have put it there).
+
+    Args:
+        distance: d, rad from the joint to its limit (<= 0: at it or past it).
+        acceleration: a, the joint's largest change of rate, rad/s^2 (> 0; inf: none).
+        period: T, s, the control period.
+    Returns:
+        The rate, rad/s (>= 0).
+
+    Example: 0.01 rad from its limit at 100 Hz, a joint may move at 0.4 rad/s if it brakes at 10 rad/s^2
+    (0.4, 0.3, 0.2, 0.1 rad/s: 0.01 rad), at 1 rad/s if it stops at once:
+
+    >>> round(stopping_rate(0.01, 10.0, 0.01), 6), round(stopping_rate(0.01, np.inf, 0.01), 6)
+    (0.4, 1.0)
+    """
+    if distance <= 0.0:
+        return 0.0
+    if not np.isfinite(acceleration):
+        return distance / period
+    step = acceleration * period  # a T, rad/s
+    k = np.floor(0.5 * (np.sqrt(1.0 + 8.0 * distance / (step * period)) - 1.0))
+    return (distance / period + 0.5 * step * k * (k + 1.0)) / (k + 1.0)
+
+
+@compiled
+def braking_bounds(q: np.ndarray, lower: np.ndarray, upper: np.ndarray, accelerations: np.ndarray,
+                   period: float) -> tuple[np.ndarray, np.ndarray]:
+    """Each joint's rate bounds at angles q: lowest_i <= w_i <= highest_i keeps it inside its reach limits
+    (stopping_rate toward each, braking at BRAKING_SHARE of its acceleration limit; -inf, inf for an
+    unlimited joint); 0 always lies within them.
+
+    Args:
+        q: (n,) joint angles, rad (float arrays, as every kernel takes).
+        lower, upper: (n,) reach limits, rad.
+        accelerations: (n,) acceleration limits, rad/s^2 (inf: none).
+        period: the control period, s.
+    Returns:
+        (lowest (n,) <= 0, highest (n,) >= 0), rad/s.
+
+    Example: a joint 0.005 rad below its upper limit may not move up more than 0.5 rad/s at 100 Hz:
+
+    >>> lowest, highest = braking_bounds(np.array([0.995]), -np.ones(1), np.ones(1), np.full(1, np.inf), 0.01)
+    >>> lowest.round(3), highest.round(3)
+    (array([-199.5]), array([0.5]))
+    """
+    n = q.shape[0]
+    lowest, highest = np.empty(n), np.empty(n)
+    for i in range(n):
+        braking = BRAKING_SHARE * accelerations[i]
+        lowest[i] = -stopping_rate(q[i] - lower[i], braking, period) if np.isfinite(lower[i]) else -np.inf
+        highest[i] = stopping_rate(upper[i] - q[i], braking, period) if np.isfinite(upper[i]) else np.inf
+    return lowest, highest
+
+
+@compiled
+def within_bounds(rates: np.ndarray, lowest: np.ndarray, highest: np.ndarray) -> bool:
+    """Whether every rate lies within its bounds, to rounding (1e-12 rad/s)."""
+    for i in range(rates.shape[0]):
+        if not (lowest[i] - 1e-12 <= rates[i] <= highest[i] + 1e-12):
+            return False
+    return True
+
+
+@compiled
+def brake_to_reach(rates: np.ndarray, last: np.ndarray, q: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+                   accelerations: np.ndarray, period: float, dt: float) -> tuple[np.ndarray, bool]:
+    """Joint rates brought back within their braking_bounds, each braking by at most its acceleration limit
+    from the last rates sent, and never so fast that the next period ends past its reach limit.
+
+    The braking bounds are the plan (the RRL's and a jog's); one factor for all joints' change (the
+    acceleration limit's), an arm that lags its commands or a tick that comes late can leave a joint
+    faster than its bound.  It brakes on its own, at up to a dt, back onto its bound; the one-period
+    bound (stopping_rate with no acceleration limit) is what no command may pass.
+
+    Args:
+        rates: (n,) joint rates, rad/s.  last: (n,) the rates sent last, rad/s.  q: (n,) joint angles, rad.
+        lower, upper, accelerations, period: as braking_bounds'.  dt: s since the last rates were sent.
+    Returns:
+        (the rates: `rates` itself when none is changed, a new array otherwise; whether any was).
+
+    Example: a joint 0.001 rad from its upper limit, at 100 Hz, may move up at 0.1 rad/s, no faster:
+
+    >>> brake_to_reach(np.array([0.5, 0.5]), np.array([0.5, 0.5]), np.array([0.999, 0.0]), -np.ones(2),
+    ...                np.ones(2), np.full(2, np.inf), 0.01, 0.01)
+    (array([0.1, 0.5]), True)
+    """
+    n = q.shape[0]
+    lowest, highest = braking_bounds(q, lower, upper, accelerations, period)
+    if within_bounds(rates, lowest, highest):
+        return rates, False
+    hard_lowest, hard_highest = braking_bounds(q, lower, upper, np.full(n, np.inf), period)
+    out = rates.copy()
+    for i in range(n):
+        step = accelerations[i] * dt
+        if out[i] > highest[i]:
+            out[i] = min(out[i], max(highest[i], last[i] - step))
+        elif out[i] < lowest[i]:
+            out[i] = max(out[i], min(lowest[i], last[i] + step))
+        out[i] = min(max(out[i], hard_lowest[i]), hard_highest[i])
+    return out, True
