@@ -34,7 +34,21 @@ class Mutation(NamedTuple):
 
 
 MUTATIONS = [
-    Mutation('velocity scaling keeps rates within their limits', 'krpm_ros/core/servo.py',
+    Mutation('a joint that eq. 8 would take past its reach limit leaves the solution, the others do the task',
+             'krpm_ros/core/rrl.py', '    if within_bounds(scaled, lowest, highest):\n', '    if True:\n',
+             ('test/core/test_hard_limits.py::test_the_other_joints_go_on_with_the_twist_while_one_is_held',)),
+    Mutation('the last stage cuts what a lagging arm or a late tick would carry past a reach limit',
+             'krpm_ros/core/pipeline.py', '[AccelerationLimit(arm.n), ReachLimit(arm), RateGuard()]',
+             '[AccelerationLimit(arm.n), RateGuard()]',
+             ('test/core/test_hard_limits.py::test_an_arm_that_runs_ahead_of_its_commands_is_never_commanded_past_a_limit',)),
+    Mutation('a joint brakes within its acceleration limit to stop on its reach limit', 'krpm_ros/core/hard_limits.py',
+             '    if not np.isfinite(acceleration):\n        return distance / period',
+             '    if True:\n        return distance / period',
+             ('test/core/test_hard_limits.py::test_a_jog_into_a_limit_brakes_and_stops_on_it',)),
+    Mutation('braking is planned with a share of the acceleration limit, for ticks that come late',
+             'krpm_ros/core/hard_limits.py', 'BRAKING_SHARE = 0.6', 'BRAKING_SHARE = 1.0',
+             ('test/core/test_hard_limits.py::test_a_jog_into_a_limit_brakes_and_stops_on_it[0.2]',)),
+    Mutation('velocity scaling keeps rates within their limits', 'krpm_ros/core/hard_limits.py',
              '    if ratio <= 1.0:\n        return rates, 1.0\n    return rates / ratio, 1.0 / ratio',
              '    if ratio <= 2.0:\n        return rates, 1.0\n    return rates / ratio, 1.0 / ratio',
              ('test/core/test_properties.py::test_velocity_scaling_keeps_every_rate_within_its_limit_and_the_direction',)),

@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from conftest import CONFIG
-from ros_support import arm_and_rrl_node, move_to, parameters, positions, stamps, start_move_to, stream, wait_for
+from ros_support import (arm_and_rrl_node, matched, move_to, parameters, positions, stamps, start_move_to, stream,
+                         wait_for)
 
 from geometry_msgs.msg import PoseStamped, TwistStamped  # noqa: E402 (ros_support sets the environment)
 from krpm_interfaces.msg import Status
@@ -135,6 +136,25 @@ def test_jogging_into_a_reach_limit_stops_on_it_and_jogging_away_is_free(ros):
     stream(ros.jog_pub, jog(['panda_joint4'], [-0.6]), 0.5)
     wait_for(lambda: ros.status.last().mode == Status.MODE_IDLE, 5, 'the jog did not stop')
     assert joints(ros)[J4] < upper - 0.15
+
+
+@pytest.mark.parametrize('algorithm', ['none', 'graded'])
+def test_a_twist_that_needs_joints_past_their_limits_never_pushes_one_there(ros, algorithm):
+    # The hand turned about its own z axis at 1 rad/s: joints reach their limits within seconds
+    at(ros, ARM.default_positions)
+    turn = TwistStamped()
+    turn.header.frame_id, turn.twist.angular.z = 'panda_link8', 1.0
+    with parameters(ros, algorithm=algorithm):
+        stream(ros.twist_pub, turn, 6.0)
+    pairs = matched(ros.joint_states.snapshot(), ros.joint_commands.snapshot(), ARM.joint_names)
+    q, w = np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs])
+    on_upper, on_lower = q >= ARM.upper - 1e-9, q <= ARM.lower + 1e-9
+    assert len(pairs) > 200 and (on_upper | on_lower).any(), 'no joint reached a limit: the test tests nothing'
+    pushing = np.any((on_upper & (w > 1e-12)) | (on_lower & (w < -1e-12)), axis=1)
+    assert not pushing.any(), f'{pushing.sum()} of {len(pairs)} commands pushed a joint on its limit further out'
+    held = [s.message for s in ros.status.snapshot() if s.code == Code.JOINT_BOUND]
+    named = {ARM.joint_names[i] for i in np.flatnonzero((on_upper | on_lower).any(axis=0))}
+    assert held and all(any(name in m for m in held) for name in named), (named, held[-3:])
 
 
 @pytest.mark.parametrize('msg, words', [
