@@ -3,14 +3,14 @@
 As moveit_servo's node only stores the latest messages and asks its servo for the next
 command, rrl_node converts each message into arrays and poses and hands them to a
 Controller, which keeps the latest joint state and command, judges their stamps and age (the checks
-are core/inputs.py's), runs a move_to plan to its end, counts refused inputs (core/inputs.py Refusals), and
-computes each period's ServoOutput (core/servo.py), passes it through the pipeline (core/pipeline.py:
-acceleration limit, guards, the command interface's message), and gives the status code.  The control
+are core/inputs.py's), runs a move_to plan to its end (core/execution.py), counts refused inputs
+(core/inputs.py Refusals), computes each period's ServoOutput (core/servo.py), passes it through the
+pipeline (core/pipeline.py: acceleration limit, reach limit, guards, the command interface's message),
+and gives the status code.  The control
 loop thread calls joint_state(s), twist, pose and next_command (a tick, whole); the executor thread
 calls configure, plan, execute, stop and pause.
 """
 
-import threading
 import time
 from dataclasses import dataclass
 from enum import IntEnum
@@ -19,6 +19,7 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 
 from krpm_ros.core.arm import Arm
+from krpm_ros.core.execution import Execution, ExecutionSlot
 from krpm_ros.core.frames import BASE, frame_index, pose_to_base, twist_to_base
 from krpm_ros.core.goal_move import GoalMoveResult, goal_move, reach_problem
 from krpm_ros.core.inputs import Reading, Refusals, jog_rates, request_weighting, stamp_problem
@@ -57,19 +58,6 @@ class Command:
     value: object
     stamp: float  # node clock, s
     frame: int = BASE  # TWIST: the index in Arm.frames of the frame of value, turned into the base frame each tick
-
-
-@dataclass
-class Execution:
-    """A move_to being driven: its timed plan, target, and how it ended."""
-
-    path: TimedPath
-    target: Pose
-    start: float
-    deadline: float
-    finished: Callable[[], None]  # called once when it ends, from the thread that ends it
-    code: Code = Code.OK
-    message: str = ''
 
 
 @dataclass
@@ -120,8 +108,7 @@ class Controller:
         self.q_stamp = -np.inf  # node clock when the last joint_states was accepted
         self.q_header_time = 0.0  # s, the stamp of the last accepted joint_states
         self.command = None
-        self.execution = None
-        self.execution_lock = threading.Lock()  # the loop and ~/stop may both end an execution
+        self.executions = ExecutionSlot()  # the executing move_to
         self.mode = Mode.IDLE
         self.paused = False  # ~/pause: nothing is published, commands and move_to are refused
         self.stopped = None  # (code, message) of the last stream's end, for the next status to say once
@@ -139,7 +126,7 @@ class Controller:
             The settings; raises ValueError (or TypeError) naming a bad value, the core's checks first.
         """
         settings = ServoSettings.from_parameters(values)
-        check(RRL_NODE, values, self.arm.n)
+        check(RRL_NODE, values, self.arm)
         return settings
 
     def configure(self, values: Mapping[str, object]) -> None:
@@ -338,20 +325,22 @@ class Controller:
         return out
 
     def _execute(self, ex, q, now):
-        t = now - ex.start
-        q_ref, w_ref = ex.path.sample(t)
+        q_ref, w_ref, _ = ex.reference(now)
         out = self.servo.track(q, q_ref, w_ref)
-        if t >= ex.path.duration:
-            linear, angular = self.hand_errors(ex.target)
-            p = self.parameters
-            if linear <= p['goal_position_tolerance'] and angular <= p['goal_orientation_tolerance']:
-                self._finish(Code.OK, f'reached the target in {t:.3f} s', ex)
-                return self.servo.stop(q, Code.OK, 'move_to reached the target')
-            if now > ex.deadline:
-                self._finish(Code.EXECUTION_FAILED, f'not at the target {t:.3f} s after the start: '
-                                                    f'errors {linear:.3g} m, {angular:.3g} rad', ex)
-                return self.servo.stop(q, Code.EXECUTION_FAILED, 'move_to did not settle at the target')
-        return out
+        p = self.parameters
+        ending = ex.ending(now, self.hand_errors(ex.target), (p['goal_position_tolerance'],
+                                                               p['goal_orientation_tolerance']))
+        if ending is None:
+            return out
+        self._finish(*ending, ex)
+        if ending[0] == Code.OK:
+            return self.servo.stop(q, Code.OK, 'move_to reached the target')
+        return self.servo.stop(q, Code.EXECUTION_FAILED, 'move_to did not settle at the target')
+
+    @property
+    def execution(self) -> Execution | None:
+        """The executing move_to, or None."""
+        return self.executions.current
 
     def hand_errors(self, target: Pose) -> tuple[float, float]:
         """Distance and rotation angle of the hand, at the latest joint angles, from `target`.
@@ -374,13 +363,7 @@ class Controller:
 
     def _finish(self, code, message, ex=None):
         """End the executing move_to (only `ex`, when given) and tell whoever waits for it."""
-        with self.execution_lock:
-            current = self.execution
-            if current is None or (ex is not None and current is not ex):
-                return
-            current.code, current.message = code, message
-            self.execution = None
-        current.finished()
+        self.executions.finish(code, message, ex)
 
     # --- loop statistics and status -------------------------------------------------------------
     def status(self) -> StatusReport:
@@ -459,11 +442,9 @@ class Controller:
         Returns:
             The Execution, or None when one is running already (BUSY).
         """
-        if self.execution is not None:
-            return None
-        start = self.now()
-        ex = Execution(path, target, start, start + path.duration + self.parameters['execution_timeout'], finished)
-        self.execution, self.command = ex, None
+        ex = self.executions.start(path, target, self.now(), self.parameters['execution_timeout'], finished)
+        if ex is not None:
+            self.command = None
         return ex
 
     def progress(self) -> tuple[float, float, float, Code] | None:
@@ -476,9 +457,8 @@ class Controller:
         ex, q = self.execution, self.q  # read once: the loop may end the execution meanwhile
         if ex is None or q is None:
             return None
-        elapsed = self.now() - ex.start
-        share = 1.0 if elapsed >= ex.path.duration else max(elapsed, 0.0) / ex.path.duration
-        return (share, *hand_errors(self.arm, forward_kinematics(self.arm, q), ex.target), self.last.code)
+        return (ex.elapsed_share(self.now()), *hand_errors(self.arm, forward_kinematics(self.arm, q), ex.target),
+                self.last.code)
 
     def stop(self, reason: str = 'stopped by ~/stop') -> bool:
         """~/stop (or a cancelled move_to action goal): drop the command and abort an executing move_to.
@@ -488,8 +468,7 @@ class Controller:
         Returns:
             Whether a move_to was aborted.
         """
-        was = self.execution is not None
-        self._finish(Code.ABORTED, reason)
+        was = self.executions.finish(Code.ABORTED, reason)
         self.command = None
         return was
 

@@ -150,7 +150,7 @@ class CommandShaper:
             moving: the controller drives the arm (twist, pose, or an executing move_to).
             now: the node's clock, s.
             period: the control period, 1 / rate, s (a trajectory point's time ahead).
-            execution: the executing move_to (core.controller.Execution: its path, code), or None.
+            execution: the executing move_to (core.execution.Execution: its path, code), or None.
             halt_messages: zero velocity commands sent in a row before the next ones are left out; 0: all sent.
         Returns:
             The JointCommand.

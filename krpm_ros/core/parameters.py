@@ -29,6 +29,7 @@ class Spec:
     range: (low, high), inclusive, for a number; for a list, each element must be above low.
     choices: the strings allowed.
     unlimited: a list whose elements may be .inf (no limit); the others must be finite.
+    within_reach: a list of joint angles, each inside its joint's reach limits.
     """
 
     name: str
@@ -39,6 +40,7 @@ class Spec:
     choices: tuple = None
     read_only: bool = False
     unlimited: bool = False
+    within_reach: bool = False
 
     def default_for(self, arm: Arm):
         """The default value for `arm`.
@@ -99,19 +101,22 @@ def converted(specs: Mapping[str, Spec], values: Mapping[str, object]) -> dict:
     return {name: specs[name].convert(value) if name in specs else value for name, value in values.items()}
 
 
-def check(specs: Mapping[str, Spec], values: Mapping[str, object], n: int) -> None:
-    """Refuse values the table's rules do not allow: per-joint lists, choices of strings.
+def check(specs: Mapping[str, Spec], values: Mapping[str, object], arm: Arm) -> None:
+    """Refuse values the table's rules do not allow: per-joint lists (their length, finite, above the
+    range's low end, inside the reach limits), choices of strings.
 
     The types are converted before (converted); the ranges of numbers are rclpy's to check, from
-    the descriptors.
+    the descriptors.  rrl_node, mock_arm_node and sim_arm_node check with it at start-up and on set,
+    the arm nodes their ~/reset requests too.
 
     Args:
         specs: a node's table.
         values: {name: value} to check (names not in the table are left alone).
-        n: the number of joints of the arm.
+        arm: the arm (its number of joints, its reach limits).
     Returns:
         None; raises ValueError naming the first bad parameter.
     """
+    n = arm.n
     for name, value in values.items():
         spec = specs.get(name)
         if spec is None:
@@ -123,6 +128,10 @@ def check(specs: Mapping[str, Spec], values: Mapping[str, object], n: int) -> No
                 above = '' if spec.range is None else f' > {low:g}'
                 kind = 'numbers (.inf: no limit)' if spec.unlimited else 'finite numbers'
                 raise ValueError(f'{name} must be {n} {kind}{above} (got {list(value)})')
+            if spec.within_reach and (np.any(np.asarray(value) < arm.lower) or np.any(np.asarray(value) > arm.upper)):
+                outside = [joint for joint, v, lo, hi in zip(arm.joint_names, value, arm.lower, arm.upper)
+                           if not lo <= v <= hi]
+                raise ValueError(f'{name} {list(value)}: {", ".join(outside)} outside the reach limits')
         if spec.choices and value not in spec.choices:
             raise ValueError(f"{name} must be one of {', '.join(spec.choices)} (got {value!r})")
 
@@ -217,7 +226,8 @@ MOCK_ARM_NODE = table(
     Spec('command_timeout', float, 0.1, 'Commands older than this, s, are dropped and the arm holds still.',
          (0.001, 60.0)),
     Spec('initial_positions', list, lambda arm: arm.default_positions.tolist(),
-         'Start joint angles, rad, one per joint; default from the arm file.'),
+         'Start joint angles, rad, one per joint, inside the reach limits; default from the arm file.',
+         within_reach=True),
 )
 
 

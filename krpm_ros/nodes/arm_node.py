@@ -25,7 +25,7 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 from krpm_ros.core.joint_commands import POSITION, TOPICS, TRAJECTORY, VELOCITY, received_trajectory
-from krpm_ros.core.parameters import converted
+from krpm_ros.core.parameters import check, converted
 from krpm_ros.nodes.conversions import trajectory_from_msg
 from krpm_ros.nodes.fixed_cdr import JointStateEncoder, float64_multi_array_data
 from krpm_ros.nodes.message_loop import MessageLoop, take_all
@@ -75,18 +75,14 @@ class ArmNode(LoopNode):
         raise NotImplementedError
 
     def _checked(self, positions):
-        q = np.asarray(positions, dtype=float)
-        if q.shape != (self.arm.n,) or not np.all(np.isfinite(q)):
-            raise ValueError(f'initial_positions must be {self.arm.n} finite angles (got {list(positions)})')
-        if np.any(q < self.arm.lower) or np.any(q > self.arm.upper):
-            raise ValueError(f'positions {list(positions)} are outside the joint limits')
-        return q
+        """Joint angles to start or reset at, as the table's initial_positions rule has them (ValueError)."""
+        positions = [float(v) for v in positions]
+        check(self.specs, {'initial_positions': positions}, self.arm)
+        return np.array(positions)
 
     def _check_parameters(self, changes):
         try:
-            values = converted(self.specs, {c.name: c.value for c in changes})
-            if 'initial_positions' in values:
-                self._checked(values['initial_positions'])
+            check(self.specs, converted(self.specs, {c.name: c.value for c in changes}), self.arm)
         except ValueError as e:
             return SetParametersResult(successful=False, reason=str(e))
         return SetParametersResult(successful=True)
@@ -144,7 +140,7 @@ class ArmNode(LoopNode):
             q = self._checked(request.positions) if len(request.positions) else self._checked(
                 self.get_parameter('initial_positions').value)
         except ValueError as e:
-            response.success, response.message = False, str(e)
+            response.success, response.message = False, f'reset refused, as initial_positions would be: {e}'
             return response
         with self.lock:
             self.plant.reset(q)

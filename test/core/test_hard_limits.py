@@ -19,7 +19,7 @@ from krpm_ros.core.trajectory import TimedPath
 from krpm_ros.core.weighting import ALGORITHMS
 
 TURN = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 1.0])  # the hand turned about its own z axis at 1 rad/s
-AT_LIMIT = 1e-9  # rad: a joint this close to a limit sits on it
+AT_LIMIT = 0.0  # rad: the hard stops put a joint exactly on its limit (one braking onto it comes ever closer)
 
 
 class Clock:

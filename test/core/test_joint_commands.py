@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from krpm_ros.core.controller import Execution
+from krpm_ros.core.execution import Execution
 from krpm_ros.core.joint_commands import POSITION, TRAJECTORY, VELOCITY, received_trajectory, reference, shaper_for
 from krpm_ros.core.status import Code
 from krpm_ros.core.trajectory import TimedPath

@@ -65,7 +65,7 @@ def test_defaults_keep_the_tables_rules(name, spec, krpm4, panda):
             assert spec.range[0] <= value <= spec.range[1], name
         if spec.choices:
             assert value in spec.choices
-    check(RRL_NODE, defaults(RRL_NODE, krpm4), krpm4.n)
+    check(RRL_NODE, defaults(RRL_NODE, krpm4), krpm4)
 
 
 def test_string_choices_are_the_cores():
@@ -85,17 +85,25 @@ def test_string_choices_are_the_cores():
 ])
 def test_check_refuses_a_bad_value_naming_the_parameter(krpm4, name, value, words):
     with pytest.raises(ValueError, match=re.escape(words)):
-        check(RRL_NODE, {**defaults(RRL_NODE, krpm4), name: value}, krpm4.n)
+        check(RRL_NODE, {**defaults(RRL_NODE, krpm4), name: value}, krpm4)
 
 
 def test_acceleration_limits_may_be_unlimited_per_joint(krpm4):
-    check(RRL_NODE, {'acceleration_limits': [15.0, np.inf, 2.5, np.inf]}, 4)
+    check(RRL_NODE, {'acceleration_limits': [15.0, np.inf, 2.5, np.inf]}, krpm4)
 
 
 def test_mock_initial_positions_may_be_negative_but_finite(krpm4):
-    check(MOCK_ARM_NODE, {'initial_positions': [-1.0, 0.0, 1.0, 0.0]}, 4)
+    check(MOCK_ARM_NODE, {'initial_positions': [-1.0, 0.0, 1.0, 0.0]}, krpm4)
     with pytest.raises(ValueError, match='initial_positions must be 4 finite numbers'):
-        check(MOCK_ARM_NODE, {'initial_positions': [0.0, np.inf, 0.0, 0.0]}, 4)
+        check(MOCK_ARM_NODE, {'initial_positions': [0.0, np.inf, 0.0, 0.0]}, krpm4)
+
+
+def test_initial_positions_outside_the_reach_limits_are_refused_naming_the_joints(krpm4):
+    beyond = [0.0, float(krpm4.upper[1]) + 0.1, 0.0, float(krpm4.lower[3]) - 0.1]
+    with pytest.raises(ValueError, match=re.escape(f'initial_positions {beyond}: joint2, joint4 outside the reach '
+                                                   'limits')):
+        check(MOCK_ARM_NODE, {'initial_positions': beyond}, krpm4)
+    check(MOCK_ARM_NODE, {'initial_positions': krpm4.upper.tolist()}, krpm4)  # on the limits: inside
 
 
 def test_servo_settings_defaults_are_the_documented_ones(krpm4):

@@ -265,6 +265,16 @@ def test_parameters_are_checked_and_changeable_at_run_time(fresh):
     assert set_parameter(fresh, 'algorithm', 'graded').successful and set_parameter(fresh, 'rate', 100.0).successful
 
 
+def test_the_mock_refuses_to_start_or_reset_outside_the_reach_limits_naming_the_joint(fresh):
+    beyond = START.copy()
+    beyond[2] = ARM.lower[2] - 0.1  # joint 3 below its -100 deg limit
+    response = fresh.call(ResetJoints, '/mock_arm_node/reset', ResetJoints.Request(positions=beyond.tolist()))
+    assert not response.success
+    assert response.message.startswith('reset refused, as initial_positions would be: initial_positions [')
+    assert response.message.endswith(']: joint3 outside the reach limits')
+    assert not set_parameter(fresh, 'initial_positions', beyond.tolist(), node='/mock_arm_node').successful
+
+
 def test_stale_joint_states_stop_the_arm(fresh):
     stream(fresh.twist_pub, twist(x=0.05), 0.5)
     assert np.any(fresh.commands.last().data), 'the twist did not move the arm'

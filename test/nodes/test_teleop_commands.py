@@ -148,12 +148,17 @@ def test_a_twist_that_needs_joints_past_their_limits_never_pushes_one_there(ros,
         stream(ros.twist_pub, turn, 6.0)
     pairs = matched(ros.joint_states.snapshot(), ros.joint_commands.snapshot(), ARM.joint_names)
     q, w = np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs])
-    on_upper, on_lower = q >= ARM.upper - 1e-9, q <= ARM.lower + 1e-9
+    # On a limit: the mock's hard stop puts the joint exactly there (a joint braking onto it comes ever closer)
+    on_upper, on_lower = q >= ARM.upper, q <= ARM.lower
     assert len(pairs) > 200 and (on_upper | on_lower).any(), 'no joint reached a limit: the test tests nothing'
-    pushing = np.any((on_upper & (w > 1e-12)) | (on_lower & (w < -1e-12)), axis=1)
-    assert not pushing.any(), f'{pushing.sum()} of {len(pairs)} commands pushed a joint on its limit further out'
-    held = [s.message for s in ros.status.snapshot() if s.code == Code.JOINT_BOUND]
+    step = w / 100.0  # a period of rrl_node's default rate
+    pushing = np.any((on_upper & (w > 0.0)) | (on_lower & (w < 0.0)) | (q + step > ARM.upper + 1e-12)
+                     | (q + step < ARM.lower - 1e-12), axis=1)
     named = {ARM.joint_names[i] for i in np.flatnonzero((on_upper | on_lower).any(axis=0))}
+    print(f'{algorithm}: {pushing.sum()} of {len(pairs)} commands pushed a joint on its limit out or past it; '
+          f'joints on a limit {sorted(named)}')
+    assert not pushing.any(), f'{pushing.sum()} of {len(pairs)} commands pushed a joint on its limit out or past it'
+    held = [s.message for s in ros.status.snapshot() if s.code == Code.JOINT_BOUND]
     assert held and all(any(name in m for m in held) for name in named), (named, held[-3:])
 
 
