@@ -20,7 +20,6 @@ from typing import NamedTuple, Sequence
 import numpy as np
 
 from krpm_ros.core.arm import Arm
-from krpm_ros.core.kernels import compiled
 from krpm_ros.core.status import Code
 from krpm_ros.core.trajectory import TimedPath
 
@@ -100,35 +99,6 @@ def reference(path: TimedPath, t: float) -> tuple[np.ndarray, np.ndarray]:
     if t < 0.0:
         return path.positions[0], np.zeros(path.positions.shape[1])
     return path.sample(t)
-
-
-@compiled
-def hard_stop_step(q, base, rates, dt, lower, upper, velocities):
-    """One step of an arm that goes where it is commanded and stops on its reach limits (mock_arm_node).
-
-        q' = min(max(base + rates dt, lower), upper),   velocities = (q' - q) / dt,   q = q'
-
-    all (n,) float64 arrays, written in place (base may be q itself), in one call where numpy takes
-    one per operation; velocities are zero for dt <= 0.
-
-    Args:
-        q: (n,) the angles before the step, rad; after it on return.
-        base, rates: (n,) where the step starts, rad, and the rates it integrates for dt s, rad/s.
-        dt: s.
-        lower, upper: (n,) the reach limits, rad.
-        velocities: (n,) out: the rates of the step, rad/s.
-
-    Example: a joint at 0.1 rad driven at 1 rad/s for 0.01 s toward its upper limit at 0.105 rad stops on it:
-
-    >>> q, velocities = np.array([0.1]), np.zeros(1)
-    >>> hard_stop_step(q, q, np.array([1.0]), 0.01, np.array([-1.0]), np.array([0.105]), velocities)
-    >>> print(q.round(6), velocities.round(6))
-    [0.105] [0.5]
-    """
-    for i in range(q.shape[0]):
-        p = min(max(base[i] + rates[i] * dt, lower[i]), upper[i])
-        velocities[i] = (p - q[i]) / dt if dt > 0.0 else 0.0
-        q[i] = p
 
 
 class CommandShaper:

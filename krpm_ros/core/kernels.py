@@ -5,12 +5,14 @@ compiled by numba to machine code at first use and cached next to the
 sources (__pycache__; NUMBA_CACHE_DIR moves it), so a step runs as one
 machine-code call instead of many numpy calls on 3x3..6x7 arrays.
 The cache of one version of the kernels' sources is a folder of its own,
-`kernels-<digest of every kernel source>`: numba keys a cached kernel on its
-own file only, and a kernel compiled with another file's kernel inside it
-kept the old code after that file was edited.
-krpm_ros.core.warm_up compiles them all at once (setup.py's install and
-develop commands, so colcon build, and scripts/setup.sh run it; rrl_node calls
-it before its loop starts).
+`kernels-<digest of every kernel source of the package>` in each kernel module's
+__pycache__: numba keys a cached kernel on its own file only, and a kernel
+compiled with another file's kernel inside it kept the old code after that file
+was edited.  krpm_ros.core.warm_up compiles them all at once (setup.py's install
+and develop commands, so colcon build, and scripts/setup.sh run it; rrl_node
+calls it before its loop starts).  A kernel module outside the core (the mock
+arm's integrator, krpm_ros/sim/kinematic.py) defines `warm_up_kernels(arm)`,
+which warm_up finds and runs.
 
 The kernel API: a compiled function named `*_kernel` (or `algorithm_weights`)
 is what another module of the core calls inside its own kernels.  An arm
@@ -33,19 +35,32 @@ from numba import njit
 from numba.core.caching import CompileResultCacheImpl, FunctionCache
 
 
-def sources_digest(folder: Path = Path(__file__).parent) -> str:
-    """A digest of this module and of every module in `folder` that defines a kernel (uses `@compiled`).
+PACKAGE = Path(__file__).parent.parent  # krpm_ros/ (as imported: the source tree or the installed one)
+
+
+def kernel_sources(package: Path = PACKAGE) -> list[Path]:
+    """This module and every module of the package's folders that defines a kernel (uses `@compiled`).
 
     Args:
-        folder: the core's folder.
+        package: the krpm_ros folder.
     Returns:
-        16 hex digits of the sha256 of their names and bytes.
+        Their paths, sorted.
+    """
+    return [path for path in sorted(package.glob('*/*.py'))
+            if path.relative_to(package).as_posix() == 'core/kernels.py' or b'@compiled' in path.read_bytes()]
+
+
+def sources_digest(package: Path = PACKAGE) -> str:
+    """A digest of every kernel source of the package (kernel_sources).
+
+    Args:
+        package: the krpm_ros folder.
+    Returns:
+        16 hex digits of the sha256 of their paths (from the package) and bytes.
     """
     h = hashlib.sha256()
-    for path in sorted(folder.glob('*.py')):
-        text = path.read_bytes()
-        if path.name == 'kernels.py' or b'@compiled' in text:
-            h.update(path.name.encode() + b'\0' + text)
+    for path in kernel_sources(package):
+        h.update(path.relative_to(package).as_posix().encode() + b'\0' + path.read_bytes())
     return h.hexdigest()[:16]
 
 

@@ -1,8 +1,11 @@
 """Compile (or load from the cache) every kernel of the core before a control loop needs it.
 
 At the top of the core: it imports the modules whose kernels it runs, none of
-which imports it.  rrl_node calls `warm_up` before its loop starts: at once when
-every kernel is cached and no other process compiles, else in a thread while its
+which imports it.  The kernel modules outside the core (the mock arm's
+integrator in sim/) it finds by their sources and imports by name, running
+their `warm_up_kernels(arm)`: the core imports nothing of theirs.  rrl_node
+calls `warm_up` before its loop starts: at once when every kernel is cached and
+no other process compiles, else in a thread while its
 ~/status says what it waits for.  The kernels are compiled for the tree
 they are installed in: setup.py's install and develop commands run this module
 after colcon copies or links the package (`python -m krpm_ros.core.warm_up
@@ -19,6 +22,7 @@ wrote).
 
 import argparse
 import fcntl
+import importlib
 import os
 import shutil
 import sys
@@ -36,7 +40,7 @@ from krpm_ros.core.frames import pose_to_base
 from krpm_ros.core.goal_move import goal_move
 from krpm_ros.core.hard_limits import brake_to_reach
 from krpm_ros.core.ik import limited_ik
-from krpm_ros.core.joint_commands import hard_stop_step
+from krpm_ros.core.kernels import PACKAGE, kernel_sources
 from krpm_ros.core.kinematics import forward_kinematics
 from krpm_ros.core.rotations import matrix_quaternion, matrix_quaternions
 from krpm_ros.core.servo import Servo, ServoSettings, limit_rate_change, within_limits
@@ -103,22 +107,34 @@ def _run_kernels(arm):
                    0.01)  # the pipeline's ReachLimit
     limit_rate_change(np.zeros(arm.n), np.ones(arm.n), arm.acceleration_limits, 0.01)  # each control period
     within_limits(np.zeros(arm.n), arm.velocity_limits)  # rrl_node's check of every command
-    q = arm.default_positions.copy()
-    hard_stop_step(q, q, np.zeros(arm.n), 0.01, arm.lower, arm.upper, np.empty(arm.n))  # mock_arm_node's step
     pose_to_base(arm, arm.default_positions, len(arm.frames) - 1, target)  # the chain's frames (twist_to_base too)
     matrix_quaternion(target.rotation)  # the poses a node publishes
     matrix_quaternions(target.rotation[None])
+    for name in kernel_modules_outside_the_core():  # found by their sources, not imported by the core
+        importlib.import_module(name).warm_up_kernels(arm)
+
+
+def kernel_modules_outside_the_core() -> list[str]:
+    """The modules of the package outside the core that define kernels (krpm_ros.core.kernels.kernel_sources),
+    each with a `warm_up_kernels(arm)` that runs them: the mock arm's integrator (krpm_ros.sim.kinematic).
+
+    Returns:
+        Their module names.
+    """
+    names = ['krpm_ros.' + '.'.join(path.relative_to(PACKAGE).with_suffix('').parts) for path in kernel_sources()]
+    return [name for name in names if not name.startswith('krpm_ros.core.')]
 
 
 def kernels() -> list:
-    """Every compiled function of the core that is imported (all that `warm_up` runs, once this module is).
+    """Every compiled function of the package that is imported (the core's, once this module is; those of
+    kernel_modules_outside_the_core once warm_up ran, or once they are imported).
 
     Returns:
-        The numba Dispatchers found in the krpm_ros.core modules, each once.
+        The numba Dispatchers found in the krpm_ros modules, each once.
     """
     found = {}
     for name, module in list(sys.modules.items()):
-        if name.startswith('krpm_ros.core'):
+        if name.startswith('krpm_ros.') and module is not None:
             found.update({id(v): v for v in vars(module).values() if isinstance(v, Dispatcher)})
     return list(found.values())
 
@@ -156,15 +172,16 @@ def cache_folder(kernel: Dispatcher) -> str:
 
 
 def remove_old_generations() -> list:
-    """Remove the caches of other versions of the kernels' sources beside this one's (and the files of
-    numba's own layout, directly in __pycache__).
+    """Remove the caches of other versions of the kernels' sources beside this one's, in the cache folder
+    of every imported kernel module (and the files of numba's own layout, directly in __pycache__).
 
     Returns:
         The paths removed.
     """
-    here = Path(cache_folder(kernels()[0]))
-    old = [p for p in here.parent.glob('kernels-*') if p != here] + list(here.parent.glob('*.nb[ic]')) + list(
-        here.parent.glob(LOCK_FILE))
+    old = []
+    for here in sorted({Path(cache_folder(kernel)) for kernel in kernels()}):
+        old += [p for p in here.parent.glob('kernels-*') if p != here] + list(here.parent.glob('*.nb[ic]')) + list(
+            here.parent.glob(LOCK_FILE))
     for path in old:
         if path.is_dir():
             shutil.rmtree(path, ignore_errors=True)
@@ -196,7 +213,7 @@ def cache_lock(waiting: Callable[[int | None], None] = lambda holder: None,
         True when this process holds it exclusively and compiles (some kernel is not cached), False
         when it holds it shared, None when load_only could not take it shared with the cache complete.
     """
-    folder = cache_folder(kernels()[0])
+    folder = cache_folder(limit_rate_change)  # the core's cache folder
     os.makedirs(folder, exist_ok=True)
     with open(os.path.join(folder, LOCK_FILE), 'a+') as file:
         try:

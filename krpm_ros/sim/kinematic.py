@@ -4,14 +4,51 @@
   still, as a ros2_control velocity interface with a watchdog);
 - position: the joints are at the commanded angles at once;
 - trajectory: the received path is followed exactly (krpm_ros.core.joint_commands.reference).
-It stops on its reach limits like on hard stops (krpm_ros.core.joint_commands.hard_stop_step).
+It stops on its reach limits like on hard stops (hard_stop_step, compiled: a step of mock_arm_node is
+one call where numpy takes one per operation).
 """
 
 import numpy as np
 
 from krpm_ros.core.arm import Arm
-from krpm_ros.core.joint_commands import hard_stop_step, reference
+from krpm_ros.core.joint_commands import reference
+from krpm_ros.core.kernels import compiled
 from krpm_ros.core.trajectory import TimedPath
+
+
+@compiled
+def hard_stop_step(q, base, rates, dt, lower, upper, velocities):
+    """One step of an arm that goes where it is commanded and stops on its reach limits (mock_arm_node).
+
+        q' = min(max(base + rates dt, lower), upper),   velocities = (q' - q) / dt,   q = q'
+
+    all (n,) float64 arrays, written in place (base may be q itself), in one call where numpy takes
+    one per operation; velocities are zero for dt <= 0.
+
+    Args:
+        q: (n,) the angles before the step, rad; after it on return.
+        base, rates: (n,) where the step starts, rad, and the rates it integrates for dt s, rad/s.
+        dt: s.
+        lower, upper: (n,) the reach limits, rad.
+        velocities: (n,) out: the rates of the step, rad/s.
+
+    Example: a joint at 0.1 rad driven at 1 rad/s for 0.01 s toward its upper limit at 0.105 rad stops on it:
+
+    >>> q, velocities = np.array([0.1]), np.zeros(1)
+    >>> hard_stop_step(q, q, np.array([1.0]), 0.01, np.array([-1.0]), np.array([0.105]), velocities)
+    >>> print(q.round(6), velocities.round(6))
+    [0.105] [0.5]
+    """
+    for i in range(q.shape[0]):
+        p = min(max(base[i] + rates[i] * dt, lower[i]), upper[i])
+        velocities[i] = (p - q[i]) / dt if dt > 0.0 else 0.0
+        q[i] = p
+
+
+def warm_up_kernels(arm: Arm) -> None:
+    """Compile (or load) this module's kernels for `arm` (krpm_ros.core.warm_up runs it with the core's)."""
+    q = arm.default_positions.copy()
+    hard_stop_step(q, q, np.zeros(arm.n), 0.01, arm.lower, arm.upper, np.empty(arm.n))
 
 
 class KinematicArm:

@@ -1,4 +1,5 @@
-"""The worked examples (>>> lines) in the core's docstrings run and print what they say."""
+"""The worked examples (>>> lines) in the docstrings of the core and of the arms the arm nodes drive (sim/)
+run and print what they say."""
 
 import doctest
 import importlib
@@ -7,8 +8,10 @@ import pkgutil
 import pytest
 
 import krpm_ros.core
+import krpm_ros.sim
 
-MODULES = sorted(info.name for info in pkgutil.iter_modules(krpm_ros.core.__path__, 'krpm_ros.core.'))
+MODULES = sorted(info.name for package in (krpm_ros.core, krpm_ros.sim)
+                 for info in pkgutil.iter_modules(package.__path__, f'{package.__name__}.'))
 
 
 @pytest.mark.parametrize('name', MODULES)
@@ -18,5 +21,5 @@ def test_docstring_examples(name):
 
 
 def test_the_math_modules_have_examples():
-    for name in ('rrl', 'weighting', 'kinematics'):
-        assert doctest.testmod(importlib.import_module(f'krpm_ros.core.{name}')).attempted > 0, name
+    for name in ('core.rrl', 'core.weighting', 'core.kinematics', 'core.hard_limits', 'sim.kinematic'):
+        assert doctest.testmod(importlib.import_module(f'krpm_ros.{name}')).attempted > 0, name

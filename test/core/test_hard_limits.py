@@ -10,13 +10,14 @@ import pytest
 
 from krpm_ros.core.controller import Controller
 from krpm_ros.core.hard_limits import braking_bounds
-from krpm_ros.core.joint_commands import POSITION, TRAJECTORY, hard_stop_step
+from krpm_ros.core.joint_commands import POSITION, TRAJECTORY
 from krpm_ros.core.kinematics import forward_kinematics, task_error
 from krpm_ros.core.parameters import RRL_NODE, defaults
 from krpm_ros.core.rrl import bounded_rrl_kernel
 from krpm_ros.core.status import Code
 from krpm_ros.core.trajectory import TimedPath
 from krpm_ros.core.weighting import ALGORITHMS
+from krpm_ros.sim.kinematic import hard_stop_step
 
 TURN = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 1.0])  # the hand turned about its own z axis at 1 rad/s
 AT_LIMIT = 0.0  # rad: the hard stops put a joint exactly on its limit (one braking onto it comes ever closer)
