@@ -4,7 +4,8 @@
     source env.sh && taskset -c 1 python bench/core_bench.py [--targets 1000] [--json out/bench/core.json]
 
 1. One RRL step (krpm_ros.rrl.rrl_step: FK + Jacobian + graded weights + eq. 8,
-   numpy arrays in and out) on the paper's 4-joint arm and the 7-joint Panda;
+   numpy arrays in and out) on the paper's 4-joint arm and the 7-joint Panda, also as the servo calls it
+   (the hard reach limits checked; and on the limits, joints held by the bounded law);
    beside it pinocchio's computeFrameJacobian + the same weighted solve in
    numpy, and the largest difference of the two rate vectors.
 2. Goal move (s = 80 + the NR trim, graded): the Figure 4 maneuver, and a
@@ -29,7 +30,7 @@ import numpy as np
 from krpm_ros.core.arm_file import load_arm
 from krpm_ros.core.goal_move import goal_move
 from krpm_ros.core.kinematics import forward_kinematics, part_norms, planar_pose, task_error
-from krpm_ros.core.rrl import rrl_step
+from krpm_ros.core.rrl import HardLimits, rrl_step
 from krpm_ros.core.weighting import make_weighting
 from report import ROOT, add_json_option, print_table, progress, spread, summary, write_json  # bench/report.py
 
@@ -64,7 +65,15 @@ def step_bench(arm, number, repeat):
     q = arm.default_positions + 0.1
     direction, v = np.zeros(arm.n), np.full(arm.m, 0.01)
     ours = per_call(lambda: rrl_step(arm, GRADED, q, direction, v), number, repeat, 1e6)
-    row = {'arm': arm.name, 'joints': arm.n, 'krpm_ros_us': ours}
+    # As the servo calls it: the hard reach limits checked (no joint near one), and every limited joint on its
+    # upper limit with a twist that needs them all (the bounded law holds them one by one)
+    limits = HardLimits(arm.velocity_limits, arm.acceleration_limits, 0.01)
+    checked = per_call(lambda: rrl_step(arm, GRADED, q, direction, v, hard_limits=limits), number, repeat, 1e6)
+    edge = np.where(np.isfinite(arm.upper), arm.upper, q)
+    held = per_call(lambda: rrl_step(arm, GRADED, edge, direction, v, hard_limits=limits), number, repeat, 1e6)
+    row = {'arm': arm.name, 'joints': arm.n, 'krpm_ros_us': ours, 'with_hard_limits_us': checked,
+           'joints_held_us': held,
+           'joints_held': int(rrl_step(arm, GRADED, edge, direction, v, hard_limits=limits)[0].held.sum())}
     reference = pinocchio_model(arm)
     if reference is None:
         row['pinocchio_us'] = 'not installed (bash scripts/bench.sh installs it)'
@@ -134,8 +143,10 @@ def main():
 
     print('1. one RRL step (FK + J + graded weights + eq. 8), us per call: median [min, max]')
     steps = [step_bench(arm, 2000, args.repeat) for arm in (krpm4, panda)]
-    print_table(['arm', 'joints', 'krpm_ros us', 'pinocchio J + numpy solve us', 'rates agree to'], [
-        [s['arm'], s['joints'], spread(s['krpm_ros_us']),
+    print_table(['arm', 'joints', 'krpm_ros us', 'with the hard reach limits us', 'joints held at limits us',
+                 'pinocchio J + numpy solve us', 'rates agree to'], [
+        [s['arm'], s['joints'], spread(s['krpm_ros_us']), spread(s['with_hard_limits_us']),
+         f"{spread(s['joints_held_us'])} ({s['joints_held']} held)",
          s['pinocchio_us'] if isinstance(s['pinocchio_us'], str) else
          f"{spread(s['pinocchio_us'])} (pinocchio {s['pinocchio_version']})",
          '' if isinstance(s['pinocchio_us'], str) else f"{s['max_rate_difference']:.1e}"] for s in steps])

@@ -24,6 +24,11 @@ rrl_node:
     max_linear_speed: 0.5         # hand, m/s
     max_angular_speed: 1.0        # hand, rad/s
     pose_gain: 2.0                # pose servoing, 1/s
+    command_in_type: speed_units  # speed_units (m/s, rad/s) | unitless (joystick axes in [-1, 1], times the scales)
+    scale_linear: 0.2             # unitless: m/s of a full twist linear component
+    scale_rotational: 0.8         # unitless: rad/s of a full twist angular component
+    scale_joint: 0.5              # unitless: rad/s of a full joint_jog velocity
+    speed_override: 1.0           # live share of the commanded speed for twist, pose and jog (0 holds the arm)
     command_timeout: 0.25         # twist / pose commands older than this stop the arm, s
     latch_pose: false             # true: a pose_cmd is a goal servoed to until reached or replaced, no stream
     halt_messages: 4              # velocity interface: zero commands sent once the arm stops, then none

@@ -20,9 +20,8 @@ from pathlib import Path
 from typing import NamedTuple
 
 ROOT = Path(__file__).resolve().parents[1]
-CORE = ROOT / 'krpm_ros' / 'core'
 sys.path.insert(0, str(ROOT))
-from krpm_ros.core.kernels import sources_digest  # noqa: E402 (this checkout's, not an installed copy)
+from krpm_ros.core.kernels import kernel_sources, sources_digest  # noqa: E402 (this checkout's, not installed)
 
 
 class Mutation(NamedTuple):
@@ -34,6 +33,15 @@ class Mutation(NamedTuple):
 
 
 MUTATIONS = [
+    Mutation('unitless twists and jogs are times their scales', 'krpm_ros/core/controller.py',
+             "if not problem and p['command_in_type'] == 'unitless':", 'if False:',
+             ('test/core/test_teleop_decisions.py::test_unitless_twists_and_jogs_are_times_their_scales',)),
+    Mutation('the speed override scales a twist', 'krpm_ros/core/servo.py',
+             '        v = clamp_parts(self.arm, v, s.max_linear_speed, s.max_angular_speed)\n'
+             '        return self._resolve(q, s.speed_override * v)',
+             '        v = clamp_parts(self.arm, v, s.max_linear_speed, s.max_angular_speed)\n'
+             '        return self._resolve(q, v)',
+             ('test/core/test_teleop_decisions.py::test_the_speed_override_scales_twists_poses_and_jogs_live',)),
     Mutation('a joint that eq. 8 would take past its reach limit leaves the solution, the others do the task',
              'krpm_ros/core/rrl.py', '    if within_bounds(scaled, lowest, highest):\n', '    if True:\n',
              ('test/core/test_hard_limits.py::test_the_other_joints_go_on_with_the_twist_while_one_is_held',)),
@@ -130,17 +138,18 @@ def run(mutation):
     if text.count(mutation.old) != 1:
         raise SystemExit(f'{mutation.name}: the text to replace is not once in {mutation.path} (the code changed: '
                          'update scripts/mutations.py)')
-    start, original = time.monotonic(), sources_digest(CORE)
+    start, original = time.monotonic(), sources_digest()
     try:
         path.write_text(text.replace(mutation.old, mutation.new))
-        mutant = sources_digest(CORE)
+        mutant = sources_digest()
         result = subprocess.run([sys.executable, '-m', 'pytest', '-q', '-x', '-p', 'no:cacheprovider',
                                  *mutation.tests], cwd=ROOT, capture_output=True, text=True)
     finally:
         path.write_text(text)
         os.utime(path, ns=(stat.st_atime_ns, stat.st_mtime_ns))
     if mutant != original:  # a kernel source: the mutant's kernels went to a cache folder of their own
-        shutil.rmtree(CORE / '__pycache__' / f'kernels-{mutant}', ignore_errors=True)
+        for folder in {path.parent for path in kernel_sources()}:
+            shutil.rmtree(folder / '__pycache__' / f'kernels-{mutant}', ignore_errors=True)
     return result.returncode == 1, time.monotonic() - start
 
 

@@ -22,7 +22,7 @@ from krpm_ros.core.arm import Arm
 from krpm_ros.core.execution import Execution, ExecutionSlot
 from krpm_ros.core.frames import BASE, frame_index, pose_to_base, twist_to_base
 from krpm_ros.core.goal_move import GoalMoveResult, goal_move, reach_problem
-from krpm_ros.core.inputs import Reading, Refusals, jog_rates, request_weighting, stamp_problem
+from krpm_ros.core.inputs import Reading, Refusals, jog_rates, request_weighting, stamp_problem, unitless_scaled
 from krpm_ros.core.joint_commands import JointCommand
 from krpm_ros.core.kinematics import Pose, forward_kinematics, hand_errors
 from krpm_ros.core.loop_statistics import LoopStatistics
@@ -208,6 +208,11 @@ class Controller:
         frame = None
         if not problem:
             frame, problem = frame_index(self.arm, frame_id)
+        p, arm = self.parameters, self.arm
+        if not problem and p['command_in_type'] == 'unitless':
+            k = arm.translation_dim
+            v, problem = unitless_scaled(v, np.r_[np.full(k, p['scale_linear']),
+                                                  np.full(arm.m - k, p['scale_rotational'])])
         if problem:
             return self.reject('twist_cmd', problem)
         return self._command(Mode.TWIST, v, frame)
@@ -247,6 +252,8 @@ class Controller:
             other than of names, and NaN or infinite rates.
         """
         rates, problem = jog_rates(self.arm.joint_names, names, velocities)
+        if not problem and self.parameters['command_in_type'] == 'unitless':
+            rates, problem = unitless_scaled(rates, np.full(self.arm.n, self.parameters['scale_joint']))
         if problem:
             return self.reject('joint_jog', problem)
         return self._command(Mode.JOINT_JOG, rates)
@@ -309,8 +316,9 @@ class Controller:
             return self.servo.stop(q, Code.OK, 'idle')
         latched = command.mode == Mode.POSE and p['latch_pose']  # a goal until reached: no stream needed
         if now - command.stamp > p['command_timeout'] and not latched:  # the stream stopped: idle, saying why once
-            self.stopped = (Code.STALE_COMMAND, f'stopped: {command.mode.name.lower()} stale for '
-                                                f"{now - command.stamp:.3f} s > command_timeout {p['command_timeout']} s")
+            self.stopped = (Code.STALE_COMMAND,
+                            f'stopped: {command.mode.name.lower()} stale for {now - command.stamp:.3f} s > '
+                            f"command_timeout {p['command_timeout']} s")
             self.command, self.mode = None, Mode.IDLE
             return self.servo.stop(q, Code.OK, 'idle')
         self.mode = command.mode

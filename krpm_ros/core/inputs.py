@@ -91,6 +91,25 @@ def jog_rates(joint_names: Sequence[str], names: list[str], velocities: np.ndarr
     return rates, ''
 
 
+def unitless_scaled(values: np.ndarray, scales: np.ndarray) -> tuple[np.ndarray | None, str]:
+    """A unitless command (command_in_type unitless: each component in [-1, 1], a joystick's axes) in speed
+    units: each component times its scale (scale_linear, scale_rotational, scale_joint).
+
+    Args:
+        values: the command's components.
+        scales: (same length) the speed of each at 1.
+    Returns:
+        (the scaled command, ''), or (None, the problem): a component outside [-1, 1].
+
+    Example:
+        >>> unitless_scaled(np.array([0.5, -1.0]), np.array([0.2, 0.8]))
+        (array([ 0.1, -0.8]), '')
+    """
+    if np.any(np.abs(values) > 1.0):
+        return None, f'unitless components must be within [-1, 1] (command_in_type unitless; got {values.tolist()})'
+    return values * scales, ''
+
+
 def request_weighting(parameters: Mapping[str, object], steps: int, algorithm: str, abig: float,
                       tolerance: float) -> tuple[Weighting | None, Code, str]:
     """The weighting of a move_to request, its fields checked ('' or 0: the parameter's value).

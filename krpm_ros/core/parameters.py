@@ -161,6 +161,8 @@ ARM = table(
     Spec('tip_link', str, 'tool0', 'URDF link of the hand (robot_description only).', read_only=True),
 )
 
+COMMAND_IN_TYPES = ('speed_units', 'unitless')  # rrl_node's command_in_type: what a twist's or jog's numbers are
+
 # rrl_node's own parameters, after ARM's.
 RRL_NODE = table(
     Spec('rate', float, 100.0, 'Control loop rate, Hz: a command per joint_states message, at most this often '
@@ -183,6 +185,16 @@ RRL_NODE = table(
     Spec('max_linear_speed', float, 0.5, 'Largest hand speed, m/s (twist and pose commands).', (0.0, 100.0)),
     Spec('max_angular_speed', float, 1.0, 'Largest hand rotation rate, rad/s.', (0.0, 100.0)),
     Spec('pose_gain', float, 2.0, 'Pose servoing: hand velocity per unit of pose error, 1/s.', (0.0, 1000.0)),
+    Spec('command_in_type', str, 'speed_units', 'speed_units: twist_cmd in m/s and rad/s, joint_jog in rad/s; '
+         'unitless: every component in [-1, 1] (a joystick\'s axes), times scale_linear, scale_rotational or '
+         'scale_joint (as moveit_servo\'s command_in_type).', choices=COMMAND_IN_TYPES),
+    Spec('scale_linear', float, 0.2, 'unitless: hand speed of a full twist linear component, m/s.', (0.0, 100.0)),
+    Spec('scale_rotational', float, 0.8, 'unitless: hand rotation rate of a full twist angular component, rad/s.',
+         (0.0, 100.0)),
+    Spec('scale_joint', float, 0.5, 'unitless: joint rate of a full joint_jog velocity, rad/s.', (0.0, 100.0)),
+    Spec('speed_override', float, 1.0, 'Share of the commanded speed that twist, pose and jog commands move at, '
+         'live (a pendant\'s override; 0 holds the arm; as moveit_servo\'s override_velocity_scaling_factor). '
+         'move_to plans are timed by trajectory_speed_scale.', (0.0, 1.0)),
     Spec('command_timeout', float, 0.25, 'A twist or pose command older than this, s, stops the arm.',
          (0.001, 60.0)),
     Spec('latch_pose', bool, False, 'A pose_cmd is a goal servoed to until reached (status: "pose goal '
@@ -208,7 +220,8 @@ RRL_NODE = table(
     Spec('goal_position_tolerance', float, 1e-6, 'Execution ends when the hand is this close to the target, m.',
          (1e-12, 1.0)),
     Spec('goal_orientation_tolerance', float, 1e-6, '... and its rotation this close, rad.', (1e-12, 1.0)),
-    Spec('trajectory_speed_scale', float, 0.5, 'Share of the velocity limits a move_to plan is timed at; it starts and stops at rest within acceleration_limits.',
+    Spec('trajectory_speed_scale', float, 0.5, 'Share of the velocity limits a move_to plan is timed at; it '
+         'starts and stops at rest within acceleration_limits.',
          (0.01, 1.0)),
     Spec('tracking_gain', float, 10.0, 'Joint feedback gain while executing a plan, 1/s.', (0.0, 1000.0)),
     Spec('service_introspection', str, 'contents', 'move_to service events on ~/move_to/_service_event '

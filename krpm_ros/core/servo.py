@@ -36,6 +36,7 @@ class ServoSettings:
     pose_gain: 1/s, hand velocity per unit of error when servoing to a pose.
     damping, singular_condition: passed to the RRL (krpm_ros.rrl.optimal_rrl).
     tracking_gain: 1/s, joint-space feedback when following a trajectory.
+    speed_override: 0..1, the share of the commanded speed a twist, pose or jog moves at.
     period: the control period, s (1 / rrl_node's rate): how far a joint may go toward its reach limit.
     hard_limits: derived, what the RRL keeps (krpm_ros.core.hard_limits).
     """
@@ -48,6 +49,7 @@ class ServoSettings:
     damping: float = RRL_NODE['damping'].default
     singular_condition: float = RRL_NODE['singular_condition'].default
     tracking_gain: float = RRL_NODE['tracking_gain'].default
+    speed_override: float = RRL_NODE['speed_override'].default
     acceleration_limits: np.ndarray = None
     period: float = 1.0 / RRL_NODE['rate'].default
     hard_limits: HardLimits = field(init=False, repr=False, compare=False)
@@ -186,8 +188,8 @@ class Servo:
 
     def twist(self, q: np.ndarray, v: np.ndarray) -> ServoOutput:
         """Rates for a hand velocity: eq. 8, w = A^-1 J^T (J A^-1 J^T)^-1 v, with the weights of the
-        selected algorithm for q, v first cut to the hand speed limits, w then scaled to the joint
-        velocity limits and slowed before a singular configuration.
+        selected algorithm for q, v first cut to the hand speed limits and times speed_override, w then
+        scaled to the joint velocity limits and slowed before a singular configuration.
 
         Args:
             q: (n,) joint angles, rad.
@@ -196,12 +198,13 @@ class Servo:
             The ServoOutput of this period.
         """
         s = self.settings
-        return self._resolve(q, clamp_parts(self.arm, v, s.max_linear_speed, s.max_angular_speed))
+        v = clamp_parts(self.arm, v, s.max_linear_speed, s.max_angular_speed)
+        return self._resolve(q, s.speed_override * v)
 
     def pose(self, q: np.ndarray, target: Pose, position_tolerance: float = 1e-6,
              orientation_tolerance: float = 1e-6) -> ServoOutput:
         """Rates that servo the hand toward a pose: v = pose_gain * Delta x (the task error of eq. 12),
-        cut to the hand speed limits, then as twist().
+        cut to the hand speed limits and times speed_override, then as twist().
 
         Args:
             q: (n,) joint angles, rad.
@@ -216,7 +219,7 @@ class Servo:
         if linear <= position_tolerance and angular <= orientation_tolerance:
             return replace(self.stop(q, Code.OK, 'at the pose target'), at_target=True)
         v = clamp_parts(self.arm, s.pose_gain * error, s.max_linear_speed, s.max_angular_speed)
-        return self._resolve(q, v)
+        return self._resolve(q, s.speed_override * v)
 
     def track(self, q: np.ndarray, q_ref: np.ndarray, w_ref: np.ndarray) -> ServoOutput:
         """Rates that follow a joint trajectory: w = w_ref + tracking_gain (q_ref - q), held at the reach
@@ -234,10 +237,10 @@ class Servo:
     def jog(self, q: np.ndarray, rates: np.ndarray) -> ServoOutput:
         """Rates of a joint jog (MoveIt Servo's JointJog), held at the reach limits, scaled to the limits.
 
-        Each rate is cut to the bounds from which its joint still stops on its reach limit
-        (hard_limits.braking_bounds: within its acceleration limit, and one period ends at most on the
-        limit): a jog into a limit slows and stops on it, a jog away from it (or back from past it) is
-        free; then as every other command, one scale to the velocity limits (direction kept).
+        The rates asked times speed_override; each is cut to the bounds from which its joint still stops
+        on its reach limit (hard_limits.braking_bounds: within its acceleration limit, and one period ends
+        at most on the limit): a jog into a limit slows and stops on it, a jog away from it (or back from
+        past it) is free; then as every other command, one scale to the velocity limits (direction kept).
 
         Args:
             q: (n,) joint angles, rad.
@@ -246,7 +249,7 @@ class Servo:
             The ServoOutput of this period (A = I: no weighting in joint space), JOINT_BOUND naming the
             joints held at a limit.
         """
-        return self._braked(q, rates, 'joint_jog')
+        return self._braked(q, self.settings.speed_override * np.asarray(rates, dtype=float), 'joint_jog')
 
     def _braked(self, q, rates, what):
         """Joint-space rates cut to the braking bounds, scaled to the velocity limits; the joints cut named."""
@@ -312,7 +315,8 @@ class Servo:
     def _limited(self, q, rates, weights, condition):
         arm = self.arm
         rates, scale, finite, signs, margins = limited_rates_kernel(
-            np.ascontiguousarray(rates, dtype=float), self.settings.velocity_limits, np.ascontiguousarray(q, dtype=float),
+            np.ascontiguousarray(rates, dtype=float), self.settings.velocity_limits,
+            np.ascontiguousarray(q, dtype=float),
             arm.lower, arm.upper)
         if not finite:  # cannot happen with finite inputs; never command it
             return self.stop(q, Code.INVALID_REQUEST, 'non-finite rates computed; stopped')

@@ -196,3 +196,57 @@ def test_without_latch_a_single_pose_goes_stale(controller, clock):
     _, reports = servo_to(controller, clock, 1.0)
     assert reports[-1].mode == Mode.IDLE
     assert any(r.message.startswith('stopped: pose stale for') for r in reports)
+
+
+# --- joystick input and the speed override ------------------------------------------------------
+def hand_velocity(controller, clock):
+    """The task velocity J w of this tick's rates, at the defaults (fed)."""
+    out = fed(controller, clock).tick(clock())
+    return jacobian(controller.arm, controller.arm.default_positions) @ out.rates
+
+
+def test_unitless_twists_and_jogs_are_times_their_scales(krpm4, clock):
+    controller = make(krpm4, clock, acceleration_limits=[np.inf] * krpm4.n, command_in_type='unitless',
+                      scale_linear=0.05, scale_rotational=0.2, scale_joint=0.3)
+    assert controller.twist(np.array([0.5, -1.0, 0.25]), None) is None
+    np.testing.assert_allclose(hand_velocity(controller, clock), [0.025, -0.05, 0.05], atol=1e-12)
+    assert controller.joint_jog(['joint2'], np.array([-0.5])) is None
+    np.testing.assert_allclose(fed(controller, clock).tick(clock()).rates, [0.0, -0.15, 0.0, 0.0])
+
+
+def test_a_unitless_component_outside_minus_one_to_one_is_refused(krpm4, clock):
+    controller = make(krpm4, clock, command_in_type='unitless')
+    assert controller.twist(np.array([0.0, 1.5, 0.0]), None) == (
+        'twist_cmd ignored: unitless components must be within [-1, 1] (command_in_type unitless; '
+        'got [0.0, 1.5, 0.0])')
+    assert 'unitless components must be within [-1, 1]' in controller.joint_jog(['joint1'], np.array([2.0]))
+    assert controller.command is None and controller.refusals.count == 2
+    speed = make(krpm4, clock)  # speed_units: the same numbers are m/s and rad/s
+    assert speed.twist(np.array([0.0, 1.5, 0.0]), None) is None
+
+
+@pytest.mark.parametrize('override', [0.25, 0.0])
+def test_the_speed_override_scales_twists_poses_and_jogs_live(krpm4, clock, override):
+    controller = make(krpm4, clock, acceleration_limits=[np.inf] * krpm4.n)
+    twist = np.array([0.05, 0.02, 0.1])
+    controller.twist(twist, None)
+    np.testing.assert_allclose(hand_velocity(controller, clock), twist, atol=1e-12)
+    controller.configure({**controller.parameters, 'speed_override': override})  # ros2 param set, live
+    np.testing.assert_allclose(hand_velocity(controller, clock), override * twist, atol=1e-12)
+    controller.joint_jog(['joint3'], np.array([0.4]))
+    assert fed(controller, clock).tick(clock()).rates[2] == pytest.approx(override * 0.4)
+    target = planar_pose(*(task_vector(krpm4, forward_kinematics(krpm4, krpm4.default_positions)) + [0.01, 0, 0]))
+    controller.pose(target, None)
+    full = make(krpm4, clock, acceleration_limits=[np.inf] * krpm4.n)
+    full.pose(target, None)
+    np.testing.assert_allclose(hand_velocity(controller, clock), override * hand_velocity(full, clock), atol=1e-12)
+
+
+def test_the_speed_override_leaves_an_executing_plan_as_timed(krpm4, clock):
+    controller = make(krpm4, clock, acceleration_limits=[np.inf] * krpm4.n, speed_override=0.0)
+    q = fed(controller, clock).q
+    path = still_path(q, 1.0)
+    path.positions[1] = q + 0.1
+    controller.execute(path, forward_kinematics(krpm4, q + 0.1), lambda: None)
+    clock.t += 0.5
+    assert np.all(fed(controller, clock).tick(clock()).rates > 0.0)

@@ -112,6 +112,25 @@ def test_constant_twist_moves_the_hand_at_that_speed(fresh):
     assert abs(vz) < 0.002 and abs(vp) < 0.002
 
 
+def test_a_unitless_twist_moves_at_its_scale_times_the_speed_override(fresh):
+    # As a joystick teleop node drives it: axes in [-1, 1]; the scale and a live override set with ros2 param set
+    for name, value in (('command_in_type', 'unitless'), ('scale_linear', 0.2), ('speed_override', 0.25)):
+        assert set_parameter(fresh, name, value).successful
+    try:
+        stream(fresh.twist_pub, twist(x=1.0), 2.0)
+    finally:
+        for name, value in (('command_in_type', 'speed_units'), ('scale_linear', 0.2), ('speed_override', 1)):
+            assert set_parameter(fresh, name, value).successful  # 1: an integer, as people type it
+    msgs = fresh.joint_states.snapshot()
+    t = stamps(msgs)
+    x = np.array([hand(m) for m in msgs])
+    steady = t > t[0] + 0.5
+    v = np.diff(x[steady], axis=0) / np.diff(t[steady])[:, None]
+    moving = np.abs(v[:, 0]) > 0.01
+    assert moving.mean() > 0.6, f'the hand moved in only {moving.mean():.0%} of the steps'
+    assert np.median(v[moving, 0]) == pytest.approx(0.2 * 0.25, rel=0.02)
+
+
 def test_twist_stops_within_the_command_timeout(fresh):
     params = fresh.call(GetParameters, '/rrl_node/get_parameters',
                         GetParameters.Request(names=['command_timeout', 'rate'])).values
