@@ -39,27 +39,21 @@ def scale_to_limits(rates: np.ndarray, limits: np.ndarray) -> tuple[np.ndarray, 
     return rates / ratio, 1.0 / ratio
 
 
-# The share of a joint's acceleration limit its braking toward a reach limit is planned with.  The bounds
-# are taken at the measured angles: a tick that comes late, or an arm whose drives lag its commands (the
-# simulated arm's velocity servos), finds the joint further on than the last command took it, and the
-# bound lower than the curve it followed; the rest of the limit is what it brakes with to get back onto
-# the curve (core/pipeline.py ReachLimit), so that it stops on the limit without braking harder than allowed.
-BRAKING_SHARE = 0.6
-
-
 @compiled
 def stopping_rate(distance: float, acceleration: float, period: float) -> float:
     """The largest rate toward a limit `distance` away from which a joint still stops on it, braking by at
-    most a T a period.
+    most a T a period, and allowing the arm a period of lag.
 
-    Commanded in steps of T, from v = (K + f) a T (0 <= f < 1) and slowed by a T a step, a joint moves at
-    v, v - a T, ..., f a T: a distance D(v) = T ((K + 1) v - a T K (K + 1) / 2).  Its inverse at d,
+    A drive follows its command late (the simulated arm's velocity servos by 1 / velocity_gain, a real
+    arm's by its controller's period), so after the command at v the joint may go on at v one period
+    more; then, slowed by a T a step from v = (K + f) a T (0 <= f < 1), it moves at v, v - a T, ...,
+    f a T.  In all a distance D(v) = T ((K + 2) v - a T K (K + 1) / 2), whose inverse at d is
 
-        K = floor((sqrt(1 + 8 d / (a T^2)) - 1) / 2),   v = (d / T + a T K (K + 1) / 2) / (K + 1),
+        K = floor((sqrt(9 + 8 d / (a T^2)) - 3) / 2),   v = (d / T + a T K (K + 1) / 2) / (K + 2),
 
-    so following this bound brakes by exactly a T each period and ends on the limit; K = 0 (or no
-    acceleration limit) is d / T, the next period ends on the limit.  0 at the limit or past it (held
-    there, not pushed back: another controller may have put it there).
+    so following this bound brakes by exactly a T each period and ends on the limit, a period's lag
+    included; K = 0 (or no acceleration limit) is d / (2 T): the joint closes half the gap a period.
+    0 at the limit or past it (held there, not pushed back: another controller may have put it there).
 
     Args:
         distance: d, rad from the joint to its limit (<= 0: at it or past it).
@@ -68,27 +62,26 @@ def stopping_rate(distance: float, acceleration: float, period: float) -> float:
     Returns:
         The rate, rad/s (>= 0).
 
-    Example: 0.01 rad from its limit at 100 Hz, a joint may move at 0.4 rad/s if it brakes at 10 rad/s^2
-    (0.4, 0.3, 0.2, 0.1 rad/s: 0.01 rad), at 1 rad/s if it stops at once:
+    Example: 0.01 rad from its limit at 100 Hz, a joint may move at 0.32 rad/s if it brakes at 10 rad/s^2
+    (0.32 for the lag, then 0.32, 0.22, 0.12, 0.02 rad/s: 0.01 rad), at 0.5 rad/s if it stops at once:
 
     >>> round(stopping_rate(0.01, 10.0, 0.01), 6), round(stopping_rate(0.01, np.inf, 0.01), 6)
-    (0.4, 1.0)
+    (0.32, 0.5)
     """
     if distance <= 0.0:
         return 0.0
     if not np.isfinite(acceleration):
-        return distance / period
+        return 0.5 * distance / period
     step = acceleration * period  # a T, rad/s
-    k = np.floor(0.5 * (np.sqrt(1.0 + 8.0 * distance / (step * period)) - 1.0))
-    return (distance / period + 0.5 * step * k * (k + 1.0)) / (k + 1.0)
+    k = np.floor(0.5 * (np.sqrt(9.0 + 8.0 * distance / (step * period)) - 3.0))
+    return (distance / period + 0.5 * step * k * (k + 1.0)) / (k + 2.0)
 
 
 @compiled
 def braking_bounds(q: np.ndarray, lower: np.ndarray, upper: np.ndarray, accelerations: np.ndarray,
                    period: float) -> tuple[np.ndarray, np.ndarray]:
     """Each joint's rate bounds at angles q: lowest_i <= w_i <= highest_i keeps it inside its reach limits
-    (stopping_rate toward each, braking at BRAKING_SHARE of its acceleration limit; -inf, inf for an
-    unlimited joint); 0 always lies within them.
+    (stopping_rate toward each; -inf, inf for an unlimited joint); 0 always lies within them.
 
     Args:
         q: (n,) joint angles, rad (float arrays, as every kernel takes).
@@ -98,18 +91,17 @@ def braking_bounds(q: np.ndarray, lower: np.ndarray, upper: np.ndarray, accelera
     Returns:
         (lowest (n,) <= 0, highest (n,) >= 0), rad/s.
 
-    Example: a joint 0.005 rad below its upper limit may not move up more than 0.5 rad/s at 100 Hz:
+    Example: a joint 0.005 rad below its upper limit may not move up more than 0.25 rad/s at 100 Hz:
 
     >>> lowest, highest = braking_bounds(np.array([0.995]), -np.ones(1), np.ones(1), np.full(1, np.inf), 0.01)
     >>> lowest.round(3), highest.round(3)
-    (array([-199.5]), array([0.5]))
+    (array([-99.75]), array([0.25]))
     """
     n = q.shape[0]
     lowest, highest = np.empty(n), np.empty(n)
     for i in range(n):
-        braking = BRAKING_SHARE * accelerations[i]
-        lowest[i] = -stopping_rate(q[i] - lower[i], braking, period) if np.isfinite(lower[i]) else -np.inf
-        highest[i] = stopping_rate(upper[i] - q[i], braking, period) if np.isfinite(upper[i]) else np.inf
+        lowest[i] = -stopping_rate(q[i] - lower[i], accelerations[i], period) if np.isfinite(lower[i]) else -np.inf
+        highest[i] = stopping_rate(upper[i] - q[i], accelerations[i], period) if np.isfinite(upper[i]) else np.inf
     return lowest, highest
 
 
@@ -131,7 +123,7 @@ def brake_to_reach(rates: np.ndarray, last: np.ndarray, q: np.ndarray, lower: np
     The braking bounds are the plan (the RRL's and a jog's); one factor for all joints' change (the
     acceleration limit's), an arm that lags its commands or a tick that comes late can leave a joint
     faster than its bound.  It brakes on its own, at up to a dt, back onto its bound; the one-period
-    bound (stopping_rate with no acceleration limit) is what no command may pass.
+    bound (the next period ends on the limit, no lag allowed for) is what no command may pass.
 
     Args:
         rates: (n,) joint rates, rad/s.  last: (n,) the rates sent last, rad/s.  q: (n,) joint angles, rad.
@@ -139,17 +131,21 @@ def brake_to_reach(rates: np.ndarray, last: np.ndarray, q: np.ndarray, lower: np
     Returns:
         (the rates: `rates` itself when none is changed, a new array otherwise; whether any was).
 
-    Example: a joint 0.001 rad from its upper limit, at 100 Hz, may move up at 0.1 rad/s, no faster:
+    Example: a joint 0.001 rad from its upper limit, at 100 Hz with no acceleration limit, may move up at
+    0.05 rad/s (half the gap a period, for the drive's lag), no faster:
 
     >>> brake_to_reach(np.array([0.5, 0.5]), np.array([0.5, 0.5]), np.array([0.999, 0.0]), -np.ones(2),
     ...                np.ones(2), np.full(2, np.inf), 0.01, 0.01)
-    (array([0.1, 0.5]), True)
+    (array([0.05, 0.5 ]), True)
     """
     n = q.shape[0]
     lowest, highest = braking_bounds(q, lower, upper, accelerations, period)
     if within_bounds(rates, lowest, highest):
         return rates, False
-    hard_lowest, hard_highest = braking_bounds(q, lower, upper, np.full(n, np.inf), period)
+    hard_lowest, hard_highest = np.empty(n), np.empty(n)  # the next period ends on the limit at most
+    for i in range(n):
+        hard_lowest[i] = min(0.0, (lower[i] - q[i]) / period)
+        hard_highest[i] = max(0.0, (upper[i] - q[i]) / period)
     out = rates.copy()
     for i in range(n):
         step = accelerations[i] * dt

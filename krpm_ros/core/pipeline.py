@@ -15,6 +15,10 @@ A rate stage is any object with two calls:
     stage(state: TickState, rates) -> Step    the rates on, and what it did (for ~/status or the log)
     stage.reset()                              forget the motion (paused: another controller may move the arm)
 
+The rates the last tick sent in the end, and the time since, are the Pipeline's (state.previous,
+state.dt): a stage that limits their change starts from what the arm was commanded, not from its own
+output, which a later stage may have changed.
+
 A new stage (a position guard, collision avoidance, jerk limits) is a class with those two calls, its
 test, and one line in pipeline_for.  Its place in the list is its order: a guard comes last.
 """
@@ -39,6 +43,9 @@ class TickState:
     settings: the servo's limits.  halt_messages: rrl_node's parameter (CommandShaper).
     moving: a twist, pose, jog or move_to drives the arm.  execution: the executing move_to or None.
     at_once: the servo stopped the arm with no ramp (the arm is lost, or its rates were not finite).
+    previous: (n,) the rates the last tick sent in the end (zeros after a reset or a stop at once): what
+    a limit on their change starts from.  dt: s since the last tick, at most a period (a late tick allows
+    no bigger step).  Both are the Pipeline's, set by Pipeline.rates.
     """
 
     q: np.ndarray | None
@@ -50,6 +57,8 @@ class TickState:
     moving: bool = False
     execution: object = None
     at_once: bool = False
+    previous: np.ndarray | None = None
+    dt: float = 0.0
 
 
 class Step(NamedTuple):
@@ -68,29 +77,20 @@ class RateStage(Protocol):
 
 
 class AccelerationLimit:
-    """Each rate changed from the last tick's by at most acceleration_limits * dt (limit_rate_change: one
-    factor, direction kept), dt the time since the last tick and at most a period (a late tick allows no
-    bigger step).  A stop at once is taken as it is, and after a reset the next rates start from rest."""
-
-    def __init__(self, n: int):
-        self.commanded = np.zeros(n)  # the rates of the last tick
-        self.last_tick = None  # monotonic time of the last tick, s
+    """Each rate changed from the last tick's (state.previous) by at most acceleration_limits * state.dt
+    (limit_rate_change: one factor, direction kept).  A stop at once is taken as it is."""
 
     def __call__(self, state: TickState, rates: np.ndarray) -> Step:
-        dt = state.period if self.last_tick is None else min(max(state.tick - self.last_tick, 1e-9), state.period)
-        self.last_tick = state.tick
         if state.at_once:
-            self.commanded = np.zeros_like(rates)
             return Step(rates)
-        limited, share = limit_rate_change(self.commanded, rates, state.settings.acceleration_limits, dt)
-        self.commanded = limited
+        limited, share = limit_rate_change(state.previous, rates, state.settings.acceleration_limits, state.dt)
         if share >= 1.0:
             return Step(rates)  # the servo's own array: the output goes on unchanged, not copied
         return Step(limited, 'ramping down by acceleration_limits' if not rates.any()
                     else 'rate change limited by acceleration_limits')
 
     def reset(self) -> None:
-        self.commanded = np.zeros_like(self.commanded)
+        pass
 
 
 class ReachLimit:
@@ -102,27 +102,20 @@ class ReachLimit:
 
     def __init__(self, arm: Arm):
         self.arm = arm
-        self.sent = np.zeros(arm.n)  # the rates of the last tick
-        self.last_tick = None  # monotonic time of the last tick, s
 
     def __call__(self, state: TickState, rates: np.ndarray) -> Step:
-        dt = state.period if self.last_tick is None else min(max(state.tick - self.last_tick, 1e-9), state.period)
-        self.last_tick = state.tick
         if state.q is None:
-            self.sent = rates
             return Step(rates)
         arm, limits = self.arm, state.settings.hard_limits
-        cut, any_cut = brake_to_reach(rates, self.sent, state.q, arm.lower, arm.upper, limits.accelerations,
-                                      state.period, dt)
-        self.sent = cut
+        cut, any_cut = brake_to_reach(rates, state.previous, state.q, arm.lower, arm.upper, limits.accelerations,
+                                      state.period, state.dt)
         if not any_cut:
             return Step(rates)
         names = ', '.join(name for name, a, b in zip(arm.joint_names, cut, rates) if a != b)
         return Step(cut, f'{names} braking for the reach limit')
 
     def reset(self) -> None:
-        self.sent = np.zeros_like(self.sent)
-        self.last_tick = None
+        pass
 
 
 class RateGuard:
@@ -156,10 +149,14 @@ class ReachGuard:
 
 
 class Pipeline:
-    """The rate stages, then the command interface's shaping and the reach guard."""
+    """The rate stages, then the command interface's shaping and the reach guard.  It keeps what the last
+    tick sent in the end (the stages' state.previous: a limit on the change of the rates starts from what
+    the arm was commanded, whichever stage changed it last) and when."""
 
     def __init__(self, stages: Sequence[RateStage], shaper: CommandShaper, guard: ReachGuard):
         self.stages, self.shaper, self.guard = tuple(stages), shaper, guard
+        self.sent = None  # (n,) the rates the last tick sent; None: at rest (a reset, or none yet)
+        self.last_tick = None  # monotonic time of the last tick, s
 
     def rates(self, state: TickState, out: ServoOutput) -> tuple[ServoOutput, tuple[str, ...]]:
         """The servo's output through every rate stage.
@@ -170,6 +167,9 @@ class Pipeline:
         Returns:
             (the output with the final rates, the stages' notes added to its message; the refusals to log).
         """
+        dt = state.period if self.last_tick is None else min(max(state.tick - self.last_tick, 1e-9), state.period)
+        previous = np.zeros_like(out.rates) if self.sent is None else self.sent
+        state = replace(state, previous=previous, dt=dt)
         rates, notes, refused = out.rates, [], []
         for stage in self.stages:
             step = stage(state, rates)
@@ -178,6 +178,7 @@ class Pipeline:
                 notes.append(step.note)
             if step.refused:
                 refused.append(step.refused)
+        self.sent, self.last_tick = (None if state.at_once else rates), state.tick
         if rates is out.rates and not notes:
             return out, tuple(refused)
         message = '; '.join(filter(None, (out.message, *notes)))
@@ -200,6 +201,7 @@ class Pipeline:
     def reset(self) -> None:
         """Forget the motion (paused: another controller may move the arm); the next starts from rest, from
         where the arm is."""
+        self.sent = self.last_tick = None
         for stage in self.stages:
             stage.reset()
         self.shaper.reset()
@@ -214,5 +216,5 @@ def pipeline_for(arm: Arm, interface: str) -> Pipeline:
     Returns:
         The Pipeline.
     """
-    return Pipeline([AccelerationLimit(arm.n), ReachLimit(arm), RateGuard()], shaper_for(arm, interface),
+    return Pipeline([AccelerationLimit(), ReachLimit(arm), RateGuard()], shaper_for(arm, interface),
                     ReachGuard(arm))

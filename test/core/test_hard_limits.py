@@ -20,7 +20,7 @@ from krpm_ros.core.weighting import ALGORITHMS
 from krpm_ros.sim.kinematic import hard_stop_step
 
 TURN = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 1.0])  # the hand turned about its own z axis at 1 rad/s
-AT_LIMIT = 0.0  # rad: the hard stops put a joint exactly on its limit (one braking onto it comes ever closer)
+AT_LIMIT = 0.0  # rad: exactly on it (a joint braking onto its limit closes half the gap a period at the end)
 
 
 class Clock:

@@ -29,25 +29,48 @@ def output(rates, message=''):
     return ServoOutput(np.array(rates, dtype=float), np.ones(n), np.ones(n), message=message)
 
 
-def test_acceleration_limit_ramps_from_rest_at_the_limit_direction_kept(settings):
-    stage = AccelerationLimit(4)
-    step = stage(state(settings, 0.0), np.array([1.0, -0.5, 0.0, 0.0]))
-    np.testing.assert_allclose(step.rates, [0.1, -0.05, 0.0, 0.0])  # 10 rad/s^2 * 0.01 s on the largest
-    assert step.note == 'rate change limited by acceleration_limits' and step.refused == ''
-    step = stage(state(settings, 0.05), np.array([1.0, -0.5, 0.0, 0.0]))  # 5 periods late: one period's step
-    np.testing.assert_allclose(step.rates, [0.2, -0.1, 0.0, 0.0])
-    step = stage(state(settings, 0.06), np.zeros(4))
-    assert step.note == 'ramping down by acceleration_limits' and np.abs(step.rates).max() == pytest.approx(0.1)
+def test_acceleration_limit_ramps_from_rest_at_the_limit_direction_kept(krpm4, settings):
+    pipeline = Pipeline([AccelerationLimit()], shaper_for(krpm4, VELOCITY), ReachGuard(krpm4))
+    asked = output([1.0, -0.5, 0.0, 0.0])
+    out, _ = pipeline.rates(state(settings, 0.0), asked)
+    np.testing.assert_allclose(out.rates, [0.1, -0.05, 0.0, 0.0])  # 10 rad/s^2 * 0.01 s on the largest
+    assert out.message == 'rate change limited by acceleration_limits'
+    out, _ = pipeline.rates(state(settings, 0.05), asked)  # 5 periods late: one period's step
+    np.testing.assert_allclose(out.rates, [0.2, -0.1, 0.0, 0.0])
+    out, _ = pipeline.rates(state(settings, 0.06), output([0.0] * 4))
+    assert out.message == 'ramping down by acceleration_limits' and np.abs(out.rates).max() == pytest.approx(0.1)
 
 
-def test_acceleration_limit_passes_a_stop_at_once_and_then_starts_from_rest(settings):
-    stage = AccelerationLimit(4)
+def test_acceleration_limit_changes_the_rates_sent_last_by_at_most_a_dt(settings):
+    previous = np.array([0.5, 0.0, 0.0, 0.0])
+    step = AccelerationLimit()(state(settings, 0.0, previous=previous, dt=0.005), np.array([-1.0, 0.0, 0.0, 0.0]))
+    np.testing.assert_allclose(step.rates, [0.45, 0.0, 0.0, 0.0])  # 10 rad/s^2 * 0.005 s
+    assert AccelerationLimit()(state(settings, 0.0, previous=previous, dt=0.01, at_once=True), np.zeros(4)) == Step(
+        pytest.approx(np.zeros(4)))
+
+
+def test_after_a_stop_at_once_or_a_reset_the_pipeline_starts_from_rest(krpm4, settings):
+    pipeline = Pipeline([AccelerationLimit()], shaper_for(krpm4, VELOCITY), ReachGuard(krpm4))
     for k in range(20):
-        stage(state(settings, k * PERIOD), np.array([1.0, 0.0, 0.0, 0.0]))
-    assert stage(state(settings, 0.2, at_once=True), np.zeros(4)) == Step(pytest.approx(np.zeros(4)))
-    np.testing.assert_allclose(stage(state(settings, 0.21), np.array([1.0, 0.0, 0.0, 0.0])).rates, [0.1, 0, 0, 0])
-    stage.reset()
-    np.testing.assert_allclose(stage(state(settings, 0.22), np.array([1.0, 0.0, 0.0, 0.0])).rates, [0.1, 0, 0, 0])
+        pipeline.rates(state(settings, k * PERIOD), output([1.0, 0.0, 0.0, 0.0]))
+    out, _ = pipeline.rates(state(settings, 0.2, at_once=True), output([0.0] * 4))
+    assert np.all(out.rates == 0.0)
+    np.testing.assert_allclose(pipeline.rates(state(settings, 0.21), output([1.0, 0, 0, 0]))[0].rates, [0.1, 0, 0, 0])
+    pipeline.reset()
+    np.testing.assert_allclose(pipeline.rates(state(settings, 0.22), output([1.0, 0, 0, 0]))[0].rates, [0.1, 0, 0, 0])
+
+
+def test_a_ramp_starts_from_what_a_later_stage_sent_not_from_its_own_output(krpm4, settings):
+    # ReachLimit cuts joint 2 near its limit; the next tick's ramp starts from the cut rate
+    pipeline = Pipeline([AccelerationLimit(), ReachLimit(krpm4)], shaper_for(krpm4, VELOCITY), ReachGuard(krpm4))
+    q = krpm4.default_positions.copy()
+    q[1] = krpm4.upper[1] - 0.0005  # 0.05 rad/s at most for one period
+    for k in range(10):
+        pipeline.rates(state(settings, k * PERIOD, q=krpm4.default_positions), output([0.0, 1.0, 0.0, 0.0]))
+    out, _ = pipeline.rates(state(settings, 0.1, q=q), output([0.0, 1.0, 0.0, 0.0]))
+    assert out.rates[1] == pytest.approx(0.05) and 'joint2 braking for the reach limit' in out.message
+    out, _ = pipeline.rates(state(settings, 0.11, q=krpm4.default_positions), output([0.0, 1.0, 0.0, 0.0]))
+    assert out.rates[1] == pytest.approx(0.15)  # 0.05 + 0.1: not the 1.0 + 0.1 the ramp had reached
 
 
 @pytest.mark.parametrize('bad', [np.nan, np.inf, 1.01])
@@ -76,7 +99,7 @@ def test_the_pipeline_adds_each_stages_note_to_the_status_and_keeps_the_rest(krp
         def reset(self):
             pass
 
-    pipeline = Pipeline([Halve(), AccelerationLimit(4), RateGuard()], shaper_for(krpm4, VELOCITY),
+    pipeline = Pipeline([Halve(), AccelerationLimit(), RateGuard()], shaper_for(krpm4, VELOCITY),
                         ReachGuard(krpm4))
     out, refused = pipeline.rates(state(settings, 0.0), output([1.0, 0.0, 0.0, 0.0], 'velocity scaled'))
     np.testing.assert_allclose(out.rates, [0.1, 0.0, 0.0, 0.0])

@@ -127,7 +127,7 @@ def test_jogging_into_a_reach_limit_stops_on_it_and_away_is_free(controller, clo
     controller.joint_state(q, None, 0.0)
     controller.joint_jog(['joint2'], np.array([1.0]))
     out = controller.tick(clock())
-    assert out.rates[1] == pytest.approx(0.001 / period)  # one period ends on the limit
+    assert out.rates[1] == pytest.approx(0.0005 / period)  # half the gap a period (a period's lag allowed for)
     assert out.message == 'joint_jog: joint2 held at the reach limit'
     q[1] = arm.upper[1]
     controller.joint_state(q, None, 0.0)

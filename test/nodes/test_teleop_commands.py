@@ -148,11 +148,12 @@ def test_a_twist_that_needs_joints_past_their_limits_never_pushes_one_there(ros,
         stream(ros.twist_pub, turn, 6.0)
     pairs = matched(ros.joint_states.snapshot(), ros.joint_commands.snapshot(), ARM.joint_names)
     q, w = np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs])
-    # On a limit: the mock's hard stop puts the joint exactly there (a joint braking onto it comes ever closer)
-    on_upper, on_lower = q >= ARM.upper, q <= ARM.lower
+    # On a limit: within a nanoradian (a joint braking onto it closes half the gap a period at the end)
+    on_upper, on_lower = q >= ARM.upper - 1e-9, q <= ARM.lower + 1e-9
     assert len(pairs) > 200 and (on_upper | on_lower).any(), 'no joint reached a limit: the test tests nothing'
+    # Pushing: a joint exactly on its limit driven out, or any command that would take one past it in a period
     step = w / 100.0  # a period of rrl_node's default rate
-    pushing = np.any((on_upper & (w > 0.0)) | (on_lower & (w < 0.0)) | (q + step > ARM.upper + 1e-12)
+    pushing = np.any(((q >= ARM.upper) & (w > 0.0)) | ((q <= ARM.lower) & (w < 0.0)) | (q + step > ARM.upper + 1e-12)
                      | (q + step < ARM.lower - 1e-12), axis=1)
     named = {ARM.joint_names[i] for i in np.flatnonzero((on_upper | on_lower).any(axis=0))}
     print(f'{algorithm}: {pushing.sum()} of {len(pairs)} commands pushed a joint on its limit out or past it; '
