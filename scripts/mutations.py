@@ -38,7 +38,7 @@ MUTATIONS = [
              ('test/core/test_teleop_decisions.py::test_unitless_twists_and_jogs_are_times_their_scales',)),
     Mutation('the speed override scales a twist', 'krpm_ros/core/servo.py',
              '        v = clamp_parts(self.arm, v, s.max_linear_speed, s.max_angular_speed)\n'
-             '        return self._resolve(q, s.speed_override * v)',
+             '        return self._resolve(q, v if s.speed_override == 1.0 else s.speed_override * v)',
              '        v = clamp_parts(self.arm, v, s.max_linear_speed, s.max_angular_speed)\n'
              '        return self._resolve(q, v)',
              ('test/core/test_teleop_decisions.py::test_the_speed_override_scales_twists_poses_and_jogs_live',)),
@@ -126,8 +126,8 @@ MUTATIONS = [
              ('test/core/test_controller.py::test_angles_outside_the_reach_limits_or_nan_are_not_sent_and_said',)),
     Mutation('a rate changes by at most acceleration_limits * dt, dt at most a period',
              'krpm_ros/core/pipeline.py',
-             'min(max(state.tick - self.last_tick, 1e-9), state.period)',
-             'max(state.tick - self.last_tick, 1e-9)',
+             'min(max(tick - self.last_tick, 1e-9), period)',
+             'max(tick - self.last_tick, 1e-9)',
              ('test/core/test_pipeline.py::test_acceleration_limit_ramps_from_rest_at_the_limit_direction_kept',)),
     Mutation("the servo's damping default is rrl_node's documented one", 'krpm_ros/core/servo.py',
              "damping: float = RRL_NODE['damping'].default", 'damping: float = 0.05',

@@ -286,10 +286,11 @@ class Controller:
             self.pipeline.reset()
             self.last, self.refused = out, ()
             return None
+        period = 1.0 / p['rate']
         self.tick_state = TickState(
-            self.q, tick, now, 1.0 / p['rate'], self.servo.settings, p['halt_messages'],
-            moving=self.mode in (Mode.TWIST, Mode.POSE, Mode.TRAJECTORY, Mode.JOINT_JOG),
-            execution=self.execution, at_once=out.code in STOP_AT_ONCE)
+            self.q, tick, now, period, self.servo.settings, p['halt_messages'],
+            self.mode in (Mode.TWIST, Mode.POSE, Mode.TRAJECTORY, Mode.JOINT_JOG), self.execution,
+            out.code in STOP_AT_ONCE, *self.pipeline.since_last(tick, period))
         self.last, self.refused = self.pipeline.rates(self.tick_state, out)
         return self.last
 

@@ -45,7 +45,7 @@ class TickState:
     at_once: the servo stopped the arm with no ramp (the arm is lost, or its rates were not finite).
     previous: (n,) the rates the last tick sent in the end (zeros after a reset or a stop at once): what
     a limit on their change starts from.  dt: s since the last tick, at most a period (a late tick allows
-    no bigger step).  Both are the Pipeline's, set by Pipeline.rates.
+    no bigger step).  Both are the Pipeline's (Pipeline.since_last).
     """
 
     q: np.ndarray | None
@@ -155,21 +155,30 @@ class Pipeline:
 
     def __init__(self, stages: Sequence[RateStage], shaper: CommandShaper, guard: ReachGuard):
         self.stages, self.shaper, self.guard = tuple(stages), shaper, guard
-        self.sent = None  # (n,) the rates the last tick sent; None: at rest (a reset, or none yet)
-        self.last_tick = None  # monotonic time of the last tick, s
+        self.rest = np.zeros(shaper.arm.n)
+        self.sent = self.rest  # (n,) the rates the last tick sent (rest after a reset)
+        self.last_tick = None  # monotonic time of the last tick, s; None after a reset
+
+    def since_last(self, tick: float, period: float) -> tuple[np.ndarray, float]:
+        """What this tick's state needs of the last tick (TickState.previous and .dt).
+
+        Args:
+            tick: the loop's monotonic clock, s.  period: 1 / rate, s.
+        Returns:
+            (the rates the last tick sent, s since it, at most a period).
+        """
+        dt = period if self.last_tick is None else min(max(tick - self.last_tick, 1e-9), period)
+        return self.sent, dt
 
     def rates(self, state: TickState, out: ServoOutput) -> tuple[ServoOutput, tuple[str, ...]]:
         """The servo's output through every rate stage.
 
         Args:
-            state: this tick's.
+            state: this tick's (its previous and dt from since_last).
             out: the servo's output.
         Returns:
             (the output with the final rates, the stages' notes added to its message; the refusals to log).
         """
-        dt = state.period if self.last_tick is None else min(max(state.tick - self.last_tick, 1e-9), state.period)
-        previous = np.zeros_like(out.rates) if self.sent is None else self.sent
-        state = replace(state, previous=previous, dt=dt)
         rates, notes, refused = out.rates, [], []
         for stage in self.stages:
             step = stage(state, rates)
@@ -178,7 +187,7 @@ class Pipeline:
                 notes.append(step.note)
             if step.refused:
                 refused.append(step.refused)
-        self.sent, self.last_tick = (None if state.at_once else rates), state.tick
+        self.sent, self.last_tick = (self.rest if state.at_once else rates), state.tick
         if rates is out.rates and not notes:
             return out, tuple(refused)
         message = '; '.join(filter(None, (out.message, *notes)))
@@ -201,7 +210,7 @@ class Pipeline:
     def reset(self) -> None:
         """Forget the motion (paused: another controller may move the arm); the next starts from rest, from
         where the arm is."""
-        self.sent = self.last_tick = None
+        self.sent, self.last_tick = self.rest, None
         for stage in self.stages:
             stage.reset()
         self.shaper.reset()

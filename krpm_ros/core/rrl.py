@@ -27,7 +27,7 @@ class RateSolution(NamedTuple):
     condition: condition number of J A^-1 J^T (inf when it is not invertible).
     singular: condition above the threshold.
     share: of the task velocity the rates do (below 1 when hard limits allow no more: rrl_step).
-    held: (n,) bool, the joints held on a hard limit's bound, or None.
+    held: (n,) bool, the joints held on a hard limit's bound; None when the bounds changed nothing.
     """
 
     rates: np.ndarray
@@ -339,24 +339,25 @@ def _rrl_step(origins, axes, tip, rows, translation_dim, lower, upper, number, p
                                                                                           arm[UPPER], False))
     held = np.zeros(q.shape[0], dtype=np.bool_)
     if period <= 0.0:
-        return rates, weights, condition, singular, 1.0, held
+        return rates, weights, condition, singular, 1.0, held, False
     # The rates as the servo's uniform scale to the velocity limits will send them, against the hard limits
     lowest, highest = braking_bounds(q, arm[LOWER], arm[UPPER], accelerations, period)
     scaled, _ = scale_to_limits(rates, velocity_limits)
     if within_bounds(scaled, lowest, highest):
-        return rates, weights, condition, singular, 1.0, held
+        return rates, weights, condition, singular, 1.0, held, False
     rates, _, share, held = bounded_rrl_kernel(J, v, weights, damping, singular_condition,
                                                np.maximum(lowest, -velocity_limits),
                                                np.minimum(highest, velocity_limits))
     for i in range(q.shape[0]):  # held at a reach limit: the law would take it past, or it sits on its bound
         held[i] = (not lowest[i] <= scaled[i] <= highest[i]) or (held[i] and abs(rates[i]) < velocity_limits[i])
-    return rates, weights, condition, singular, share, held
+    return rates, weights, condition, singular, share, held, True
 
 
 class HardLimits(NamedTuple):
     """What rrl_step needs to keep every joint inside its reach limits (krpm_ros.core.hard_limits).
 
-    velocity_limits, accelerations: (n,) rad/s and rad/s^2 (inf: none).  period: the control period, s.
+    velocity_limits, accelerations: (n,) float arrays, rad/s and rad/s^2 (inf: none).  period: the
+    control period, s, a float.
     """
 
     velocity_limits: np.ndarray
@@ -385,12 +386,10 @@ def rrl_step(arm: Arm, weighting: Weighting, q: np.ndarray, direction: np.ndarra
         (RateSolution, weights): the solution and the diagonal of A (n,) it used.
     """
     floats = np.ascontiguousarray  # (not as_floats: this call is the servo's hot path)
-    limits = (_NO_LIMITS if hard_limits is None else
-              (hard_limits.velocity_limits, hard_limits.accelerations, float(hard_limits.period)))
-    rates, weights, condition, singular, share, held = _rrl_step(
+    rates, weights, condition, singular, share, held, bounded = _rrl_step(
         *arm.layout, *weighting.kernel, floats(q, dtype=float), floats(direction, dtype=float),
-        floats(v, dtype=float), float(damping), float(singular_condition), *limits)
-    return RateSolution(rates, condition, singular, share, held), weights
+        floats(v, dtype=float), float(damping), float(singular_condition), *(hard_limits or _NO_LIMITS))
+    return RateSolution(rates, condition, singular, share, held if bounded else None), weights
 
 
 _NO_LIMITS = (np.ones(1), np.ones(1), 0.0)  # period 0: the kernel checks no bounds

@@ -199,7 +199,7 @@ class Servo:
         """
         s = self.settings
         v = clamp_parts(self.arm, v, s.max_linear_speed, s.max_angular_speed)
-        return self._resolve(q, s.speed_override * v)
+        return self._resolve(q, v if s.speed_override == 1.0 else s.speed_override * v)
 
     def pose(self, q: np.ndarray, target: Pose, position_tolerance: float = 1e-6,
              orientation_tolerance: float = 1e-6) -> ServoOutput:
@@ -273,7 +273,7 @@ class Servo:
         out = self._limited(q, solution.rates, weights, solution.condition)
         if solution.singular:
             return replace(out, code=Code.SINGULAR, message='singular: damped least squares in use')
-        if solution.held.any():
+        if solution.held is not None:
             return self._joint_bound(out, solution)
         return self._near_singular(q, out)
 

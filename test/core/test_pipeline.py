@@ -24,6 +24,12 @@ def state(settings, tick, q=None, **fields):
     return TickState(q, tick, tick, PERIOD, settings, **fields)
 
 
+def through(pipeline, settings, tick, out, q=None, **fields):
+    """One tick of the pipeline, its state made as the controller makes it (previous, dt: since_last)."""
+    previous, dt = pipeline.since_last(tick, PERIOD)
+    return pipeline.rates(state(settings, tick, q, previous=previous, dt=dt, **fields), out)
+
+
 def output(rates, message=''):
     n = len(rates)
     return ServoOutput(np.array(rates, dtype=float), np.ones(n), np.ones(n), message=message)
@@ -32,12 +38,12 @@ def output(rates, message=''):
 def test_acceleration_limit_ramps_from_rest_at_the_limit_direction_kept(krpm4, settings):
     pipeline = Pipeline([AccelerationLimit()], shaper_for(krpm4, VELOCITY), ReachGuard(krpm4))
     asked = output([1.0, -0.5, 0.0, 0.0])
-    out, _ = pipeline.rates(state(settings, 0.0), asked)
+    out, _ = through(pipeline, settings, 0.0, asked)
     np.testing.assert_allclose(out.rates, [0.1, -0.05, 0.0, 0.0])  # 10 rad/s^2 * 0.01 s on the largest
     assert out.message == 'rate change limited by acceleration_limits'
-    out, _ = pipeline.rates(state(settings, 0.05), asked)  # 5 periods late: one period's step
+    out, _ = through(pipeline, settings, 0.05, asked)  # 5 periods late: one period's step
     np.testing.assert_allclose(out.rates, [0.2, -0.1, 0.0, 0.0])
-    out, _ = pipeline.rates(state(settings, 0.06), output([0.0] * 4))
+    out, _ = through(pipeline, settings, 0.06, output([0.0] * 4))
     assert out.message == 'ramping down by acceleration_limits' and np.abs(out.rates).max() == pytest.approx(0.1)
 
 
@@ -52,12 +58,12 @@ def test_acceleration_limit_changes_the_rates_sent_last_by_at_most_a_dt(settings
 def test_after_a_stop_at_once_or_a_reset_the_pipeline_starts_from_rest(krpm4, settings):
     pipeline = Pipeline([AccelerationLimit()], shaper_for(krpm4, VELOCITY), ReachGuard(krpm4))
     for k in range(20):
-        pipeline.rates(state(settings, k * PERIOD), output([1.0, 0.0, 0.0, 0.0]))
-    out, _ = pipeline.rates(state(settings, 0.2, at_once=True), output([0.0] * 4))
+        through(pipeline, settings, k * PERIOD, output([1.0, 0.0, 0.0, 0.0]))
+    out, _ = through(pipeline, settings, 0.2, output([0.0] * 4), at_once=True)
     assert np.all(out.rates == 0.0)
-    np.testing.assert_allclose(pipeline.rates(state(settings, 0.21), output([1.0, 0, 0, 0]))[0].rates, [0.1, 0, 0, 0])
+    np.testing.assert_allclose(through(pipeline, settings, 0.21, output([1.0, 0, 0, 0]))[0].rates, [0.1, 0, 0, 0])
     pipeline.reset()
-    np.testing.assert_allclose(pipeline.rates(state(settings, 0.22), output([1.0, 0, 0, 0]))[0].rates, [0.1, 0, 0, 0])
+    np.testing.assert_allclose(through(pipeline, settings, 0.22, output([1.0, 0, 0, 0]))[0].rates, [0.1, 0, 0, 0])
 
 
 def test_a_ramp_starts_from_what_a_later_stage_sent_not_from_its_own_output(krpm4, settings):
@@ -66,10 +72,10 @@ def test_a_ramp_starts_from_what_a_later_stage_sent_not_from_its_own_output(krpm
     q = krpm4.default_positions.copy()
     q[1] = krpm4.upper[1] - 0.0005  # 0.05 rad/s at most for one period
     for k in range(10):
-        pipeline.rates(state(settings, k * PERIOD, q=krpm4.default_positions), output([0.0, 1.0, 0.0, 0.0]))
-    out, _ = pipeline.rates(state(settings, 0.1, q=q), output([0.0, 1.0, 0.0, 0.0]))
+        through(pipeline, settings, k * PERIOD, output([0.0, 1.0, 0.0, 0.0]), krpm4.default_positions)
+    out, _ = through(pipeline, settings, 0.1, output([0.0, 1.0, 0.0, 0.0]), q)
     assert out.rates[1] == pytest.approx(0.05) and 'joint2 braking for the reach limit' in out.message
-    out, _ = pipeline.rates(state(settings, 0.11, q=krpm4.default_positions), output([0.0, 1.0, 0.0, 0.0]))
+    out, _ = through(pipeline, settings, 0.11, output([0.0, 1.0, 0.0, 0.0]), krpm4.default_positions)
     assert out.rates[1] == pytest.approx(0.15)  # 0.05 + 0.1: not the 1.0 + 0.1 the ramp had reached
 
 
@@ -101,7 +107,7 @@ def test_the_pipeline_adds_each_stages_note_to_the_status_and_keeps_the_rest(krp
 
     pipeline = Pipeline([Halve(), AccelerationLimit(), RateGuard()], shaper_for(krpm4, VELOCITY),
                         ReachGuard(krpm4))
-    out, refused = pipeline.rates(state(settings, 0.0), output([1.0, 0.0, 0.0, 0.0], 'velocity scaled'))
+    out, refused = through(pipeline, settings, 0.0, output([1.0, 0.0, 0.0, 0.0], 'velocity scaled'))
     np.testing.assert_allclose(out.rates, [0.1, 0.0, 0.0, 0.0])
     assert out.message == 'velocity scaled; halved; rate change limited by acceleration_limits' and refused == ()
     assert out.code == Code.OK and np.all(out.weights == 1.0)
@@ -110,7 +116,7 @@ def test_the_pipeline_adds_each_stages_note_to_the_status_and_keeps_the_rest(krp
 def test_an_output_no_stage_changes_is_passed_on_unchanged(krpm4, settings):
     pipeline = pipeline_for(krpm4, VELOCITY)
     rest = output([0.0] * 4, 'idle')
-    out, refused = pipeline.rates(state(settings, 0.0), rest)
+    out, refused = through(pipeline, settings, 0.0, rest)
     assert out.message == 'idle' and np.all(out.rates == 0.0) and refused == ()
     command, refused = pipeline.command(state(settings, 0.0, q=krpm4.default_positions), out.rates)
     assert command.interface == VELOCITY and np.all(command.values == 0.0) and refused == ()
