@@ -61,7 +61,16 @@ def wait_up(procs):
     ros = procs['ros']
     wait_for(lambda: ros.status.last() is not None and ros.status.last().code == Code.OK
              and ros.joint_states.last() is not None, 30,
-             lambda: f"nodes did not come up:\n{procs['rrl'].output()}\n{procs['mock'].output()}")
+             lambda: f"nodes did not come up: {describe(ros.status.last())}; this client heard "
+                     f"{len(ros.joint_states.snapshot())} joint_states\n"
+                     f"{procs['rrl'].output()}\n{procs['mock'].output()}")
+
+
+def describe(status):
+    """The last ~/status heard, in words (a timeout message says what the node said last)."""
+    if status is None:
+        return 'no ~/status heard'
+    return f'last ~/status {Code(status.code).name}, mode {status.mode}: {status.message!r}'
 
 
 def hand(q):
