@@ -71,9 +71,9 @@ def step_bench(arm, number, repeat):
     checked = per_call(lambda: rrl_step(arm, GRADED, q, direction, v, hard_limits=limits), number, repeat, 1e6)
     edge = np.where(np.isfinite(arm.upper), arm.upper, q)
     held = per_call(lambda: rrl_step(arm, GRADED, edge, direction, v, hard_limits=limits), number, repeat, 1e6)
+    joints = rrl_step(arm, GRADED, edge, direction, v, hard_limits=limits)[0].held  # None: none held
     row = {'arm': arm.name, 'joints': arm.n, 'krpm_ros_us': ours, 'with_hard_limits_us': checked,
-           'joints_held_us': held,
-           'joints_held': int(rrl_step(arm, GRADED, edge, direction, v, hard_limits=limits)[0].held.sum())}
+           'joints_held_us': held, 'joints_held': 0 if joints is None else int(joints.sum())}
     reference = pinocchio_model(arm)
     if reference is None:
         row['pinocchio_us'] = 'not installed (bash scripts/bench.sh installs it)'

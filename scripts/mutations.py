@@ -36,11 +36,8 @@ MUTATIONS = [
     Mutation('unitless twists and jogs are times their scales', 'krpm_ros/core/controller.py',
              "if not problem and p['command_in_type'] == 'unitless':", 'if False:',
              ('test/core/test_teleop_decisions.py::test_unitless_twists_and_jogs_are_times_their_scales',)),
-    Mutation('the speed override scales a twist', 'krpm_ros/core/servo.py',
-             '        v = clamp_parts(self.arm, v, s.max_linear_speed, s.max_angular_speed)\n'
-             '        return self._resolve(q, v if s.speed_override == 1.0 else s.speed_override * v)',
-             '        v = clamp_parts(self.arm, v, s.max_linear_speed, s.max_angular_speed)\n'
-             '        return self._resolve(q, v)',
+    Mutation('the speed override scales a twist or a pose', 'krpm_ros/core/servo.py',
+             '            v = s.speed_override * v', '            pass',
              ('test/core/test_teleop_decisions.py::test_the_speed_override_scales_twists_poses_and_jogs_live',)),
     Mutation('a joint that eq. 8 would take past its reach limit leaves the solution, the others do the task',
              'krpm_ros/core/rrl.py', '    if within_bounds(scaled, lowest, highest):\n', '    if True:\n',

@@ -138,20 +138,16 @@ def brake_to_reach(rates: np.ndarray, last: np.ndarray, q: np.ndarray, lower: np
     ...                np.ones(2), np.full(2, np.inf), 0.01, 0.01)
     (array([0.05, 0.5 ]), True)
     """
-    n = q.shape[0]
     lowest, highest = braking_bounds(q, lower, upper, accelerations, period)
     if within_bounds(rates, lowest, highest):
         return rates, False
-    hard_lowest, hard_highest = np.empty(n), np.empty(n)  # the next period ends on the limit at most
-    for i in range(n):
-        hard_lowest[i] = min(0.0, (lower[i] - q[i]) / period)
-        hard_highest[i] = max(0.0, (upper[i] - q[i]) / period)
     out = rates.copy()
-    for i in range(n):
+    for i in range(q.shape[0]):
         step = accelerations[i] * dt
         if out[i] > highest[i]:
             out[i] = min(out[i], max(highest[i], last[i] - step))
         elif out[i] < lowest[i]:
             out[i] = max(out[i], min(lowest[i], last[i] + step))
-        out[i] = min(max(out[i], hard_lowest[i]), hard_highest[i])
+        # the next period ends on the limit at most
+        out[i] = min(max(out[i], min(0.0, (lower[i] - q[i]) / period)), max(0.0, (upper[i] - q[i]) / period))
     return out, True

@@ -198,8 +198,7 @@ class Servo:
             The ServoOutput of this period.
         """
         s = self.settings
-        v = clamp_parts(self.arm, v, s.max_linear_speed, s.max_angular_speed)
-        return self._resolve(q, v if s.speed_override == 1.0 else s.speed_override * v)
+        return self._resolve(q, clamp_parts(self.arm, v, s.max_linear_speed, s.max_angular_speed))
 
     def pose(self, q: np.ndarray, target: Pose, position_tolerance: float = 1e-6,
              orientation_tolerance: float = 1e-6) -> ServoOutput:
@@ -218,8 +217,7 @@ class Servo:
         linear, angular = part_norms(self.arm, error)  # (hand_errors, with the error kept for the gain)
         if linear <= position_tolerance and angular <= orientation_tolerance:
             return replace(self.stop(q, Code.OK, 'at the pose target'), at_target=True)
-        v = clamp_parts(self.arm, s.pose_gain * error, s.max_linear_speed, s.max_angular_speed)
-        return self._resolve(q, s.speed_override * v)
+        return self._resolve(q, clamp_parts(self.arm, s.pose_gain * error, s.max_linear_speed, s.max_angular_speed))
 
     def track(self, q: np.ndarray, q_ref: np.ndarray, w_ref: np.ndarray) -> ServoOutput:
         """Rates that follow a joint trajectory: w = w_ref + tracking_gain (q_ref - q), held at the reach
@@ -264,6 +262,8 @@ class Servo:
 
     def _resolve(self, q, v):
         s = self.settings
+        if s.speed_override != 1.0:  # the command of a twist or a pose, at its share (a jog's: _braked)
+            v = s.speed_override * v
         solution, weights = rrl_step(self.arm, s.weighting, q, self.direction, v, s.damping, s.singular_condition,
                                      s.hard_limits)
         if solution.singular and s.damping == 0.0:

@@ -20,7 +20,6 @@ from krpm_ros.core.weighting import ALGORITHMS
 from krpm_ros.sim.kinematic import hard_stop_step
 
 TURN = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 1.0])  # the hand turned about its own z axis at 1 rad/s
-AT_LIMIT = 0.0  # rad: exactly on it (a joint braking onto its limit closes half the gap a period at the end)
 
 
 class Clock:
@@ -63,7 +62,7 @@ class Run:
         """The commands that push a joint sitting on its limit further out, or would take one past it within
         a period."""
         q, w, arm, step = self.angles, self.rates, self.arm, self.rates * self.period
-        on = ((q >= arm.upper - AT_LIMIT) & (w > 1e-12)) | ((q <= arm.lower + AT_LIMIT) & (w < -1e-12))
+        on = ((q >= arm.upper) & (w > 1e-12)) | ((q <= arm.lower) & (w < -1e-12))
         past = (q + step > arm.upper + 1e-12) | (q + step < arm.lower - 1e-12)
         return int(np.sum(np.any(on | past, axis=1)))
 
@@ -105,8 +104,11 @@ def test_the_other_joints_go_on_with_the_twist_while_one_is_held(panda):
     first_held = next(i for i, code in enumerate(run.codes) if code == Code.JOINT_BOUND)
     turned = [np.arctan2(*(a.rotation.T @ b.rotation)[[1, 0], 0]) for a, b in zip(run.poses, run.poses[1:])]
     after = float(np.sum(turned[first_held:]))
+    print(f'first joint held at {first_held * run.period:.2f} s, the hand turned {np.sum(turned[:first_held]):.3f} '
+          f'rad before and {after:.3f} rad after;', end=' ')
     assert after > 0.1, f'the hand turned only {after:.3f} rad once a joint was held'
     drift = max(np.linalg.norm(p.position - run.poses[0].position) for p in run.poses)
+    print(f'the hand left its place by at most {drift * 1000:.1f} mm')
     assert drift < 0.01, f'the hand left its place by {drift:.4f} m (a turn was commanded)'
 
 
