@@ -5,7 +5,8 @@
 
 1. One RRL step (krpm_ros.rrl.rrl_step: FK + Jacobian + graded weights + eq. 8,
    numpy arrays in and out) on the paper's 4-joint arm and the 7-joint Panda, also as the servo calls it
-   (the hard reach limits checked; and on the limits, joints held by the bounded law);
+   (the hard reach limits checked; and on the limits, joints held by the bounded law; and with all three
+   null-space objectives on: posture, manipulability, limit distance);
    beside it pinocchio's computeFrameJacobian + the same weighted solve in
    numpy, and the largest difference of the two rate vectors.
 2. Goal move (s = 80 + the NR trim, graded): the Figure 4 maneuver, and a
@@ -30,6 +31,7 @@ import numpy as np
 from krpm_ros.core.arm_file import load_arm
 from krpm_ros.core.goal_move import goal_move
 from krpm_ros.core.kinematics import forward_kinematics, part_norms, planar_pose, task_error
+from krpm_ros.core.objectives import NullSpaceObjectives
 from krpm_ros.core.rrl import HardLimits, rrl_step
 from krpm_ros.core.weighting import make_weighting
 from report import ROOT, add_json_option, print_table, progress, spread, summary, write_json  # bench/report.py
@@ -72,8 +74,12 @@ def step_bench(arm, number, repeat):
     edge = np.where(np.isfinite(arm.upper), arm.upper, q)
     held = per_call(lambda: rrl_step(arm, GRADED, edge, direction, v, hard_limits=limits), number, repeat, 1e6)
     joints = rrl_step(arm, GRADED, edge, direction, v, hard_limits=limits)[0].held  # None: none held
+    every = NullSpaceObjectives(1.0, tuple(arm.default_positions), (), 1.0, 1.0)
+    objectives = per_call(lambda: rrl_step(arm, GRADED, q, direction, v, hard_limits=limits, objectives=every),
+                          number, repeat, 1e6)
     row = {'arm': arm.name, 'joints': arm.n, 'krpm_ros_us': ours, 'with_hard_limits_us': checked,
-           'joints_held_us': held, 'joints_held': 0 if joints is None else int(joints.sum())}
+           'joints_held_us': held, 'joints_held': 0 if joints is None else int(joints.sum()),
+           'with_objectives_us': objectives}
     reference = pinocchio_model(arm)
     if reference is None:
         row['pinocchio_us'] = 'not installed (bash scripts/bench.sh installs it)'
@@ -144,9 +150,9 @@ def main():
     print('1. one RRL step (FK + J + graded weights + eq. 8), us per call: median [min, max]')
     steps = [step_bench(arm, 2000, args.repeat) for arm in (krpm4, panda)]
     print_table(['arm', 'joints', 'krpm_ros us', 'with the hard reach limits us', 'joints held at limits us',
-                 'pinocchio J + numpy solve us', 'rates agree to'], [
+                 'limits + the 3 null-space objectives us', 'pinocchio J + numpy solve us', 'rates agree to'], [
         [s['arm'], s['joints'], spread(s['krpm_ros_us']), spread(s['with_hard_limits_us']),
-         f"{spread(s['joints_held_us'])} ({s['joints_held']} held)",
+         f"{spread(s['joints_held_us'])} ({s['joints_held']} held)", spread(s['with_objectives_us']),
          s['pinocchio_us'] if isinstance(s['pinocchio_us'], str) else
          f"{spread(s['pinocchio_us'])} (pinocchio {s['pinocchio_version']})",
          '' if isinstance(s['pinocchio_us'], str) else f"{s['max_rate_difference']:.1e}"] for s in steps])

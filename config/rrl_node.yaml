@@ -18,6 +18,12 @@ rrl_node:
     abig: 100.0                   # ABIG, the weight at a reach limit (>= 1)
     tolerance: 0.17453292519943295  # zone near a limit for tolerance / tolerance_release / clamp, rad (10 deg)
     # fixed_weights: [1.0, 2.0, 1.0, 1.0]   # A for algorithm none (Figure 3); default all 1
+    posture_gain: 0.0             # null-space pull toward posture, 1/s near it, at most this rad/s (0: off)
+    # posture: [0.0, 0.0, 0.0, 0.0]  # preferred joint angles, rad; default the arm file's start angles
+    #                              # (also set live by ~/posture, a sensor_msgs/JointState)
+    # posture_weights: [1.0, 1.0, 1.0, 1.0]  # how much each joint's posture matters, > 0
+    manipulability_gain: 0.0      # null-space push away from singular configurations, rad/s (0: off)
+    limit_distance_gain: 0.0      # null-space push away from the reach limits, rad/s (0: off)
     # velocity_limits: [1.57, 1.57, 1.57, 1.57]  # rad/s; default from the arm file
     # acceleration_limits: [15.7, 15.7, 15.7, 15.7]  # rad/s^2 (.inf: none); default from the arm file
     #                              # (a URDF has none: set them here); stops ramp down within them

@@ -22,6 +22,7 @@ from krpm_interfaces.msg import Status  # noqa: E402
 from krpm_interfaces.srv import MoveTo  # noqa: E402
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue  # noqa: E402
 from rcl_interfaces.srv import GetParameters, SetParameters  # noqa: E402
+from rclpy.parameter import parameter_value_to_python  # noqa: E402
 
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
@@ -126,6 +127,12 @@ def parameter_msg(name, value):
         kind, field = PARAMETER_KINDS[type(value)]
         value_msg = ParameterValue(type=kind, **{field: value})
     return Parameter(name=name, value=value_msg)
+
+
+def get_parameter(ros, name, node='/rrl_node'):
+    """The value of one parameter of a node, as Python (a list for an array)."""
+    value = ros.call(GetParameters, f'{node}/get_parameters', GetParameters.Request(names=[name])).values[0]
+    return parameter_value_to_python(value)
 
 
 def set_parameter(ros, name, value, node='/rrl_node'):

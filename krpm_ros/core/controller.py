@@ -22,7 +22,8 @@ from krpm_ros.core.arm import Arm
 from krpm_ros.core.execution import Execution, ExecutionSlot
 from krpm_ros.core.frames import BASE, frame_index, pose_to_base, twist_to_base
 from krpm_ros.core.goal_move import GoalMoveResult, goal_move, reach_problem
-from krpm_ros.core.inputs import Reading, Refusals, jog_rates, request_weighting, stamp_problem, unitless_scaled
+from krpm_ros.core.inputs import (Reading, Refusals, named_joint_values, request_weighting, stamp_problem,
+                                  unitless_scaled)
 from krpm_ros.core.joint_commands import JointCommand
 from krpm_ros.core.kinematics import Pose, forward_kinematics, hand_errors
 from krpm_ros.core.loop_statistics import LoopStatistics
@@ -251,12 +252,29 @@ class Controller:
             The warning to log, or None; refused are unknown or repeated names, a count of rates
             other than of names, and NaN or infinite rates.
         """
-        rates, problem = jog_rates(self.arm.joint_names, names, velocities)
+        rates, problem = named_joint_values(self.arm.joint_names, names, velocities, np.zeros(self.arm.n))
         if not problem and self.parameters['command_in_type'] == 'unitless':
             rates, problem = unitless_scaled(rates, np.full(self.arm.n, self.parameters['scale_joint']))
         if problem:
             return self.reject('joint_jog', problem)
         return self._command(Mode.JOINT_JOG, rates)
+
+    def posture(self, names: list[str], positions: np.ndarray) -> tuple[list[float] | None, str | None]:
+        """The `posture` parameter a ~/posture message asks for: the named joints' angles, the current
+        posture for the others (checked as the parameter when it is set).
+
+        Args:
+            names: joint names, each one of the arm's.
+            positions: their preferred angles, rad, one per name.
+        Returns:
+            (the new posture, None), or (None, the warning to log): unknown or repeated names, a count of
+            positions other than of names, NaN or infinite positions.
+        """
+        posture, problem = named_joint_values(self.arm.joint_names, names, positions, self.parameters['posture'],
+                                              'positions')
+        if problem:
+            return None, self.reject('posture', problem)
+        return posture.tolist(), None
 
     def _command(self, mode, value, frame=BASE):
         if self.paused:

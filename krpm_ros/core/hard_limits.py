@@ -115,6 +115,30 @@ def within_bounds(rates: np.ndarray, lowest: np.ndarray, highest: np.ndarray) ->
 
 
 @compiled
+def largest_share(base: np.ndarray, change: np.ndarray, lowest: np.ndarray, highest: np.ndarray) -> float:
+    """The largest t in [0, 1] with lowest <= base + t change <= highest, for rates `base` within the bounds.
+
+    Args:
+        base: (n,) rates within the bounds, rad/s.
+        change: (n,) the change wanted, rad/s.
+        lowest, highest: (n,) the bounds.
+    Returns:
+        t.
+
+    Example:
+        >>> float(largest_share(np.array([0.5, 0.0]), np.array([1.0, -1.0]), np.full(2, -0.25), np.ones(2)))
+        0.25
+    """
+    share = 1.0
+    for i in range(base.shape[0]):
+        if base[i] + change[i] > highest[i]:
+            share = min(share, max(0.0, (highest[i] - base[i]) / change[i]))
+        elif base[i] + change[i] < lowest[i]:
+            share = min(share, max(0.0, (lowest[i] - base[i]) / change[i]))
+    return share
+
+
+@compiled
 def brake_to_reach(rates: np.ndarray, last: np.ndarray, q: np.ndarray, lower: np.ndarray, upper: np.ndarray,
                    accelerations: np.ndarray, period: float, dt: float) -> tuple[np.ndarray, bool]:
     """Joint rates brought back within their braking_bounds, each braking by at most its acceleration limit

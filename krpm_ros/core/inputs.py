@@ -63,18 +63,22 @@ def stamp_problem(reading: Reading, latest: float, now: float, taken: float, tim
     return None
 
 
-def jog_rates(joint_names: Sequence[str], names: list[str], velocities: np.ndarray) -> tuple[np.ndarray | None, str]:
-    """The joint rates of a joint jog (MoveIt Servo's JointJog): the named joints' velocities, 0 for the others.
+def named_joint_values(joint_names: Sequence[str], names: list[str], values: np.ndarray, others: np.ndarray,
+                       what: str = 'velocities') -> tuple[np.ndarray | None, str]:
+    """One value per joint of the arm from a message that names some of them (MoveIt Servo's JointJog, a
+    JointState): the named joints' values, `others` for the rest.
 
     Args:
         joint_names: the arm's joints, in order.
-        names, velocities: the jog's joints and their rates, rad/s.
+        names, values: the message's joints and their values.
+        others: (n,) the values of the joints not named (a jog: 0; a posture: the current one).
+        what: what the values are, for the problem's words.
     Returns:
-        (the (n,) rates, ''), or (None, the problem): unknown or repeated names, a count of rates other
-        than of names, NaN or infinite rates.
+        (the (n,) values, ''), or (None, the problem): unknown or repeated names, a count of values
+        other than of names, NaN or infinite values.
 
     Example:
-        >>> jog_rates(['a', 'b'], ['b'], np.array([0.5]))
+        >>> named_joint_values(['a', 'b'], ['b'], np.array([0.5]), np.zeros(2))
         (array([0. , 0.5]), '')
     """
     unknown = [name for name in names if name not in joint_names]
@@ -82,13 +86,13 @@ def jog_rates(joint_names: Sequence[str], names: list[str], velocities: np.ndarr
         return None, f"unknown joints {unknown} (the arm's: {', '.join(joint_names)})"
     if len(set(names)) != len(names):
         return None, f'repeated joint names {sorted({n for n in names if names.count(n) > 1})}'
-    if len(velocities) != len(names):
-        return None, f'{len(names)} names but {len(velocities)} velocities'
-    if not np.all(np.isfinite(velocities)):
-        return None, 'NaN or infinite velocity'
-    rates = np.zeros(len(joint_names))
-    rates[[list(joint_names).index(name) for name in names]] = velocities
-    return rates, ''
+    if len(values) != len(names):
+        return None, f'{len(names)} names but {len(values)} {what}'
+    if not np.all(np.isfinite(values)):
+        return None, f'NaN or infinite {what}'
+    result = np.array(others, dtype=float)
+    result[[list(joint_names).index(name) for name in names]] = values
+    return result, ''
 
 
 def unitless_scaled(values: np.ndarray, scales: np.ndarray) -> tuple[np.ndarray | None, str]:

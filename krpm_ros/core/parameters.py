@@ -176,6 +176,17 @@ RRL_NODE = table(
          'tolerance_release and clamp).', (0.0, float(np.pi))),
     Spec('fixed_weights', list, _all_ones, 'Diagonal of A for algorithm none (Figure 3), one per joint, > 0.',
          (0.0, np.inf)),
+    Spec('posture_gain', float, 0.0, 'Null-space pull of twist and pose commands toward `posture`, 1/s near it and at '
+         'most this many rad/s far from it; the hand is not moved by it (0: off).', (0.0, 100.0)),
+    Spec('posture', list, lambda arm: arm.default_positions.tolist(), 'Preferred joint angles, rad, one per joint, '
+         'inside the reach limits (default: the arm file\'s start angles); also set by ~/posture '
+         '(sensor_msgs/JointState, names matched).', within_reach=True),
+    Spec('posture_weights', list, _all_ones, 'How much each joint\'s posture matters, > 0, one per joint.',
+         (0.0, np.inf)),
+    Spec('manipulability_gain', float, 0.0, 'Null-space push up the gradient of ln(Yoshikawa\'s manipulability '
+         'measure), away from singular configurations, at most this many rad/s (0: off).', (0.0, 100.0)),
+    Spec('limit_distance_gain', float, 0.0, 'Null-space push away from the reach limits (Chan and Dubey\'s '
+         'criterion), at most this many rad/s (0: off); works with any algorithm.', (0.0, 100.0)),
     Spec('velocity_limits', list, _arm_velocity_limits, 'Largest joint rates, rad/s, one per joint; default from '
          'the arm file. Rates are scaled uniformly (direction kept) to stay within them.', (0.0, np.inf)),
     Spec('acceleration_limits', list, _arm_acceleration_limits, 'Largest change of the joint rates, rad/s^2, one '

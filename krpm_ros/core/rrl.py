@@ -5,9 +5,10 @@ from typing import NamedTuple, Optional, Sequence
 import numpy as np
 
 from krpm_ros.core.arm import Arm
-from krpm_ros.core.hard_limits import braking_bounds, scale_to_limits, within_bounds
+from krpm_ros.core.hard_limits import braking_bounds, largest_share, scale_to_limits, within_bounds
 from krpm_ros.core.kernels import LOWER, UPPER, as_floats, compiled
 from krpm_ros.core.kinematics import pose_and_jacobian_kernel
+from krpm_ros.core.objectives import NullSpaceObjectives, objective_motion
 from krpm_ros.core.weighting import KERNEL_GRADIENT_PROJECTION, Weighting, algorithm_weights, null_space_preference
 
 
@@ -322,21 +323,26 @@ def optimal_rrl(J: np.ndarray, v: np.ndarray, weights: Optional[Sequence[float]]
 
 
 @compiled
-def _rrl_step(origins, axes, tip, rows, translation_dim, lower, upper, number, params, q, direction, v, damping,
-              singular_condition, velocity_limits, accelerations, period):
-    # The servo's entry, called every control period: the arm's layout (in ARM_LAYOUT order) and the
-    # weighting's kernel pair come unpacked, as numba's dispatcher types positional arrays faster than
-    # tuples of them (bench/core_bench.py measures the step); the kernels below take them whole again.
+def _rrl_step(origins, axes, tip, rows, translation_dim, lower, upper, number, params, gains, posture, posture_weights,
+              q, direction, v, damping, singular_condition, velocity_limits, accelerations, period):
+    # The servo's entry, called every control period: the arm's layout (in ARM_LAYOUT order), the
+    # weighting's kernel pair and the objectives' arrays come unpacked, as numba's dispatcher types
+    # positional arrays faster than tuples of them (bench/core_bench.py measures the step); the kernels
+    # below take them whole again.
     arm, weighting = (origins, axes, tip, rows, translation_dim, lower, upper), (number, params)
     _, _, J = pose_and_jacobian_kernel(arm, q)
     weights = algorithm_weights(weighting, q, direction, arm[LOWER], arm[UPPER])
     rates, condition, singular = optimal_rrl_kernel(J, v, weights, damping, singular_condition)
-    if weighting[0] == KERNEL_GRADIENT_PROJECTION and not singular:
+    task_rates, null_motion = rates, (weighting[0] == KERNEL_GRADIENT_PROJECTION or gains.max() > 0.0) and not singular
+    if null_motion:
         # Faded out toward a singular configuration, where the null space turns fast with q and its
         # motion would flip sign from one period to the next (chatter at full stretch).
         fade = max(0.0, 1.0 - np.log(condition) / np.log(singular_condition))
-        rates += fade * null_space_motion_kernel(J, weights, null_space_preference(weighting, q, arm[LOWER],
-                                                                                          arm[UPPER], False))
+        # A^-1 z: the objectives' directions in eq. 7's metric, along which every objective improves (the
+        # projection is symmetric in it; a heavy joint moves less in the null space too); A = I for gradient projection
+        z = (null_space_preference(weighting, q, arm[LOWER], arm[UPPER], False) + objective_motion(
+            arm, q, gains, posture, posture_weights)) / weights
+        rates = rates + fade * null_space_motion_kernel(J, weights, z)
     held = np.zeros(q.shape[0], dtype=np.bool_)
     if period <= 0.0:
         return rates, weights, condition, singular, 1.0, held, False
@@ -345,9 +351,16 @@ def _rrl_step(origins, axes, tip, rows, translation_dim, lower, upper, number, p
     scaled, _ = scale_to_limits(rates, velocity_limits)
     if within_bounds(scaled, lowest, highest):
         return rates, weights, condition, singular, 1.0, held, False
-    rates, _, share, held = bounded_rrl_kernel(J, v, weights, damping, singular_condition,
-                                               np.maximum(lowest, -velocity_limits),
-                                               np.minimum(highest, velocity_limits))
+    lowest_rate, highest_rate = np.maximum(lowest, -velocity_limits), np.minimum(highest, velocity_limits)
+    if null_motion:  # the null-space motion would take a joint past its bound: the share of it the bounds allow
+        if within_bounds(task_rates, lowest_rate, highest_rate):
+            null = rates - task_rates
+            rates = task_rates + largest_share(task_rates, null, lowest_rate, highest_rate) * null
+            return rates, weights, condition, singular, 1.0, held, False
+        scaled, _ = scale_to_limits(task_rates, velocity_limits)
+        if within_bounds(scaled, lowest, highest):  # the task at the velocity limits: the objectives wait
+            return task_rates, weights, condition, singular, 1.0, held, False
+    rates, _, share, held = bounded_rrl_kernel(J, v, weights, damping, singular_condition, lowest_rate, highest_rate)
     for i in range(q.shape[0]):  # held at a reach limit: the law would take it past, or it sits on its bound
         held[i] = (not lowest[i] <= scaled[i] <= highest[i]) or (held[i] and abs(rates[i]) < velocity_limits[i])
     return rates, weights, condition, singular, share, held, True
@@ -367,9 +380,10 @@ class HardLimits(NamedTuple):
 
 def rrl_step(arm: Arm, weighting: Weighting, q: np.ndarray, direction: np.ndarray, v: np.ndarray,
              damping: float = 0.0, singular_condition: float = SINGULAR_CONDITION,
-             hard_limits: HardLimits | None = None) -> tuple:
+             hard_limits: HardLimits | None = None, objectives: NullSpaceObjectives | None = None) -> tuple:
     """One resolved-rate step at joint angles q: J (eq. 2), the weights A of `weighting`, eq. 8 for v,
-    and for gradient projection its null-space motion (null_space_motion_kernel, not when singular);
+    and the null-space motion of gradient projection and of the objectives (null_space_motion_kernel, not
+    when singular; cut to the share that keeps every joint within its braking bound);
     with hard limits, when the rates scaled to the velocity limits would take a joint past its reach
     limit (hard_limits.braking_bounds), eq. 8 again with that joint held (bounded_rrl_kernel).
 
@@ -381,15 +395,18 @@ def rrl_step(arm: Arm, weighting: Weighting, q: np.ndarray, direction: np.ndarra
         v: (m,) task velocity.
         damping, singular_condition: as in optimal_rrl.
         hard_limits: the limits the rates keep; None: the paper's law alone.
+        objectives: the null-space objectives (krpm_ros.core.objectives); None: none.
 
     Returns:
         (RateSolution, weights): the solution and the diagonal of A (n,) it used.
     """
     floats = np.ascontiguousarray  # (not as_floats: this call is the servo's hot path)
     rates, weights, condition, singular, share, held, bounded = _rrl_step(
-        *arm.layout, *weighting.kernel, floats(q, dtype=float), floats(direction, dtype=float),
-        floats(v, dtype=float), float(damping), float(singular_condition), *(hard_limits or _NO_LIMITS))
+        *arm.layout, *weighting.kernel, *(objectives or _NO_OBJECTIVES).kernel, floats(q, dtype=float),
+        floats(direction, dtype=float), floats(v, dtype=float), float(damping), float(singular_condition),
+        *(hard_limits or _NO_LIMITS))
     return RateSolution(rates, condition, singular, share, held if bounded else None), weights
 
 
 _NO_LIMITS = (np.ones(1), np.ones(1), 0.0)  # period 0: the kernel checks no bounds
+_NO_OBJECTIVES = NullSpaceObjectives()

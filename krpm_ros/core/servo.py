@@ -18,6 +18,7 @@ from krpm_ros.core.goal_move import limit_margins, limit_margins_kernel
 from krpm_ros.core.hard_limits import braking_bounds, scale_to_limits
 from krpm_ros.core.kernels import compiled
 from krpm_ros.core.kinematics import Pose, clamp_parts, forward_kinematics, part_norms, task_error
+from krpm_ros.core.objectives import NullSpaceObjectives
 from krpm_ros.core.parameters import RRL_NODE
 from krpm_ros.core.rrl import HardLimits, rrl_step
 from krpm_ros.core.singularity import STOP_AT, approach
@@ -38,6 +39,7 @@ class ServoSettings:
     tracking_gain: 1/s, joint-space feedback when following a trajectory.
     speed_override: 0..1, the share of the commanded speed a twist, pose or jog moves at.
     period: the control period, s (1 / rrl_node's rate): how far a joint may go toward its reach limit.
+    objectives: what twist and pose commands pursue in the null space of J (krpm_ros.core.objectives).
     hard_limits: derived, what the RRL keeps (krpm_ros.core.hard_limits).
     """
 
@@ -52,6 +54,7 @@ class ServoSettings:
     speed_override: float = RRL_NODE['speed_override'].default
     acceleration_limits: np.ndarray = None
     period: float = 1.0 / RRL_NODE['rate'].default
+    objectives: NullSpaceObjectives = NullSpaceObjectives()
     hard_limits: HardLimits = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
@@ -70,11 +73,14 @@ class ServoSettings:
             The settings; raises ValueError naming a bad value (make_weighting's checks).
         """
         weighting = make_weighting(values['algorithm'], values['abig'], values['tolerance'], values['fixed_weights'])
-        own = ('velocity_limits', 'acceleration_limits', 'weighting', 'period', 'hard_limits')
+        objectives = NullSpaceObjectives(values['posture_gain'], tuple(values['posture']),
+                                         tuple(values['posture_weights']), values['manipulability_gain'],
+                                         values['limit_distance_gain'])
+        own = ('velocity_limits', 'acceleration_limits', 'weighting', 'period', 'objectives', 'hard_limits')
         scalars = {f.name: values[f.name] for f in fields(cls) if f.name not in own}
         return cls(np.array(values['velocity_limits'], dtype=float), weighting, **scalars,
                    acceleration_limits=np.array(values['acceleration_limits'], dtype=float),
-                   period=1.0 / values['rate'])
+                   period=1.0 / values['rate'], objectives=objectives)
 
 
 @dataclass(frozen=True)
@@ -203,7 +209,8 @@ class Servo:
     def pose(self, q: np.ndarray, target: Pose, position_tolerance: float = 1e-6,
              orientation_tolerance: float = 1e-6) -> ServoOutput:
         """Rates that servo the hand toward a pose: v = pose_gain * Delta x (the task error of eq. 12),
-        cut to the hand speed limits and times speed_override, then as twist().
+        cut to the hand speed limits and times speed_override, then as twist(); at the target zero rates,
+        or with null-space objectives their motion (the hand held there).
 
         Args:
             q: (n,) joint angles, rad.
@@ -215,9 +222,11 @@ class Servo:
         s = self.settings
         error = task_error(self.arm, forward_kinematics(self.arm, q), target)
         linear, angular = part_norms(self.arm, error)  # (hand_errors, with the error kept for the gain)
-        if linear <= position_tolerance and angular <= orientation_tolerance:
+        at_target = linear <= position_tolerance and angular <= orientation_tolerance
+        if at_target and not s.objectives.active:
             return replace(self.stop(q, Code.OK, 'at the pose target'), at_target=True)
-        return self._resolve(q, clamp_parts(self.arm, s.pose_gain * error, s.max_linear_speed, s.max_angular_speed))
+        out = self._resolve(q, clamp_parts(self.arm, s.pose_gain * error, s.max_linear_speed, s.max_angular_speed))
+        return replace(out, at_target=True) if at_target else out  # (objectives: the arm moves on in the null space)
 
     def track(self, q: np.ndarray, q_ref: np.ndarray, w_ref: np.ndarray) -> ServoOutput:
         """Rates that follow a joint trajectory: w = w_ref + tracking_gain (q_ref - q), held at the reach
@@ -265,7 +274,7 @@ class Servo:
         if s.speed_override != 1.0:  # the command of a twist or a pose, at its share (a jog's: _braked)
             v = s.speed_override * v
         solution, weights = rrl_step(self.arm, s.weighting, q, self.direction, v, s.damping, s.singular_condition,
-                                     s.hard_limits)
+                                     s.hard_limits, s.objectives)
         if solution.singular and s.damping == 0.0:
             out = self.stop(q, Code.SINGULAR, f'singular: condition of J A^-1 J^T {solution.condition:.3g} '
                                               f'> {s.singular_condition:.3g}; stopped')

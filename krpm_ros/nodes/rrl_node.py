@@ -2,7 +2,8 @@
 
 Subscribes  joint_states (sensor_msgs/JointState), ~/twist_cmd (geometry_msgs/TwistStamped),
             ~/pose_cmd (geometry_msgs/PoseStamped), in a frame of the arm's chain (krpm_ros.core.frames),
-            ~/joint_jog (sensor_msgs/JointState: names + velocity, as control_msgs/JointJog)
+            ~/joint_jog (sensor_msgs/JointState: names + velocity, as control_msgs/JointJog),
+            ~/posture (sensor_msgs/JointState: names + position, sets the `posture` parameter)
 Publishes   on command_interface's topic: velocity_controller/commands or position_controller/commands
             (std_msgs/Float64MultiArray: ros2_control's JointGroupVelocityController, forward_command_controller)
             or joint_trajectory_controller/joint_trajectory (trajectory_msgs/JointTrajectory),
@@ -42,6 +43,7 @@ from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.duration import Duration
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.exceptions import InvalidHandle
+from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, qos_profile_sensor_data, qos_profile_services_default
 from rclpy.service_introspection import ServiceIntrospectionState
 from rclpy.task import Future
@@ -136,6 +138,7 @@ class RRLNode(LoopNode):
         take_typed(self, RRL_NODE)
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
+        self.create_subscription(JointState, '~/posture', self._on_posture, 10)
         loaded = warm_up(self.arm, load_only=True)  # at once, when the cache is complete and nobody compiles
         if loaded is not None:
             self._run(loaded)
@@ -280,6 +283,16 @@ class RRLNode(LoopNode):
 
     def _on_joint_jog(self, msg):
         self._warn(self.controller.joint_jog(*jog_from_msg(msg)))
+
+    def _on_posture(self, msg):
+        """A preferred posture for the null space: set as the `posture` parameter, checked as any set is."""
+        posture, warning = self.controller.posture(list(msg.name), np.asarray(msg.position, dtype=float))
+        if posture is None:
+            self._warn(warning)
+            return
+        result = self.set_parameters([Parameter('posture', Parameter.Type.DOUBLE_ARRAY, posture)])[0]
+        if not result.successful:
+            self._warn(f'posture ignored: {result.reason}')
 
     # --- control loop ---------------------------------------------------------------------------
     def _control_loop(self, loop):

@@ -63,7 +63,7 @@ def test_a_pose_in_the_tool_frame_is_placed_where_the_tool_is_when_it_comes(cont
     (['joint9'], [0.1], "unknown joints ['joint9'] (the arm's: joint1, joint2, joint3, joint4)"),
     (['joint1', 'joint1'], [0.1, 0.1], "repeated joint names ['joint1']"),
     (['joint1', 'joint2'], [0.1], '2 names but 1 velocities'),
-    (['joint1'], [np.nan], 'NaN or infinite velocity'),
+    (['joint1'], [np.nan], 'NaN or infinite velocities'),
 ])
 def test_a_bad_joint_jog_is_refused_in_words(controller, clock, names, velocities, words):
     fed(controller, clock)

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from conftest import CONFIG
-from ros_support import (arm_and_rrl_node, matched, move_to, parameters, positions, stamps, start_move_to, stream,
-                         wait_for)
+from ros_support import (arm_and_rrl_node, get_parameter, matched, move_to, parameters, positions, stamps,
+                         start_move_to, stream, wait_for)
 
 from geometry_msgs.msg import PoseStamped, TwistStamped  # noqa: E402 (ros_support sets the environment)
 from krpm_interfaces.msg import Status
@@ -34,9 +34,11 @@ def ros(tmp_path_factory):
         client.twist_pub = client.node.create_publisher(TwistStamped, '/rrl_node/twist_cmd', 10)
         client.pose_pub = client.node.create_publisher(PoseStamped, '/rrl_node/pose_cmd', 10)
         client.jog_pub = client.node.create_publisher(JointState, '/rrl_node/joint_jog', 10)
+        client.posture_pub = client.node.create_publisher(JointState, '/rrl_node/posture', 10)
         client.markers = client.record(MarkerArray, '/rrl_node/markers')
         wait_for(lambda: all(p.get_subscription_count() > 0 for p in (client.twist_pub, client.pose_pub,
-                                                                      client.jog_pub)), 15, 'commands not subscribed')
+                                                                      client.jog_pub, client.posture_pub)), 15,
+                 'commands not subscribed')
         yield client
 
 
@@ -165,7 +167,7 @@ def test_a_twist_that_needs_joints_past_their_limits_never_pushes_one_there(ros,
 
 @pytest.mark.parametrize('msg, words', [
     (jog(['panda_joint9'], [0.1]), "joint_jog ignored: unknown joints ['panda_joint9'] (the arm's: panda_joint1, "),
-    (jog(['panda_joint2'], [float('nan')]), 'joint_jog ignored: NaN or infinite velocity'),
+    (jog(['panda_joint2'], [float('nan')]), 'joint_jog ignored: NaN or infinite velocities'),
     (jog(['panda_joint2', 'panda_joint3'], [0.1]), 'joint_jog ignored: 2 names but 1 velocities'),
 ])
 def test_a_bad_joint_jog_is_refused_in_words_and_nothing_moves(ros, msg, words):
@@ -188,6 +190,27 @@ def test_a_joint_jog_while_a_move_to_executes_is_ignored_in_words(ros):
     assert future.result().success, future.result().message
     assert 'executing move_to: command ignored (joint_jog; call ~/stop to abort)' in ros.rrl.output()
     assert not any(s.mode == Status.MODE_JOINT_JOG for s in ros.status.snapshot())
+
+
+def test_a_posture_sent_on_its_topic_turns_the_arm_toward_it_while_the_hand_holds(ros):
+    q0 = at(ros, TILTED)
+    posture = q0 + np.array([0.0, 0.0, 0.5, 0.0, 0.0, 0.0, 0.0])  # joint 3 on: the others follow to hold the hand
+    hold = PoseStamped(pose=pose_to_msg(*forward_kinematics(ARM, q0)))
+    with parameters(ros, posture_gain=2, posture=ARM.default_positions.tolist()):  # 2: an integer, as people type it
+        ros.posture_pub.publish(JointState(name=list(ARM.joint_names), position=posture.tolist()))
+        wait_for(lambda: np.allclose(get_parameter(ros, 'posture'), posture), 10, 'the posture parameter was not set')
+        stream(ros.pose_pub, hold, 3.0)
+        outside = 'posture ignored: posture ['
+        wait_for(lambda: ros.posture_pub.publish(JointState(name=['panda_joint4'], position=[0.5])) or
+                 outside in ros.rrl.output(), 10, 'a posture outside the reach limits was not refused')
+        assert 'panda_joint4 outside the reach limits' in ros.rrl.output()
+        np.testing.assert_allclose(get_parameter(ros, 'posture'), posture)  # the refused one changed nothing
+    q = joints(ros)
+    hand_moved = np.linalg.norm(forward_kinematics(ARM, q).position - forward_kinematics(ARM, q0).position)
+    print(f'joint 3 turned {q[2] - q0[2]:.3f} rad toward the posture, the posture error from 0.5 to '
+          f'{np.linalg.norm(q - posture):.3f} rad, the hand {hand_moved * 1e3:.2f} mm off')
+    assert q[2] - q0[2] > 0.05 and np.linalg.norm(q - posture) < 0.47
+    assert hand_moved < 1e-3
 
 
 def marker_stamps(arrays):
