@@ -21,7 +21,7 @@ import numpy as np
 from krpm_ros.core.arm import Arm
 from krpm_ros.core.execution import Execution, ExecutionSlot
 from krpm_ros.core.frames import BASE, frame_index, pose_to_base, twist_to_base
-from krpm_ros.core.goal_move import GoalMoveResult, goal_move, reach_problem
+from krpm_ros.core.goal_move import GoalMoveResult, goal_move, joint_move, reach_problem
 from krpm_ros.core.inputs import (Reading, Refusals, named_joint_values, request_weighting, stamp_problem,
                                   unitless_scaled)
 from krpm_ros.core.joint_commands import JointCommand
@@ -418,21 +418,26 @@ class Controller:
 
     # --- move_to --------------------------------------------------------------------------------
     def plan(self, target: Pose | None, problem: str | None, steps: int, algorithm: str = '', abig: float = 0.0,
-             tolerance: float = 0.0) -> tuple[GoalMoveResult | None, Code, str]:
-        """The goal move of a move_to request from the latest joint angles.
+             tolerance: float = 0.0, joint_names: Sequence[str] = (),
+             joint_positions: Sequence[float] = ()) -> tuple[GoalMoveResult | None, Code, str]:
+        """The goal move of a move_to request from the latest joint angles: to the hand target (eqs. 12-13),
+        or with a joint goal along a straight line in joint space (goal_move.joint_move).
 
         Args:
-            target: the hand pose, or None when the request's target is not a pose.
+            target: the hand pose, or None when the request's target is not a pose (or a joint goal is given).
             problem: why it is not, or None.
             steps: s, the straight-line steps.
             algorithm, abig, tolerance: the weighting; '' or 0 for the parameter's value.
+            joint_names, joint_positions: a joint goal instead of the target: the named joints' angles (rad),
+                the others where they are; no names: one angle per joint, in the arm's order.  Empty: none.
         Returns:
             (result, its code and message), or (None, code, message) when it cannot be planned.
         """
         p = self.parameters
         if self.paused:
             return None, Code.PAUSED, 'paused: move_to refused (call ~/pause with data false to resume)'
-        if problem:
+        joint_goal = len(joint_names) > 0 or len(joint_positions) > 0
+        if problem and not joint_goal:
             return None, Code.INVALID_REQUEST, f'target: {problem}'
         weighting, code, message = request_weighting(p, steps, algorithm, abig, tolerance)
         if weighting is None:
@@ -441,8 +446,19 @@ class Controller:
         if q is None or self.now() - self.q_stamp > p['joint_state_timeout']:
             code = Code.NO_JOINT_STATE if q is None else Code.STALE_JOINT_STATE
             return None, code, 'no fresh joint_states to plan from'
-        result = goal_move(self.arm, q, target, int(steps), weighting, p['nr_tolerance'], p['nr_max_iterations'],
-                           p['hard_limits'], p['damping'], p['singular_condition'], p['fallback'])
+        if joint_goal:
+            names = list(joint_names) or list(self.arm.joint_names)
+            goal, problem = named_joint_values(self.arm.joint_names, names, np.asarray(joint_positions, dtype=float),
+                                               q, 'joint_positions')
+            try:
+                result = None if problem else joint_move(self.arm, q, goal, int(steps))
+            except ValueError as e:  # outside the reach limits
+                problem = str(e)
+            if problem:
+                return None, Code.INVALID_REQUEST, f'joint goal: {problem}'
+        else:
+            result = goal_move(self.arm, q, target, int(steps), weighting, p['nr_tolerance'], p['nr_max_iterations'],
+                               p['hard_limits'], p['damping'], p['singular_condition'], p['fallback'])
         return result, result.code, result.message
 
     def timed(self, result: GoalMoveResult) -> TimedPath:

@@ -62,6 +62,11 @@ class GoalMoveResult:
         """The joint angles (n,) at the end of the move."""
         return self.positions[-1]
 
+    @property
+    def final_pose(self) -> Pose:
+        """The hand pose at the end of the move."""
+        return Pose(self.hand_path[-1], self.hand_rotations[-1])
+
 
 def limit_margins(arm: Arm, positions: np.ndarray) -> np.ndarray:
     """Smallest distance of each joint to its nearer reach limit over rows of joint angles.
@@ -260,9 +265,54 @@ def goal_move(arm: Arm, q_start: Sequence[float], target: Pose, steps: int = 80,
                                damping, singular_condition, start_pose)
         if moved.code != Code.OK and fallback == 'joint_space':
             moved = _joint_space(arm, q, target, steps, weighting, tolerance, moved)
-    # What every path is measured by, in one place: the paths above give their rows and errors.
+    return _measured(arm, moved, start_pose.position, target.position)
+
+
+def joint_move(arm: Arm, q_start: Sequence[float], q_goal: Sequence[float], steps: int = 80) -> GoalMoveResult:
+    """Move the joints from q_start to q_goal along a straight line in joint space, in s even steps (a
+    joint-space goal: the hand goes where the joints take it, not along a straight line).
+
+    Args:
+        arm: the arm.
+        q_start, q_goal: (n,) joint angles, rad; q_goal inside the reach limits (then the whole line is).
+        steps: s, the steps (1..MAX_STEPS).
+    Returns:
+        GoalMoveResult, strategy 'joint_space', its errors those of the hand to the goal's pose (0).
+
+    Raises:
+        ValueError: bad arguments (a goal outside the reach limits among them).
+
+    Example: the paper's arm from its start angles to 30 deg more at joint 1, in 4 steps.
+
+    >>> from krpm_ros.core.arm_file import load_arm, find_arm_file
+    >>> arm = load_arm(find_arm_file('krpm4.yaml'))
+    >>> goal = arm.default_positions + np.radians([30.0, 0.0, 0.0, 0.0])
+    >>> moved = joint_move(arm, arm.default_positions, goal, 4)
+    >>> print(moved.code.name, moved.steps, np.round(np.degrees(moved.positions[:, 0] - moved.positions[0, 0]), 1))
+    OK 4 [ 0.   7.5 15.  22.5 30. ]
+    """
+    q, goal = np.array(q_start, dtype=float), np.array(q_goal, dtype=float)
+    for name, angles in (('start', q), ('goal', goal)):
+        if angles.shape != (arm.n,) or not np.all(np.isfinite(angles)):
+            raise ValueError(f'{name} must be {arm.n} finite joint angles (got {angles.tolist()})')
+    if not (isinstance(steps, (int, np.integer)) and 1 <= steps <= MAX_STEPS):
+        raise ValueError(f'steps must be an integer in 1..{MAX_STEPS} (got {steps!r})')
+    outside = [name for name, angle, low, high in zip(arm.joint_names, goal, arm.lower, arm.upper)
+               if not low <= angle <= high]
+    if outside:
+        raise ValueError(f'goal {goal.tolist()}: {", ".join(outside)} outside the reach limits')
+    rows, hand, rotations = _joint_line(arm.layout, q, goal, steps)
+    moved = GoalMoveResult(Code.OK, f'moved to the joint goal in {steps} steps in joint space', rows,
+                           np.ones((steps, arm.n)), hand, rotations, position_error=0.0, orientation_error=0.0,
+                           strategy='joint_space')
+    return _measured(arm, moved, hand[0], hand[-1])
+
+
+def _measured(arm, moved, start, end):
+    """A move with what every path is measured by, in one place (the paths give their rows and errors): its
+    steps, the largest deviation of the hand from the straight line start-end, the joints' limit margins."""
     return replace(moved, steps=len(moved.positions) - 1 - moved.nr_iterations,
-                   max_path_deviation=path_deviation(moved.hand_path, start_pose.position, target.position),
+                   max_path_deviation=path_deviation(moved.hand_path, start, end),
                    limit_margins=limit_margins(arm, moved.positions))
 
 

@@ -421,13 +421,16 @@ class RRLNode(LoopNode):
             response.code, response.message = int(Code.NO_JOINT_STATE), refusal
             return response
         started = time.perf_counter()
-        target, problem = pose_from_msg(request.target)
+        joint_goal = len(request.joint_names) > 0 or len(request.joint_positions) > 0
+        target, problem = (None, None) if joint_goal else pose_from_msg(request.target)
         result, code, message = self.controller.plan(target, problem, request.steps, request.algorithm,
-                                                     request.abig, request.tolerance)
+                                                     request.abig, request.tolerance, list(request.joint_names),
+                                                     request.joint_positions)
         response.code, response.message = int(code), message
         if result is None:
             return response  # success False
         planned_at = time.perf_counter()
+        target = target or result.final_pose  # a joint goal's: where the joints take the hand
         self.shown_plan = (target.position, result.hand_path)  # for ~/markers
         timed = self.controller.timed(result)
         fill_plan_response(response, self.arm, result, timed, with_paths=not request.omit_trajectory)

@@ -294,6 +294,39 @@ def test_a_move_to_is_planned_with_the_parameters_weighting(controller, clock):
     assert code == Code.OK and result.reached and len(result.positions) >= 11
 
 
+def test_a_joint_goal_is_planned_in_joint_space_the_joints_not_named_where_they_are(controller, clock):
+    fed(controller, clock)
+    q = controller.arm.default_positions
+    result, code, message = controller.plan(None, 'orientation quaternion of norm 0 is not a rotation', 8,
+                                            joint_names=['joint3'], joint_positions=[1.0])
+    assert code == Code.OK and message == 'moved to the joint goal in 8 steps in joint space'
+    assert result.strategy == 'joint_space' and len(result.positions) == 9
+    np.testing.assert_allclose(result.final_positions, [q[0], q[1], 1.0, q[3]])
+    np.testing.assert_allclose(result.final_pose.position, forward_kinematics(controller.arm,
+                                                                              result.final_positions).position)
+    every, _, _ = controller.plan(None, None, 8, joint_positions=[0.1, 0.2, 0.3, 0.4])  # no names: the arm's order
+    np.testing.assert_allclose(every.final_positions, [0.1, 0.2, 0.3, 0.4])
+    # Timed with the same limits as a hand goal: at rest at both ends, no joint over its share of the limits
+    timed = controller.timed(result)
+    rates = np.diff(timed.positions, axis=0) / np.diff(timed.times)[:, None]
+    share = controller.parameters['trajectory_speed_scale']
+    assert np.abs(rates).max() == pytest.approx(share * controller.arm.velocity_limits[2])  # joint 3 at its share
+
+
+@pytest.mark.parametrize('names, positions, words', [
+    (['joint9'], [0.1], "joint goal: unknown joints ['joint9']"),
+    (['joint1', 'joint2'], [0.1], 'joint goal: 2 names but 1 joint_positions'),
+    ([], [0.1, 0.2], 'joint goal: 4 names but 2 joint_positions'),
+    (['joint2'], [np.inf], 'joint goal: NaN or infinite joint_positions'),
+    (['joint2'], [3.0], 'joint goal: goal [0.0, 3.0, 0.0, 0.0]: joint2 outside the reach limits'),
+])
+def test_a_bad_joint_goal_is_refused_in_words(controller, clock, names, positions, words):
+    fed(controller, clock)
+    controller.joint_state(np.zeros(4), None, 0.0)
+    result, code, message = controller.plan(None, None, 80, joint_names=names, joint_positions=positions)
+    assert result is None and code == Code.INVALID_REQUEST and message.startswith(words), message
+
+
 def test_parameters_are_checked_before_they_are_taken(controller):
     values = dict(controller.parameters)
     with pytest.raises(ValueError, match='velocity_limits must be 4 finite numbers > 0'):

@@ -144,10 +144,11 @@ def test_a_twist_into_a_reach_limit_does_not_chatter(pair, algorithm):
     assert per_second.max() <= CHATTER_LIMIT and steps(pair).max() <= 1 + STEP_SLACK
 
 
-def send(ros, target=TARGET, steps_=80, execute=True):
+def send(ros, target=TARGET, steps_=80, execute=True, **fields):
     """Send a move_to goal; (goal handle, feedback list) once the server has answered it."""
     feedback = []
-    goal = MoveToAction.Goal(target=pose_to_msg(*target), steps=steps_, algorithm='graded', execute=execute)
+    goal = MoveToAction.Goal(target=pose_to_msg(*target), steps=steps_, algorithm='graded', execute=execute,
+                             **fields)
     future = ros.action.send_goal_async(goal, feedback_callback=lambda msg: feedback.append(msg.feedback))
     wait_for(future.done, 15, 'the goal was not answered')
     return future.result(), feedback
@@ -175,6 +176,19 @@ def test_the_move_to_action_reaches_the_target_with_feedback(pair):
           f'{feedback[0].position_error:.3f} .. {feedback[-1].position_error:.2g} m')
     assert len(feedback) >= 10 and np.all(np.diff(progress) >= 0) and progress[-1] == 1.0
     assert feedback[0].position_error > 0.5 > 0.01 > feedback[-1].position_error
+
+
+def test_a_joint_goal_through_the_action_ends_on_its_joint_angles(pair):
+    reset(pair)
+    goal = START + deg(20, -30, 25, 10)
+    names = ['joint4', 'joint1', 'joint2', 'joint3']  # any order: matched by name
+    handle, feedback = send(pair, steps_=20, joint_names=names,
+                            joint_positions=[goal[ARM.joint_names.index(name)] for name in names])
+    assert handle.accepted
+    status, result = result_of(handle)
+    assert status == GoalStatus.STATUS_SUCCEEDED and result.success and result.code == Code.OK, result.message
+    assert len(result.trajectory.points) == 21 and feedback, 'the plan has its s + 1 points, and feedback came'
+    np.testing.assert_allclose(positions([pair.joint_states.last()], ARM.joint_names)[0], goal, atol=1e-5)
 
 
 def test_while_the_service_executes_a_plan_only_goal_is_served_and_an_executing_one_rejected(pair):

@@ -142,7 +142,7 @@ def bad_request(rng):
     request = MoveTo.Request(target=pose_to_msg(*planar_pose(3, 0, 0)), steps=80, algorithm='graded',
                              execute=bool(rng.random() < 0.5))
     kind = rng.choice(['zero', 'steps', 'abig', 'tolerance', 'algorithm', 'position', 'huge_position',
-                       'quaternion', 'off_plane'])
+                       'quaternion', 'off_plane', 'joint_goal'])
     if kind == 'zero':  # every field at its default, zero but the quaternion's w = 1, or that too
         request = MoveTo.Request()
         if rng.random() < 0.5:
@@ -167,6 +167,14 @@ def bad_request(rng):
     if kind == 'quaternion':
         request.target.orientation.w = float(rng.choice([0.0, 1e9]))
         return request, kind, 'not a rotation'
+    if kind == 'joint_goal':  # the target ignored: a joint goal with an unknown joint, NaN, or out of reach
+        request.joint_names, request.joint_positions, words = [
+            (['joint9'], [0.1], "joint goal: unknown joints ['joint9']"),
+            ([], [float(rng.choice(NONFINITE))] * 4, 'joint goal: NaN or infinite joint_positions'),
+            (['joint2', 'joint3'], [0.1], 'joint goal: 2 names but 1 joint_positions'),
+            ([], [0.0, 0.0, 3.0, 0.0], 'joint goal: goal [0.0, 0.0, 3.0, 0.0]: joint3 outside the reach limits'),
+        ][rng.integers(4)]
+        return request, kind, words
     request.target.orientation.x, request.target.orientation.w = 0.6, 0.8  # a rotation about +X
     return request, kind, 'X-Z plane'
 

@@ -177,7 +177,8 @@ def test_ten_arms_at_100_hz(arms):
 
 
 KILL_WINDOW = 8.0  # s of twists before the kills and after them
-KEPT = 0.2  # the rates of the pairs left may change by this share at most
+KEPT = 0.2  # the rates of the pairs left may fall by this share at most (on a saturated machine they rise: a pair
+# fewer leaves them more of it)
 # s after the kills before the window after them: Fast DDS's shared-memory health check may stall a
 # survivor's delivery for up to healthy_check_timeout_ms (1 s) per dead peer (README, SIGKILL)
 TRANSIENT = 2.0
@@ -219,8 +220,8 @@ def pair_rates(ros, pairs, speed, transient=0.0):
 def test_a_killed_pair_does_not_silence_the_others(arms):
     """README, SIGKILL: arm0's mock_arm_node and rrl_node, and an eleventh rrl_node while it compiles (an
     empty NUMBA_CACHE_DIR), killed with SIGKILL on Fast DDS's default transports (shared memory on one host):
-    from TRANSIENT s after the kills the other nine pairs keep their ~/status and command rates within KEPT
-    of what they were before, and none of them stops commanding for over LONGEST_GAP s meanwhile."""
+    from TRANSIENT s after the kills the other nine pairs keep their ~/status and command rates (none falls by more
+    than KEPT of what it was before), and none of them stops commanding for over LONGEST_GAP s meanwhile."""
     ros = arms
     left = range(1, PAIRS)
     before = pair_rates(ros, left, SPEED)
@@ -242,5 +243,5 @@ def test_a_killed_pair_does_not_silence_the_others(arms):
               f'{after[k][1]:6.1f}, gap {before[k][2]:.3f} -> {after[k][2]:.3f} s')
     for k in left:
         for what, was, now in (('status', before[k][0], after[k][0]), ('commands', before[k][1], after[k][1])):
-            assert was > 0 and abs(now - was) <= KEPT * was, f'arm{k} {what}: {was:.1f}/s before, {now:.1f}/s after'
+            assert was > 0 and now >= (1.0 - KEPT) * was, f'arm{k} {what}: {was:.1f}/s before, {now:.1f}/s after'
         assert after[k][2] <= LONGEST_GAP, f'arm{k}: no command for {after[k][2]:.2f} s after the kills'
