@@ -18,6 +18,8 @@ rrl_node:
     abig: 100.0                   # ABIG, the weight at a reach limit (>= 1)
     tolerance: 0.17453292519943295  # zone near a limit for tolerance / tolerance_release / clamp, rad (10 deg)
     # fixed_weights: [1.0, 2.0, 1.0, 1.0]   # A for algorithm none (Figure 3); default all 1
+    task_axes: ''                 # controlled task axes: x y z rx ry rz (planar x z pitch), position, orientation;
+    #                              # '' all; the others are free and add redundancy
     posture_gain: 0.0             # null-space pull toward posture, 1/s near it, at most this rad/s (0: off)
     # posture: [0.0, 0.0, 0.0, 0.0]  # preferred joint angles, rad; default the arm file's start angles
     #                              # (also set live by ~/posture, a sensor_msgs/JointState)

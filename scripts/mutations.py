@@ -56,6 +56,13 @@ MUTATIONS = [
     Mutation('a pose held at its target goes on with the null-space objectives', 'krpm_ros/core/servo.py',
              'if at_target and not s.objectives.active:', 'if at_target:',
              ('test/core/test_objectives.py::test_a_held_pose_turns_the_arm_onto_the_preferred_posture[none-2.0]',)),
+    Mutation('task_axes: the RRL solves only the rows of the axes controlled', 'krpm_ros/core/arm.py',
+             "np.array(TASK_ROWS[self.kind])[self._task_index]", "np.array(TASK_ROWS[self.kind])",
+             ('test/core/test_task_axes.py::test_task_axes_are_named_as_people_write_them',)),
+    Mutation("an executed move_to ends when the hand is at the target in the plan's axes", 'krpm_ros/core/controller.py',
+             'self.hand_errors(ex.target, ex.arm)', 'self.hand_errors(ex.target)',
+             ('test/nodes/test_teleop_commands.py::'
+              'test_a_position_only_move_to_reaches_the_position_and_leaves_the_orientation_free',)),
     Mutation('a joint goal leaves the joints it does not name where they are', 'krpm_ros/core/controller.py',
              "                                               q, 'joint_positions')",
              "                                               np.zeros(self.arm.n), 'joint_positions')",

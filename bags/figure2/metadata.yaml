@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 14456511902
+    nanoseconds: 14458027984
   starting_time:
-    nanoseconds_since_epoch: 1798111166027091332
-  message_count: 9145
+    nanoseconds_since_epoch: 1798112485424409148
+  message_count: 9156
   topics_with_message_count:
   - topic_metadata:
       name: /krpm_demo/maneuver
@@ -74,28 +74,6 @@ rosbag2_bagfile_information:
       type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
     message_count: 1321
   - topic_metadata:
-      name: /velocity_controller/commands
-      type: std_msgs/msg/Float64MultiArray
-      serialization_format: cdr
-      offered_qos_profiles:
-      - history: unknown
-        depth: 0
-        reliability: reliable
-        durability: volatile
-        deadline:
-          sec: 9223372036
-          nsec: 854775807
-        lifespan:
-          sec: 9223372036
-          nsec: 854775807
-        liveliness: automatic
-        liveliness_lease_duration:
-          sec: 9223372036
-          nsec: 854775807
-        avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_1025ddc6b9552d191f89ef1a8d2f60f3d373e28b283d8891ddcc974e8c55397f
-    message_count: 938
-  - topic_metadata:
       name: /rrl_node/markers
       type: visualization_msgs/msg/MarkerArray
       serialization_format: cdr
@@ -137,8 +115,30 @@ rosbag2_bagfile_information:
           sec: 9223372036
           nsec: 854775807
         avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_c4705dd79a177ac74216fb6d987848eb94aef098d43d893634fac2fcd38a73be
+      type_description_hash: RIHS01_46d26d85cb828ef6720af93e5dddde7ffe5e1f0332f5ca6784ddcdaa78930af1
     message_count: 8
+  - topic_metadata:
+      name: /velocity_controller/commands
+      type: std_msgs/msg/Float64MultiArray
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: unknown
+        depth: 0
+        reliability: reliable
+        durability: volatile
+        deadline:
+          sec: 9223372036
+          nsec: 854775807
+        lifespan:
+          sec: 9223372036
+          nsec: 854775807
+        liveliness: automatic
+        liveliness_lease_duration:
+          sec: 9223372036
+          nsec: 854775807
+        avoid_ros_namespace_conventions: false
+      type_description_hash: RIHS01_1025ddc6b9552d191f89ef1a8d2f60f3d373e28b283d8891ddcc974e8c55397f
+    message_count: 930
   - topic_metadata:
       name: /joint_states
       type: sensor_msgs/msg/JointState
@@ -160,7 +160,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-    message_count: 6609
+    message_count: 6628
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -168,9 +168,9 @@ rosbag2_bagfile_information:
   files:
   - path: bag_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1798111166027091332
+      nanoseconds_since_epoch: 1798112485424409148
     duration:
-      nanoseconds: 14456511902
-    message_count: 9145
+      nanoseconds: 14458027984
+    message_count: 9156
   custom_data: null
   ros_distro: ''

@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 15203782953
+    nanoseconds: 15250771043
   starting_time:
-    nanoseconds_since_epoch: 1798111189303711774
-  message_count: 9645
+    nanoseconds_since_epoch: 1798112509798961857
+  message_count: 9851
   topics_with_message_count:
   - topic_metadata:
       name: /krpm_demo/maneuver
@@ -50,7 +50,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_cad05b7303988bdeb5754a3097b8ecee4830bc794c06d18564e32c9717a4ce16
-    message_count: 149
+    message_count: 145
   - topic_metadata:
       name: /rrl_node/joint_command
       type: sensor_msgs/msg/JointState
@@ -72,7 +72,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-    message_count: 1481
+    message_count: 1441
   - topic_metadata:
       name: /rrl_node/markers
       type: visualization_msgs/msg/MarkerArray
@@ -94,7 +94,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_86cb8800b6fb05b5eff1abd7a56f62a5641d3ae9a1c29e78e67e704f1d067dcf
-    message_count: 148
+    message_count: 144
   - topic_metadata:
       name: /rrl_node/move_to/_service_event
       type: krpm_interfaces/srv/MoveTo_Event
@@ -115,7 +115,7 @@ rosbag2_bagfile_information:
           sec: 9223372036
           nsec: 854775807
         avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_c4705dd79a177ac74216fb6d987848eb94aef098d43d893634fac2fcd38a73be
+      type_description_hash: RIHS01_46d26d85cb828ef6720af93e5dddde7ffe5e1f0332f5ca6784ddcdaa78930af1
     message_count: 8
   - topic_metadata:
       name: /velocity_controller/commands
@@ -138,7 +138,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_1025ddc6b9552d191f89ef1a8d2f60f3d373e28b283d8891ddcc974e8c55397f
-    message_count: 1059
+    message_count: 1052
   - topic_metadata:
       name: /joint_states
       type: sensor_msgs/msg/JointState
@@ -160,7 +160,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-    message_count: 6796
+    message_count: 7057
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -168,9 +168,9 @@ rosbag2_bagfile_information:
   files:
   - path: bag_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1798111189303711774
+      nanoseconds_since_epoch: 1798112509798961857
     duration:
-      nanoseconds: 15203782953
-    message_count: 9645
+      nanoseconds: 15250771043
+    message_count: 9851
   custom_data: null
   ros_distro: ''

@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 12891234430
+    nanoseconds: 12694658704
   starting_time:
-    nanoseconds_since_epoch: 1798111214049168587
-  message_count: 8726
+    nanoseconds_since_epoch: 1798112535169264199
+  message_count: 8659
   topics_with_message_count:
   - topic_metadata:
       name: /krpm_demo/maneuver
@@ -30,6 +30,28 @@ rosbag2_bagfile_information:
       type_description_hash: RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18
     message_count: 4
   - topic_metadata:
+      name: /rrl_node/status
+      type: krpm_interfaces/msg/Status
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: unknown
+        depth: 0
+        reliability: reliable
+        durability: volatile
+        deadline:
+          sec: 9223372036
+          nsec: 854775807
+        lifespan:
+          sec: 9223372036
+          nsec: 854775807
+        liveliness: automatic
+        liveliness_lease_duration:
+          sec: 9223372036
+          nsec: 854775807
+        avoid_ros_namespace_conventions: false
+      type_description_hash: RIHS01_cad05b7303988bdeb5754a3097b8ecee4830bc794c06d18564e32c9717a4ce16
+    message_count: 120
+  - topic_metadata:
       name: /joint_states
       type: sensor_msgs/msg/JointState
       serialization_format: cdr
@@ -50,7 +72,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-    message_count: 6447
+    message_count: 6350
   - topic_metadata:
       name: /rrl_node/joint_command
       type: sensor_msgs/msg/JointState
@@ -72,29 +94,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-    message_count: 1165
-  - topic_metadata:
-      name: /rrl_node/status
-      type: krpm_interfaces/msg/Status
-      serialization_format: cdr
-      offered_qos_profiles:
-      - history: unknown
-        depth: 0
-        reliability: reliable
-        durability: volatile
-        deadline:
-          sec: 9223372036
-          nsec: 854775807
-        lifespan:
-          sec: 9223372036
-          nsec: 854775807
-        liveliness: automatic
-        liveliness_lease_duration:
-          sec: 9223372036
-          nsec: 854775807
-        avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_cad05b7303988bdeb5754a3097b8ecee4830bc794c06d18564e32c9717a4ce16
-    message_count: 116
+    message_count: 1182
   - topic_metadata:
       name: /rrl_node/markers
       type: visualization_msgs/msg/MarkerArray
@@ -116,7 +116,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_86cb8800b6fb05b5eff1abd7a56f62a5641d3ae9a1c29e78e67e704f1d067dcf
-    message_count: 115
+    message_count: 118
   - topic_metadata:
       name: /rrl_node/move_to/_service_event
       type: krpm_interfaces/srv/MoveTo_Event
@@ -137,7 +137,7 @@ rosbag2_bagfile_information:
           sec: 9223372036
           nsec: 854775807
         avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_c4705dd79a177ac74216fb6d987848eb94aef098d43d893634fac2fcd38a73be
+      type_description_hash: RIHS01_46d26d85cb828ef6720af93e5dddde7ffe5e1f0332f5ca6784ddcdaa78930af1
     message_count: 8
   - topic_metadata:
       name: /velocity_controller/commands
@@ -160,7 +160,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_1025ddc6b9552d191f89ef1a8d2f60f3d373e28b283d8891ddcc974e8c55397f
-    message_count: 871
+    message_count: 877
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -168,9 +168,9 @@ rosbag2_bagfile_information:
   files:
   - path: bag_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1798111214049168587
+      nanoseconds_since_epoch: 1798112535169264199
     duration:
-      nanoseconds: 12891234430
-    message_count: 8726
+      nanoseconds: 12694658704
+    message_count: 8659
   custom_data: null
   ros_distro: ''

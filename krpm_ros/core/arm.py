@@ -8,7 +8,7 @@ along the link's x-axis, so the same kinematics serves both kinds; the kind
 only selects which rows of the 6-D Jacobian form the task space.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 from typing import Optional, Sequence
 
@@ -19,8 +19,10 @@ from krpm_ros.core.kernels import ARM_LAYOUT
 PLANAR = 'planar'
 SPATIAL = 'spatial'
 
-# Rows of the 6-D twist [vx, vy, vz, wx, wy, wz] that form each task space.
+# Rows of the 6-D twist [vx, vy, vz, wx, wy, wz] that form each task space, and the names of its axes.
 TASK_ROWS = {PLANAR: (0, 2, 4), SPATIAL: (0, 1, 2, 3, 4, 5)}
+AXIS_NAMES = {PLANAR: ('x', 'z', 'pitch'), SPATIAL: ('x', 'y', 'z', 'rx', 'ry', 'rz')}
+AXIS_GROUPS = {'position': ('x', 'y', 'z'), 'orientation': ('rx', 'ry', 'rz', 'pitch')}  # of either kind
 
 PLANAR_JOINTS = range(3, 11)  # the paper's KRPM has 3 to 10 pitch joints
 
@@ -61,6 +63,8 @@ class Arm:
         acceleration_limits: (n,) largest rates of change of the joint rates, rad/s^2 (inf = none;
             None: none for every joint).
         link_names: n names of the frame each joint moves (a URDF joint's child link); empty: link1..link<n>.
+        task_axes: the controlled axes of the task, names of AXIS_NAMES[kind] in its order; empty: all of
+            them (see controlling).
     """
 
     name: str
@@ -77,6 +81,7 @@ class Arm:
     tip_frame: str = 'hand'
     acceleration_limits: np.ndarray = None
     link_names: tuple = ()
+    task_axes: tuple = ()
 
     @property
     def n(self) -> int:
@@ -85,8 +90,8 @@ class Arm:
 
     @property
     def m(self) -> int:
-        """Dimension of the task space."""
-        return len(TASK_ROWS[self.kind])
+        """Dimension of the task space (of the controlled axes)."""
+        return len(self._rows)
 
     @property
     def rows(self) -> np.ndarray:
@@ -95,8 +100,41 @@ class Arm:
 
     @property
     def translation_dim(self) -> int:
-        """Components of a task vector that are translation (m); the rest are rotation (rad)."""
-        return 2 if self.kind == PLANAR else 3
+        """Components of a task vector that are translation (m), the first ones; the rest are rotation (rad)."""
+        return int(np.sum(self._rows < 3))
+
+    @property
+    def task_index(self) -> np.ndarray:
+        """Where the controlled axes are in a task vector of all of the kind's axes (int array)."""
+        return self._task_index
+
+    def controlling(self, axes: str) -> 'Arm':
+        """This arm with only some task axes controlled: the RRL solves those rows of J (eq. 2), and the
+        axes freed add redundancy the weights can use.
+
+        Args:
+            axes: names of AXIS_NAMES[kind] and the groups of AXIS_GROUPS ('position', 'orientation'),
+                separated by spaces or commas, in any order; empty or 'all': every axis.
+        Returns:
+            The Arm (the same kinematics and limits); raises ValueError naming an unknown or missing axis.
+
+        Example: the Panda's hand positioned, its orientation free: 3 task rows for 7 joints.
+
+        >>> from krpm_ros.core.arm_file import find_arm_file, load_arm
+        >>> panda = load_arm(find_arm_file('panda.yaml')).controlling('position')
+        >>> panda.task_axes, panda.m, panda.translation_dim
+        (('x', 'y', 'z'), 3, 3)
+        """
+        names = AXIS_NAMES[self.kind]
+        words = [word for word in axes.replace(',', ' ').split() if word != 'all']
+        chosen = set()
+        for word in words:
+            group = [name for name in AXIS_GROUPS.get(word, (word,)) if name in names]
+            if not group:
+                raise ValueError(f"task_axes: unknown axis '{word}' (a {self.kind} arm's: {', '.join(names)}, or "
+                                 f"position, orientation, all)")
+            chosen.update(group)
+        return replace(self, task_axes=tuple(name for name in names if name in chosen) if words else ())
 
     @cached_property
     def layout(self) -> tuple:
@@ -110,7 +148,10 @@ class Arm:
         for name in ('origins', 'axes', 'tip', 'lower', 'upper', 'velocity_limits', 'default_positions',
                      'acceleration_limits'):
             object.__setattr__(self, name, np.ascontiguousarray(getattr(self, name), dtype=float))
-        object.__setattr__(self, '_rows', np.array(TASK_ROWS[self.kind]))
+        names = AXIS_NAMES[self.kind]
+        index = [names.index(name) for name in self.task_axes] if self.task_axes else range(len(names))
+        object.__setattr__(self, '_task_index', np.array(index, dtype=int))
+        object.__setattr__(self, '_rows', np.array(TASK_ROWS[self.kind])[self._task_index])
         object.__setattr__(self, 'link_names', tuple(self.link_names or (f'link{i + 1}' for i in range(self.n))))
 
     @property

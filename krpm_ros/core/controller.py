@@ -100,7 +100,8 @@ class Controller:
         self.arm = arm
         self.now, self.monotonic = now, monotonic
         self.parameters = dict(parameters)
-        self.servo = Servo(arm, self.settings_for(self.parameters))
+        # The servo controls the task axes of the task_axes parameter: its arm has only those rows
+        self.servo = Servo(arm.controlling(self.parameters['task_axes']), self.settings_for(self.parameters))
         # The stages after the servo, to the message for the arm (command_interface is read-only: fixed at start)
         self.pipeline = pipeline_for(arm, self.parameters['command_interface'])
         self.tick_state = None  # the last tick's TickState: the command of next_command is shaped with it
@@ -128,6 +129,7 @@ class Controller:
         """
         settings = ServoSettings.from_parameters(values)
         check(RRL_NODE, values, self.arm)
+        self.arm.controlling(values['task_axes'])
         return settings
 
     def configure(self, values: Mapping[str, object]) -> None:
@@ -137,6 +139,7 @@ class Controller:
             values: {name: value} of every rrl_node parameter.
         """
         self.servo.settings = self.settings_for(values)
+        self.servo.arm = self.arm.controlling(values['task_axes'])
         self.parameters = dict(values)  # the loop reads rate, timeouts and tolerances each tick
 
     # --- inputs ---------------------------------------------------------------------------------
@@ -342,7 +345,8 @@ class Controller:
             return self.servo.stop(q, Code.OK, 'idle')
         self.mode = command.mode
         if command.mode == Mode.TWIST:
-            return self.servo.twist(q, twist_to_base(self.arm, q, command.frame, command.value))
+            task = self.servo.arm.task_index  # the controlled axes of the twist in the base frame
+            return self.servo.twist(q, twist_to_base(self.arm, q, command.frame, command.value)[task])
         if command.mode == Mode.JOINT_JOG:
             return self.servo.jog(q, command.value)
         out = self.servo.pose(q, command.value, p['goal_position_tolerance'], p['goal_orientation_tolerance'])
@@ -355,7 +359,7 @@ class Controller:
         q_ref, w_ref, _ = ex.reference(now)
         out = self.servo.track(q, q_ref, w_ref)
         p = self.parameters
-        ending = ex.ending(now, self.hand_errors(ex.target), (p['goal_position_tolerance'],
+        ending = ex.ending(now, self.hand_errors(ex.target, ex.arm), (p['goal_position_tolerance'],
                                                                p['goal_orientation_tolerance']))
         if ending is None:
             return out
@@ -369,15 +373,16 @@ class Controller:
         """The executing move_to, or None."""
         return self.executions.current
 
-    def hand_errors(self, target: Pose) -> tuple[float, float]:
+    def hand_errors(self, target: Pose, arm: Arm | None = None) -> tuple[float, float]:
         """Distance and rotation angle of the hand, at the latest joint angles, from `target`.
 
         Args:
             target: the hand pose.
+            arm: the arm with the task axes to measure in (an Execution's); None: every axis.
         Returns:
-            (m, rad).
+            (m, rad), over the task axes.
         """
-        return hand_errors(self.arm, forward_kinematics(self.arm, self.q), target)
+        return hand_errors(arm or self.arm, forward_kinematics(self.arm, self.q), target)
 
     def hand_pose(self) -> Pose | None:
         """The hand pose at the latest accepted joint angles (forward kinematics).
@@ -418,8 +423,8 @@ class Controller:
 
     # --- move_to --------------------------------------------------------------------------------
     def plan(self, target: Pose | None, problem: str | None, steps: int, algorithm: str = '', abig: float = 0.0,
-             tolerance: float = 0.0, joint_names: Sequence[str] = (),
-             joint_positions: Sequence[float] = ()) -> tuple[GoalMoveResult | None, Code, str]:
+             tolerance: float = 0.0, joint_names: Sequence[str] = (), joint_positions: Sequence[float] = (),
+             task_axes: str = '') -> tuple[GoalMoveResult | None, Code, str]:
         """The goal move of a move_to request from the latest joint angles: to the hand target (eqs. 12-13),
         or with a joint goal along a straight line in joint space (goal_move.joint_move).
 
@@ -430,6 +435,7 @@ class Controller:
             algorithm, abig, tolerance: the weighting; '' or 0 for the parameter's value.
             joint_names, joint_positions: a joint goal instead of the target: the named joints' angles (rad),
                 the others where they are; no names: one angle per joint, in the arm's order.  Empty: none.
+            task_axes: the target's axes to reach (Arm.controlling); '': the parameter's.
         Returns:
             (result, its code and message), or (None, code, message) when it cannot be planned.
         """
@@ -457,7 +463,11 @@ class Controller:
             if problem:
                 return None, Code.INVALID_REQUEST, f'joint goal: {problem}'
         else:
-            result = goal_move(self.arm, q, target, int(steps), weighting, p['nr_tolerance'], p['nr_max_iterations'],
+            try:
+                arm = self.arm.controlling(task_axes or p['task_axes'])
+            except ValueError as e:
+                return None, Code.INVALID_REQUEST, str(e)
+            result = goal_move(arm, q, target, int(steps), weighting, p['nr_tolerance'], p['nr_max_iterations'],
                                p['hard_limits'], p['damping'], p['singular_condition'], p['fallback'])
         return result, result.code, result.message
 
@@ -474,7 +484,8 @@ class Controller:
         return time_waypoints(result.positions, s.velocity_limits, self.parameters['trajectory_speed_scale'],
                               acceleration_limits=s.acceleration_limits)
 
-    def execute(self, path: TimedPath, target: Pose, finished: Callable[[], None]) -> Execution | None:
+    def execute(self, path: TimedPath, target: Pose, finished: Callable[[], None],
+                task_axes: Sequence[str] = ()) -> Execution | None:
         """Drive the arm along a timed plan; twist and pose commands are ignored until it ends.
 
         Args:
@@ -482,10 +493,12 @@ class Controller:
             target: the hand pose it must reach (within the goal tolerances).
             finished: called once when it ends (reached, failed, arm lost or stopped), with its
                 code and message set on the Execution.
+            task_axes: the axes of the target it must reach (the plan's GoalMoveResult.task_axes); empty: all.
         Returns:
             The Execution, or None when one is running already (BUSY).
         """
-        ex = self.executions.start(path, target, self.now(), self.parameters['execution_timeout'], finished)
+        ex = self.executions.start(path, target, self.now(), self.parameters['execution_timeout'], finished,
+                                   self.arm.controlling(' '.join(task_axes)))
         if ex is not None:
             self.command = None
         return ex
@@ -500,7 +513,7 @@ class Controller:
         ex, q = self.execution, self.q  # read once: the loop may end the execution meanwhile
         if ex is None or q is None:
             return None
-        return (ex.elapsed_share(self.now()), *hand_errors(self.arm, forward_kinematics(self.arm, q), ex.target),
+        return (ex.elapsed_share(self.now()), *hand_errors(ex.arm, forward_kinematics(self.arm, q), ex.target),
                 self.last.code)
 
     def stop(self, reason: str = 'stopped by ~/stop') -> bool:

@@ -11,6 +11,7 @@ from typing import Callable
 
 import numpy as np
 
+from krpm_ros.core.arm import Arm
 from krpm_ros.core.kinematics import Pose
 from krpm_ros.core.status import Code
 from krpm_ros.core.trajectory import TimedPath
@@ -27,6 +28,7 @@ class Execution:
     finished: Callable[[], None]  # called once when it ends, from the thread that ends it
     code: Code = Code.OK
     message: str = ''
+    arm: Arm | None = None  # the arm with the task axes the target is reached in (None: the caller's)
 
     def reference(self, now: float) -> tuple[np.ndarray, np.ndarray, float]:
         """The plan's joint angles and rates at `now` (node clock, s), and the time since its start, s."""
@@ -72,20 +74,21 @@ class ExecutionSlot:
         self._lock = threading.Lock()  # the loop and ~/stop may both end it
 
     def start(self, path: TimedPath, target: Pose, now: float, timeout: float,
-              finished: Callable[[], None]) -> Execution | None:
+              finished: Callable[[], None], arm: Arm | None = None) -> Execution | None:
         """Begin executing a plan.
 
         Args:
             path: the timed plan.  target: the hand pose it must reach.  now: node clock, s.
             timeout: s it may take past the plan's duration to settle (execution_timeout).
             finished: called once when it ends, with its code and message set on the Execution.
+            arm: the arm with the task axes the target is reached in.
         Returns:
             The Execution, or None when one is running already (BUSY).
         """
         with self._lock:
             if self.current is not None:
                 return None
-            self.current = Execution(path, target, now, now + path.duration + timeout, finished)
+            self.current = Execution(path, target, now, now + path.duration + timeout, finished, arm=arm)
             return self.current
 
     def finish(self, code: Code, message: str, ex: Execution | None = None) -> bool:

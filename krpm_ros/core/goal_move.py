@@ -36,6 +36,7 @@ class GoalMoveResult:
     max_path_deviation: largest distance (m) of the hand path from the straight line.
     limit_margins: (n,) smallest distance of each joint to its nearer limit over the path (< 0: passed).
     strategy: 'straight_line' (eqs. 12-13 and the trim) or 'joint_space' (the fallback; A = I in `weights`).
+    task_axes: the controlled task axes the target was reached in (Arm.task_axes; empty: all).
     """
 
     code: Code
@@ -51,6 +52,7 @@ class GoalMoveResult:
     max_path_deviation: float = 0.0
     limit_margins: np.ndarray = None
     strategy: str = 'straight_line'
+    task_axes: tuple = ()
 
     @property
     def reached(self) -> bool:
@@ -313,7 +315,7 @@ def _measured(arm, moved, start, end):
     steps, the largest deviation of the hand from the straight line start-end, the joints' limit margins."""
     return replace(moved, steps=len(moved.positions) - 1 - moved.nr_iterations,
                    max_path_deviation=path_deviation(moved.hand_path, start, end),
-                   limit_margins=limit_margins(arm, moved.positions))
+                   limit_margins=limit_margins(arm, moved.positions), task_axes=arm.task_axes)
 
 
 def _straight_line(arm, q, target, steps, weighting, tolerance, max_nr_iterations, hard_limits, damping,

@@ -176,6 +176,9 @@ RRL_NODE = table(
          'tolerance_release and clamp).', (0.0, float(np.pi))),
     Spec('fixed_weights', list, _all_ones, 'Diagonal of A for algorithm none (Figure 3), one per joint, > 0.',
          (0.0, np.inf)),
+    Spec('task_axes', str, '', 'Task axes twist, pose and move_to control, by name (x y z rx ry rz; a planar arm x z '
+         'pitch; or position, orientation), separated by spaces or commas; empty: all. The axes left free add '
+         'redundancy the weights and objectives use; a twist\'s other components are ignored.'),
     Spec('posture_gain', float, 0.0, 'Null-space pull of twist and pose commands toward `posture`, 1/s near it and at '
          'most this many rad/s far from it; the hand is not moved by it (0: off).', (0.0, 100.0)),
     Spec('posture', list, lambda arm: arm.default_positions.tolist(), 'Preferred joint angles, rad, one per joint, '

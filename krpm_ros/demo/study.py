@@ -7,6 +7,8 @@ hand poses of joint vectors drawn from numpy's default_rng(seed): uniform inside
 limit (one joint within 5% of its range of it), and near a singular configuration (the worst-conditioned
 J J^T of 20 candidates each).  Each goal move is the paper's straight line
 (s = 80 and the trim, no hard limits, no fallback), so what a weighting does is what is measured.
+The spatial arms run the same targets a second time with their position alone controlled (task_axes
+position: rows "<arm> position"), the orientation left free for the weights to use.
 """
 
 import time
@@ -16,7 +18,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from krpm_ros.core.arm import Arm, planar_arm
+from krpm_ros.core.arm import SPATIAL, Arm, planar_arm
 from krpm_ros.core.arm_file import arm_from_urdf, find_arm_file, load_arm
 from krpm_ros.core.goal_move import goal_move
 from krpm_ros.core.kinematics import forward_kinematics, jacobian, planar_pose
@@ -154,11 +156,13 @@ def run_study(config: Path, count: int = 50, seed: int = 2026,
     rows = []
     for name, arm in study_arms(config).items():
         moves = maneuvers(arm, count, seed)
-        for algorithm in ALGORITHMS:
-            rows.append(study_row(name, arm, algorithm, moves))
-            r = rows[-1]
-            progress(f'{name:6} {algorithm:20} {100 * r.reached_inside:5.1f}% reached inside the limits, '
-                     f'{r.violations} passed a limit, {r.stopped} stopped, {r.time_ms:.2f} ms per move')
+        variants = [(name, arm)] + ([(f'{name} position', arm.controlling('position'))] if arm.kind == SPATIAL else [])
+        for label, controlled in variants:
+            for algorithm in ALGORITHMS:
+                rows.append(study_row(label, controlled, algorithm, moves))
+                r = rows[-1]
+                progress(f'{label:15} {algorithm:20} {100 * r.reached_inside:5.1f}% reached inside the limits, '
+                         f'{r.violations} passed a limit, {r.stopped} stopped, {r.time_ms:.2f} ms per move')
     return rows
 
 
@@ -216,12 +220,12 @@ def plot(rows: list, path: Path) -> None:
     import matplotlib.pyplot as plt
     arms = list(dict.fromkeys(r.arm for r in rows))
     width = 0.8 / len(ALGORITHMS)
-    fig, ax = plt.subplots(figsize=(10, 4))
+    fig, ax = plt.subplots(figsize=(12, 4))
     for k, algorithm in enumerate(ALGORITHMS):
         shares = [100 * next(r.reached_inside for r in rows if r.arm == a and r.algorithm == algorithm)
                   for a in arms]
         ax.bar(np.arange(len(arms)) + k * width, shares, width, label=algorithm)
-    ax.set_xticks(np.arange(len(arms)) + 0.4 - width / 2, arms)
+    ax.set_xticks(np.arange(len(arms)) + 0.4 - width / 2, arms, rotation=15, fontsize=8)
     ax.set_ylabel('reached inside the limits, %')
     ax.legend(fontsize=7, ncol=4)
     fig.tight_layout()

@@ -425,7 +425,7 @@ class RRLNode(LoopNode):
         target, problem = (None, None) if joint_goal else pose_from_msg(request.target)
         result, code, message = self.controller.plan(target, problem, request.steps, request.algorithm,
                                                      request.abig, request.tolerance, list(request.joint_names),
-                                                     request.joint_positions)
+                                                     request.joint_positions, request.task_axes)
         response.code, response.message = int(code), message
         if result is None:
             return response  # success False
@@ -439,7 +439,7 @@ class RRLNode(LoopNode):
         if not (result.reached and request.execute):
             return response
         done = Future()
-        execution = self.controller.execute(timed, target, lambda: self._wake(done))
+        execution = self.controller.execute(timed, target, lambda: self._wake(done), result.task_axes)
         if execution is None:
             response.success, response.code = False, int(Code.BUSY)
             response.message = 'busy: a move_to is executing (call ~/stop to abort it)'
@@ -447,7 +447,7 @@ class RRLNode(LoopNode):
         await done  # the control loop drives the arm and ends the execution
         response.success = execution.code == Code.OK
         response.code, response.message = int(execution.code), execution.message
-        response.position_error, response.orientation_error = self.controller.hand_errors(target)
+        response.position_error, response.orientation_error = self.controller.hand_errors(target, execution.arm)
         return response
 
     def _wake(self, done):

@@ -168,7 +168,7 @@ def _panda_bag(path, rows, moves):
             return t['geometry_msgs/msg/Pose'](t['geometry_msgs/msg/Point'](*map(float, p)),
                                                t['geometry_msgs/msg/Quaternion'](0.0, 0.0, 0.0, 1.0))
         request = t['krpm_interfaces/srv/MoveTo_Request'](pose(target), 10, 'graded', 0.0, 0.0, True, False, [],
-                                                          np.zeros(0))
+                                                          np.zeros(0), '')
         response = t['krpm_interfaces/srv/MoveTo_Response'](
             True, 0, 'ok', t['trajectory_msgs/msg/JointTrajectory'](header, [], []), [pose(position)], 0.0, 0.0,
             0, 0.0, np.zeros(0))

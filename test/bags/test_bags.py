@@ -308,7 +308,7 @@ def test_service_types_and_status_decode_from_installed_definitions(tmp_path):
         target=types['geometry_msgs/msg/Pose'](types['geometry_msgs/msg/Point'](1.5, 0.0, -2.0),
                                                types['geometry_msgs/msg/Quaternion'](0.0, 0.0, 0.0, 1.0)),
         steps=80, algorithm='graded', abig=100.0, tolerance=0.1, execute=True, omit_trajectory=False,
-        joint_names=[], joint_positions=np.zeros(0))
+        joint_names=[], joint_positions=np.zeros(0), task_axes='')
     info = types['service_msgs/msg/ServiceEventInfo'](
         event_type=1, stamp=types['builtin_interfaces/msg/Time'](3, 4), client_gid=np.zeros(16, np.uint8),
         sequence_number=7)

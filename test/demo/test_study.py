@@ -17,7 +17,7 @@ from krpm_ros.demo.study import (PAPER_ALGORITHMS, ends_in_zone, figure4_finding
 def test_the_study_covers_every_arm_and_weighting(tmp_path):
     lines = []
     rows = run_study(CONFIG, count=2, seed=7, progress=lines.append)
-    arms = ('krpm4', 'krpm7', 'panda', 'ur5', 'xarm7')
+    arms = ('krpm4', 'krpm7', 'panda', 'panda position', 'ur5', 'ur5 position', 'xarm7', 'xarm7 position')
     assert [(r.arm, r.algorithm) for r in rows] == [(a, w) for a in arms for w in ALGORITHMS]
     assert len(lines) == len(rows) and 'reached inside the limits' in lines[0]
     for r in rows:

@@ -213,6 +213,20 @@ def test_a_posture_sent_on_its_topic_turns_the_arm_toward_it_while_the_hand_hold
     assert hand_moved < 1e-3
 
 
+def test_a_position_only_move_to_reaches_the_position_and_leaves_the_orientation_free(ros):
+    q0 = at(ros, TILTED)
+    start = forward_kinematics(ARM, q0)
+    target = (start.position + [0.05, -0.05, -0.1], np.eye(3))  # the tool pointing up: not asked for
+    response = move_to(ros, target, task_axes='position')
+    assert response.success and response.code == Code.OK, response.message
+    assert response.position_error <= 1e-6 and response.orientation_error == 0.0  # over the axes controlled
+    end = forward_kinematics(ARM, joints(ros))
+    np.testing.assert_allclose(end.position, target[0], atol=1e-5)
+    assert angle_deg(end.rotation[:, 2], start.rotation[:, 2]) < 30.0  # the tool turned little, not up
+    refused = move_to(ros, target, task_axes='yaw')
+    assert refused.code == Code.INVALID_REQUEST and refused.message.startswith("task_axes: unknown axis 'yaw'")
+
+
 def marker_stamps(arrays):
     return stamps([a.markers[0] for a in arrays])
 
