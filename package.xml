@@ -26,6 +26,7 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <!-- ruckig (pip: ruckig) is imported only when jerk_limits are set -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -29,6 +29,8 @@ rrl_node:
     # velocity_limits: [1.57, 1.57, 1.57, 1.57]  # rad/s; default from the arm file
     # acceleration_limits: [15.7, 15.7, 15.7, 15.7]  # rad/s^2 (.inf: none); default from the arm file
     #                              # (a URDF has none: set them here); stops ramp down within them
+    # jerk_limits: [.inf, .inf, .inf, .inf]  # rad/s^3 (.inf: none, the default); any finite: servo commands,
+    #                              # stops and move_to plans follow ruckig's jerk-limited profiles
     max_linear_speed: 0.5         # hand, m/s
     max_angular_speed: 1.0        # hand, rad/s
     pose_gain: 2.0                # pose servoing, 1/s

@@ -482,7 +482,7 @@ class Controller:
         """
         s = self.servo.settings
         return time_waypoints(result.positions, s.velocity_limits, self.parameters['trajectory_speed_scale'],
-                              acceleration_limits=s.acceleration_limits)
+                              acceleration_limits=s.acceleration_limits, jerk_limits=s.jerk_limits)
 
     def execute(self, path: TimedPath, target: Pose, finished: Callable[[], None],
                 task_axes: Sequence[str] = ()) -> Execution | None:

@@ -196,6 +196,10 @@ RRL_NODE = table(
          'per joint (.inf: none); default from the arm file (a URDF has none: set them here). The change of the '
          'rates is scaled uniformly (direction kept) to stay within them; stopping ramps down, except for a lost '
          'arm (stale joint_states) or non-finite rates, which stop at once.', (0.0, np.inf), unlimited=True),
+    Spec('jerk_limits', list, lambda arm: [float('inf')] * arm.n, 'Largest rate of change of the joint accelerations, '
+         'rad/s^3, one per joint (.inf: none, the default). With any finite, servo commands and stops follow '
+         'ruckig\'s jerk-limited profiles (phase-synchronized: direction kept) and move_to plans are timed with '
+         'them.', (0.0, np.inf), unlimited=True),
     Spec('max_linear_speed', float, 0.5, 'Largest hand speed, m/s (twist and pose commands).', (0.0, 100.0)),
     Spec('max_angular_speed', float, 1.0, 'Largest hand rotation rate, rad/s.', (0.0, 100.0)),
     Spec('pose_gain', float, 2.0, 'Pose servoing: hand velocity per unit of pose error, 1/s.', (0.0, 1000.0)),

@@ -4,7 +4,8 @@ Assembled in one place, `pipeline_for`, in this order:
 
     Servo (core/servo.py): eq. 8 (the joints at their reach limits held) or joint-space tracking,
                            velocity scaling, singular slowing
-      -> AccelerationLimit: each rate changes by at most acceleration_limits * dt
+      -> AccelerationLimit: each rate changes by at most acceleration_limits * dt (with jerk_limits: ruckig's
+                            jerk-limited profile)
       -> ReachLimit: a joint faster than its braking bound brakes back onto it; none passes its reach limit
       -> RateGuard: rates not finite or over the velocity limits become zero, said as an error
       -> the command interface's CommandShaper (core/joint_commands.py): rates -> a JointCommand
@@ -30,6 +31,7 @@ import numpy as np
 
 from krpm_ros.core.arm import Arm
 from krpm_ros.core.hard_limits import brake_to_reach
+from krpm_ros.core.jerk import JerkLimitedRates
 from krpm_ros.core.joint_commands import VELOCITY, CommandShaper, JointCommand, shaper_for, within_reach
 from krpm_ros.core.servo import ServoOutput, ServoSettings, limit_rate_change, within_limits
 
@@ -45,7 +47,9 @@ class TickState:
     at_once: the servo stopped the arm with no ramp (the arm is lost, or its rates were not finite).
     previous: (n,) the rates the last tick sent in the end (zeros after a reset or a stop at once): what
     a limit on their change starts from.  dt: s since the last tick, at most a period (a late tick allows
-    no bigger step).  Both are the Pipeline's (Pipeline.since_last).
+    no bigger step).  elapsed: s since the last tick, as late as it came (a jerk-limited profile runs in
+    time: the arm ran the last rates that long); a period after a reset.  All three are the Pipeline's
+    (Pipeline.since_last).
     """
 
     q: np.ndarray | None
@@ -59,6 +63,7 @@ class TickState:
     at_once: bool = False
     previous: np.ndarray | None = None
     dt: float = 0.0
+    elapsed: float = 0.0
 
 
 class Step(NamedTuple):
@@ -78,19 +83,49 @@ class RateStage(Protocol):
 
 class AccelerationLimit:
     """Each rate changed from the last tick's (state.previous) by at most acceleration_limits * state.dt
-    (limit_rate_change: one factor, direction kept).  A stop at once is taken as it is."""
+    (limit_rate_change: one factor, direction kept); with jerk_limits, along ruckig's jerk-limited profile
+    from the last ticks' rates and their acceleration (core/jerk.py).  A stop at once is taken as it is."""
+
+    def __init__(self):
+        self.jerk_limited = None  # core.jerk.JerkLimitedRates, made when jerk limits are first set
+        self.before, self.before_dt = None, 0.0  # the rates sent two ticks ago and the dt after them
+        self.made = None  # (rates, their acceleration) of the last jerk-limited output
 
     def __call__(self, state: TickState, rates: np.ndarray) -> Step:
+        before, before_dt = self.before, self.before_dt
+        self.before, self.before_dt = state.previous, state.elapsed
         if state.at_once:
+            self.before = self.made = None  # stopped at once: the next tick starts at rest, not decelerating
             return Step(rates)
-        limited, share = limit_rate_change(state.previous, rates, state.settings.acceleration_limits, state.dt)
-        if share >= 1.0:
-            return Step(rates)  # the servo's own array: the output goes on unchanged, not copied
-        return Step(limited, 'ramping down by acceleration_limits' if not rates.any()
-                    else 'rate change limited by acceleration_limits')
+        jerks = state.settings.jerk_limits
+        if jerks is None:
+            limited, share = limit_rate_change(state.previous, rates, state.settings.acceleration_limits, state.dt)
+            if share >= 1.0:
+                return Step(rates)  # the servo's own array: the output goes on unchanged, not copied
+        else:
+            acceleration = self._acceleration(state.previous, before, before_dt)
+            if self.jerk_limited is None:
+                self.jerk_limited = JerkLimitedRates(len(rates))
+            limited, reached = self.jerk_limited.next(state.previous, acceleration, rates,
+                                                      state.settings.acceleration_limits, jerks, state.elapsed)
+            close = np.abs(limited - rates).max() <= 1e-12
+            self.made = (rates if close else limited, reached)
+            if close:
+                return Step(rates)
+        limits = 'acceleration_limits' if jerks is None else 'acceleration_limits and jerk_limits'
+        return Step(limited, f'ramping down by {limits}' if not rates.any() else f'rate change limited by {limits}')
+
+    def _acceleration(self, previous, before, before_dt):
+        """The acceleration of the rates sent last: the profile's own when they are what it made (the
+        profile goes on), else their average over the last period (a later stage changed them)."""
+        if self.made is not None and np.array_equal(self.made[0], previous):
+            return self.made[1]
+        if before is None or before_dt <= 0.0:
+            return np.zeros_like(previous)
+        return (previous - before) / before_dt
 
     def reset(self) -> None:
-        pass
+        self.before, self.before_dt, self.made = None, 0.0, None
 
 
 class ReachLimit:
@@ -159,16 +194,16 @@ class Pipeline:
         self.sent = self.rest  # (n,) the rates the last tick sent (rest after a reset)
         self.last_tick = None  # monotonic time of the last tick, s; None after a reset
 
-    def since_last(self, tick: float, period: float) -> tuple[np.ndarray, float]:
-        """What this tick's state needs of the last tick (TickState.previous and .dt).
+    def since_last(self, tick: float, period: float) -> tuple[np.ndarray, float, float]:
+        """What this tick's state needs of the last tick (TickState.previous, .dt and .elapsed).
 
         Args:
             tick: the loop's monotonic clock, s.  period: 1 / rate, s.
         Returns:
-            (the rates the last tick sent, s since it, at most a period).
+            (the rates the last tick sent, s since it at most a period, s since it).
         """
-        dt = period if self.last_tick is None else min(max(tick - self.last_tick, 1e-9), period)
-        return self.sent, dt
+        elapsed = period if self.last_tick is None else max(tick - self.last_tick, 1e-9)
+        return self.sent, min(elapsed, period), elapsed
 
     def rates(self, state: TickState, out: ServoOutput) -> tuple[ServoOutput, tuple[str, ...]]:
         """The servo's output through every rate stage.

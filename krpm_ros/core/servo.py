@@ -33,6 +33,7 @@ class ServoSettings:
     weighting: the reach-avoidance algorithm (krpm_ros.core.weighting).
     velocity_limits: (n,) largest joint rates, rad/s.
     acceleration_limits: (n,) largest change of the joint rates, rad/s^2 (inf: none); None for none.
+    jerk_limits: (n,) largest change of the joint accelerations, rad/s^3 (inf: none); None when none is finite.
     max_linear_speed, max_angular_speed: largest hand speeds, m/s and rad/s.
     pose_gain: 1/s, hand velocity per unit of error when servoing to a pose.
     damping, singular_condition: passed to the RRL (krpm_ros.rrl.optimal_rrl).
@@ -53,6 +54,7 @@ class ServoSettings:
     tracking_gain: float = RRL_NODE['tracking_gain'].default
     speed_override: float = RRL_NODE['speed_override'].default
     acceleration_limits: np.ndarray = None
+    jerk_limits: np.ndarray = None
     period: float = 1.0 / RRL_NODE['rate'].default
     objectives: NullSpaceObjectives = NullSpaceObjectives()
     hard_limits: HardLimits = field(init=False, repr=False, compare=False)
@@ -76,10 +78,13 @@ class ServoSettings:
         objectives = NullSpaceObjectives(values['posture_gain'], tuple(values['posture']),
                                          tuple(values['posture_weights']), values['manipulability_gain'],
                                          values['limit_distance_gain'])
-        own = ('velocity_limits', 'acceleration_limits', 'weighting', 'period', 'objectives', 'hard_limits')
+        own = ('velocity_limits', 'acceleration_limits', 'jerk_limits', 'weighting', 'period', 'objectives',
+               'hard_limits')
         scalars = {f.name: values[f.name] for f in fields(cls) if f.name not in own}
+        jerks = np.array(values['jerk_limits'], dtype=float)
         return cls(np.array(values['velocity_limits'], dtype=float), weighting, **scalars,
                    acceleration_limits=np.array(values['acceleration_limits'], dtype=float),
+                   jerk_limits=jerks if np.isfinite(jerks).any() else None,
                    period=1.0 / values['rate'], objectives=objectives)
 
 

@@ -4,6 +4,8 @@ from typing import NamedTuple, Optional
 
 import numpy as np
 
+from krpm_ros.core.jerk import UNLIMITED_ACCELERATION, UNLIMITED_JERK, jerk_limited_times
+
 
 class TimedPath(NamedTuple):
     """Joint waypoints (k, n) and the time (k,) at which each is reached, from 0."""
@@ -35,9 +37,11 @@ class TimedPath(NamedTuple):
 
 
 def time_waypoints(positions: np.ndarray, velocity_limits: np.ndarray, speed_scale: float = 0.5,
-                   min_segment: float = 1e-3, acceleration_limits: Optional[np.ndarray] = None) -> TimedPath:
+                   min_segment: float = 1e-3, acceleration_limits: Optional[np.ndarray] = None,
+                   jerk_limits: Optional[np.ndarray] = None) -> TimedPath:
     """Times for joint waypoints: each segment as fast as its slowest joint allows, and with
-    acceleration limits a start from rest and a stop at rest within them (ramped_in_and_out).
+    acceleration limits a start from rest and a stop at rest within them (ramped_in_and_out), with jerk
+    limits too.
 
     Segment j lasts max(max_i |q_(j+1),i - q_j,i| / (speed_scale vmax_i), min_segment).
 
@@ -47,6 +51,7 @@ def time_waypoints(positions: np.ndarray, velocity_limits: np.ndarray, speed_sca
         speed_scale: the share of the velocity limits planned (the rest is left to feedback).
         min_segment: the shortest segment, s.
         acceleration_limits: (n,) largest joint accelerations, rad/s^2 (inf: none); None for none.
+        jerk_limits: (n,) largest joint jerks, rad/s^3 (inf: none); None for none.
 
     Returns:
         The TimedPath.
@@ -63,23 +68,28 @@ def time_waypoints(positions: np.ndarray, velocity_limits: np.ndarray, speed_sca
     steps = np.abs(np.diff(positions, axis=0)) / (speed_scale * np.asarray(velocity_limits, dtype=float))
     durations = np.maximum(steps.max(axis=1, initial=0.0), min_segment)
     path = TimedPath(positions, np.concatenate([[0.0], np.cumsum(durations)]))
-    return path if acceleration_limits is None else ramped_in_and_out(path, acceleration_limits)
+    return path if acceleration_limits is None else ramped_in_and_out(path, acceleration_limits, jerk_limits)
 
 
-def ramped_in_and_out(path: TimedPath, acceleration_limits: np.ndarray) -> TimedPath:
-    """The same waypoints, re-timed to start and end at rest within the acceleration limits.
+def ramped_in_and_out(path: TimedPath, acceleration_limits: np.ndarray,
+                      jerk_limits: Optional[np.ndarray] = None) -> TimedPath:
+    """The same waypoints, re-timed to start and end at rest within the acceleration (and jerk) limits.
 
     Time runs through the velocity-timed path as tau(t): its speed tau' rises from 0 to 1 (the
     velocity timing) and falls back to 0 at the end with |tau''| <= alpha, the time-optimal trapezoid
     (a triangle when the path is too short to reach tau' = 1; ruckig's one-axis profile without a jerk
     limit). In a segment q' = (dq/dtau) tau' and q'' = (dq/dtau) tau'', so
         alpha = min_i a_i / max_j |dq_i/dtau|_j
-    keeps every joint within its limit a_i while speeding up and slowing down. The joint rates
-    still change at once at the waypoints inside the path (small for the paper's straight-line steps).
+    keeps every joint within its limit a_i while speeding up and slowing down. With jerk limits j_i,
+    q''' = (dq/dtau) tau''' on a segment, so beta = min_i j_i / max_j |dq_i/dtau|_j bounds tau''' and
+    ruckig's time-optimal one-axis profile gives tau(t) (core/jerk.py jerk_limited_times).  The joint rates
+    still change at once at the waypoints inside the path (small for the paper's straight-line steps; one
+    segment, a joint goal, has none).
 
     Args:
         path: a velocity-timed path (time_waypoints).
         acceleration_limits: (n,) rad/s^2 (inf: none).
+        jerk_limits: (n,) rad/s^3 (inf: none); None for none.
 
     Returns:
         The re-timed TimedPath, or `path` itself when no joint is limited or it does not move.
@@ -89,6 +99,12 @@ def ramped_in_and_out(path: TimedPath, acceleration_limits: np.ndarray) -> Timed
     with np.errstate(divide='ignore'):
         alpha = np.min(np.asarray(acceleration_limits, dtype=float) / peak)
     length = path.duration
+    if jerk_limits is not None and np.isfinite(jerk_limits).any() and length > 0.0:
+        with np.errstate(divide='ignore'):
+            beta = np.min(np.asarray(jerk_limits, dtype=float) / peak)
+        alpha = alpha if np.isfinite(alpha) else UNLIMITED_ACCELERATION
+        beta = beta if np.isfinite(beta) else UNLIMITED_JERK
+        return TimedPath(path.positions, jerk_limited_times(length, 1.0, alpha, beta, path.times))
     if not (np.isfinite(alpha) and length > 0.0):
         return path
     speed = min(1.0, np.sqrt(alpha * length))  # the cruise tau' (below 1: a triangle)

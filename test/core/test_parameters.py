@@ -113,11 +113,12 @@ def test_servo_settings_defaults_are_the_documented_ones(krpm4):
     settings = ServoSettings.from_parameters(defaults(RRL_NODE, krpm4))
     plain = ServoSettings(krpm4.velocity_limits)
     for field in fields(ServoSettings):
-        if field.name not in ('velocity_limits', 'acceleration_limits', 'weighting', 'period', 'objectives',
-                              'hard_limits'):
+        if field.name not in ('velocity_limits', 'acceleration_limits', 'jerk_limits', 'weighting', 'period',
+                              'objectives', 'hard_limits'):
             expected = float(documented[field.name])  # PyYAML reads '1.0e8' as a string
             assert getattr(settings, field.name) == getattr(plain, field.name) == expected, field.name
     assert settings.period == plain.period == 1.0 / float(documented['rate'])
+    assert settings.jerk_limits is None and plain.jerk_limits is None  # none by default: no ruckig per tick
     gains = [float(documented[name]) for name in ('posture_gain', 'manipulability_gain', 'limit_distance_gain')]
     assert settings.objectives.gains.tolist() == plain.objectives.gains.tolist() == gains == [0.0, 0.0, 0.0]
     assert documented['algorithm'] == 'graded' and settings.weighting == GradedWeights(float(documented['abig']))

@@ -25,9 +25,9 @@ def state(settings, tick, q=None, **fields):
 
 
 def through(pipeline, settings, tick, out, q=None, **fields):
-    """One tick of the pipeline, its state made as the controller makes it (previous, dt: since_last)."""
-    previous, dt = pipeline.since_last(tick, PERIOD)
-    return pipeline.rates(state(settings, tick, q, previous=previous, dt=dt, **fields), out)
+    """One tick of the pipeline, its state made as the controller makes it (previous, dt, elapsed: since_last)."""
+    previous, dt, elapsed = pipeline.since_last(tick, PERIOD)
+    return pipeline.rates(state(settings, tick, q, previous=previous, dt=dt, elapsed=elapsed, **fields), out)
 
 
 def output(rates, message=''):

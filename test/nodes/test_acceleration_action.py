@@ -163,6 +163,20 @@ def result_of(handle, timeout=30):
     return future.result().status, future.result().result
 
 
+def test_with_jerk_limits_a_twist_and_its_stop_change_their_steps_at_most_at_the_jerk_limit(pair):
+    jerk = 40.0  # rad/s^3: the first command of a ramp from rest is 40 * 0.01^2 / 2 = 0.002 rad/s, not a T = 0.157
+    with parameters(pair, jerk_limits=[40, 40, 40, 40]):  # integers, as people type them
+        reset(pair)
+        stream(pair.twist_pub, twist(x=0.4), 1.0)
+        wait_for(lambda: not np.any(pair.joint_command.last().velocity), 10, 'the arm did not stop')
+    rates = np.array([c.velocity for c in pair.joint_command.snapshot()])
+    second = np.abs(np.diff(rates, n=2, axis=0, prepend=0.0)).max()
+    # A tick may come up to a period late on a loaded machine, and the profile runs in time: (2 T)^2
+    print(f'largest change of a step {second:.5f} rad/s; the limit j (2 T)^2 = {jerk * (2 / RATE) ** 2:.5f}, '
+          f'without jerk limits a T = {ARM.acceleration_limits.max() / RATE:.3f}')
+    assert np.abs(rates).max() > 0.1 and second <= jerk * (2 / RATE) ** 2
+
+
 def test_the_move_to_action_reaches_the_target_with_feedback(pair):
     reset(pair)
     handle, feedback = send(pair)
