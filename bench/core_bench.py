@@ -12,23 +12,29 @@
 2. Goal move (s = 80 + the NR trim, graded): the Figure 4 maneuver, and a
    Panda maneuver of similar size (hand 0.47 m of its 1.2 m reach, and 1.32 rad).
 3. Reach quality: targets = FK of random joint vectors inside the limits
-   (numpy default_rng(2026)), each goal-moved from the arm's default pose with
-   rrl_node's defaults (graded, hard limits, joint-space fallback). Success =
-   hand within 1e-6 m and 1e-6 rad, every row of the path inside the limits.
+   (numpy default_rng(2026); a continuous joint within +-pi), each goal-moved from the arm's default pose
+   with rrl_node's defaults (graded, hard limits, joint-space fallback). Success =
+   hand within 1e-6 m and 1e-6 rad, every row of the path inside the limits.  The arms: the paper's, the
+   shipped Panda, UR5 and xArm7, and seven arms of example-robot-data (requirements/bench.txt; skipped
+   when it is not installed): UR10, Kinova Jaco 2, Talos's left arm, Unitree Z1, PR2's and Baxter's left
+   arms, Tiago's.
    Also the paper's straight line alone, with its failure modes and its time,
    and whether the p95 with the fallback meets the 3 ms target.
 Timings: median with min and max over repeated runs (per call).
 """
 
 import argparse
+import sysconfig
 import time
 import timeit
 from collections import Counter
+from dataclasses import replace
+from pathlib import Path
 
 import numba
 import numpy as np
 
-from krpm_ros.core.arm_file import load_arm
+from krpm_ros.core.arm_file import arm_from_urdf, load_arm
 from krpm_ros.core.goal_move import goal_move
 from krpm_ros.core.kinematics import forward_kinematics, part_norms, planar_pose, task_error
 from krpm_ros.core.objectives import NullSpaceObjectives
@@ -38,6 +44,15 @@ from report import ROOT, add_json_option, print_table, progress, spread, summary
 
 CONFIG = ROOT / 'config'
 GRADED = make_weighting('graded')
+# Arms of example-robot-data (its URDFs, as their makers publish them): the file under its robots/ folder
+# and the chain's base and tip links
+REAL_ARMS = {'ur10': ('ur_description/urdf/ur10_robot.urdf', 'base_link', 'tool0'),
+             'kinova': ('kinova_description/robots/kinova.urdf', 'base', 'j2s6s200_end_effector'),
+             'talos_left_arm': ('talos_data/robots/talos_left_arm.urdf', 'arm_left_1_link', 'gripper_left_base_link'),
+             'z1': ('z1_description/urdf/z1.urdf', 'link00', 'link06'),
+             'pr2_left_arm': ('pr2_description/urdf/pr2.urdf', 'torso_lift_link', 'l_wrist_roll_link'),
+             'tiago_arm': ('tiago_description/robots/tiago_no_hand.urdf', 'torso_lift_link', 'arm_7_link'),
+             'baxter_left_arm': ('baxter_description/urdf/baxter.urdf', 'torso', 'left_wrist')}
 FALLBACK_P95_TARGET_MS = 3.0  # target: the goal move with the joint-space fallback, on a quiet machine
 
 
@@ -106,11 +121,24 @@ def goal_move_bench(arm, start, target, number, repeat):
             'nr_iterations': result.nr_iterations, 'time_ms': timing}
 
 
+def real_arms():
+    """The shipped spatial arms and those of REAL_ARMS, when example-robot-data is installed (its cmeel wheel
+    puts the files under site-packages/cmeel.prefix/share/example-robot-data)."""
+    arms = [load_arm(CONFIG / 'panda.yaml'), arm_from_urdf((CONFIG / 'ur5.urdf').read_text(), 'base_link', 'tool0'),
+            arm_from_urdf((CONFIG / 'xarm7.urdf').read_text(), 'link_base', 'link7')]
+    robots = Path(sysconfig.get_paths()['purelib']) / 'cmeel.prefix' / 'share' / 'example-robot-data' / 'robots'
+    if not robots.is_dir():
+        progress('example-robot-data is not installed (bash scripts/bench.sh installs it): its arms are left out')
+        return arms
+    return arms + [replace(arm_from_urdf((robots / path).read_text(), base, tip, name), name=name)
+                   for name, (path, base, tip) in REAL_ARMS.items()]
+
+
 def reach_bench(arm, count, seed=2026):
     rng = np.random.default_rng(seed)
     ok, straight, failures, line_codes, times, cpu_times, line_times = 0, 0, Counter(), Counter(), [], [], []
     for i in range(count):
-        target = forward_kinematics(arm, rng.uniform(arm.lower, arm.upper))
+        target = forward_kinematics(arm, rng.uniform(np.maximum(arm.lower, -np.pi), np.minimum(arm.upper, np.pi)))
         start = time.perf_counter()
         line = goal_move(arm, arm.default_positions, target, 80, GRADED, hard_limits=True)
         line_times.append(time.perf_counter() - start)
@@ -166,7 +194,7 @@ def main():
     print(f'3. reach quality, {args.targets} random targets per arm (seed 2026), rrl_node defaults: reached = within '
           f'1e-6 m / 1e-6 rad inside the limits; times with the joint-space fallback, and of the paper\'s straight '
           f'line alone')
-    reach = [reach_bench(arm, args.targets) for arm in (krpm4, panda)]
+    reach = [reach_bench(arm, args.targets) for arm in (krpm4, *real_arms())]
     print_table(['arm', 'reached', 'straight line + fallback', 'failures', 'median ms', 'p95 ms', 'max ms',
                  'p95 CPU ms', f'p95 <= {FALLBACK_P95_TARGET_MS:.0f} ms', 'straight line alone',
                  'its median / p95 ms'], [

@@ -56,6 +56,10 @@ MUTATIONS = [
     Mutation('a pose held at its target goes on with the null-space objectives', 'krpm_ros/core/servo.py',
              'if at_target and not s.objectives.active:', 'if at_target:',
              ('test/core/test_objectives.py::test_a_held_pose_turns_the_arm_onto_the_preferred_posture[none-2.0]',)),
+    Mutation('the fallback searches again with A = I where the weights hold it off the solutions near a limit',
+             'krpm_ros/core/goal_move.py', 'if q_goal is None and weighting != FixedWeights():', 'if False:',
+             ('test/core/test_goal_move.py::'
+              'test_the_fallback_finds_joint_angles_next_to_the_limits_that_the_weights_keep_it_from',)),
     Mutation("a jerk-limited ramp goes on from its profile's own acceleration", 'krpm_ros/core/pipeline.py',
              '            return self.made[1]\n', '            pass\n',
              ('test/core/test_jerk.py::test_a_twist_and_its_stop_keep_the_jerk_limit_and_the_line[0.0]',)),

@@ -349,6 +349,12 @@ def _joint_space(arm, q, target, steps, weighting, tolerance, line):
     """The fallback: a straight line in joint space to joint angles inside the limits, or `line`
     with the reason when no such joint angles are found."""
     q_goal, searches, iterations = limited_ik(arm, target, [line.positions[-1], q], weighting, tolerance)
+    if q_goal is None and weighting != FixedWeights():
+        # The weights grow toward the limits and hold the search off the solutions close to one, which are
+        # what is left of a target that needs a joint near its limit (on Tiago and Baxter 6 of 1000 random
+        # targets): A = I finds them, in 4-85 seeds there
+        q_goal, more, more_iterations = limited_ik(arm, target, [line.positions[-1], q], FixedWeights(), tolerance)
+        searches, iterations = searches + more, iterations + more_iterations
     if q_goal is None:
         return replace(line, message=f'{line.message}; joint-space fallback: no joint angles inside the '
                                      f'limits found ({searches} searches)')

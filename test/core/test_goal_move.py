@@ -221,3 +221,15 @@ def test_near_singular_panda_targets_are_reached(panda):
         assert np.all((panda.lower <= q) & (q <= panda.upper))
         hand = forward_kinematics(panda, q)
         assert np.linalg.norm(hand.position - target.position) <= 1e-9
+
+
+def test_the_fallback_finds_joint_angles_next_to_the_limits_that_the_weights_keep_it_from(panda):
+    # Three joints 3 mrad from their limits: graded's weights hold its search off every solution (they
+    # are all that close to a limit), and the fallback searches again with A = I
+    q = np.array([2.8943, 1.3853, -1.9919, -3.0688, -1.6108, 2.0117, 2.8943])
+    target = forward_kinematics(panda, q)
+    graded = make_weighting('graded')
+    assert limited_ik(panda, target, [panda.default_positions], graded, 1e-9)[0] is None
+    result = goal_move(panda, panda.default_positions, target, 80, graded, hard_limits=True, fallback='joint_space')
+    assert result.reached and result.strategy == 'joint_space', result.message
+    assert np.all(result.limit_margins >= 0.0) and max(result.position_error, result.orientation_error) <= 1e-9
