@@ -124,8 +124,9 @@ def goal_move_bench(arm, start, target, number, repeat):
 def real_arms():
     """The shipped spatial arms and those of REAL_ARMS, when example-robot-data is installed (its cmeel wheel
     puts the files under site-packages/cmeel.prefix/share/example-robot-data)."""
-    arms = [load_arm(CONFIG / 'panda.yaml'), arm_from_urdf((CONFIG / 'ur5.urdf').read_text(), 'base_link', 'tool0'),
-            arm_from_urdf((CONFIG / 'xarm7.urdf').read_text(), 'link_base', 'link7')]
+    arms = [load_arm(CONFIG / 'panda.yaml')] + [
+        replace(arm_from_urdf((CONFIG / f'{name}.urdf').read_text(), base, tip, name), name=name)
+        for name, base, tip in (('ur5', 'base_link', 'tool0'), ('xarm7', 'link_base', 'link7'))]
     robots = Path(sysconfig.get_paths()['purelib']) / 'cmeel.prefix' / 'share' / 'example-robot-data' / 'robots'
     if not robots.is_dir():
         progress('example-robot-data is not installed (bash scripts/bench.sh installs it): its arms are left out')
