@@ -116,7 +116,7 @@ class Arm:
             axes: names of AXIS_NAMES[kind] and the groups of AXIS_GROUPS ('position', 'orientation'),
                 separated by spaces or commas, in any order; empty or 'all': every axis.
         Returns:
-            The Arm (the same kinematics and limits); raises ValueError naming an unknown or missing axis.
+            The Arm (the same kinematics and limits); raises ValueError naming an unknown axis.
 
         Example: the Panda's hand positioned, its orientation free: 3 task rows for 7 joints.
 
