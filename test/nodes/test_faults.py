@@ -62,8 +62,18 @@ def wait_up(procs):
     wait_for(lambda: ros.status.last() is not None and ros.status.last().code == Code.OK
              and ros.joint_states.last() is not None, 30,
              lambda: f"nodes did not come up: {describe(ros.status.last())}; this client heard "
-                     f"{len(ros.joint_states.snapshot())} joint_states\n"
-                     f"{procs['rrl'].output()}\n{procs['mock'].output()}")
+                     f"{len(ros.joint_states.snapshot())} joint_states; the graph's /joint_states "
+                     f"{graph(ros, '/joint_states')}\n{procs['rrl'].output()}\n{procs['mock'].output()}")
+
+
+def graph(ros, topic):
+    """Who publishes and subscribes `topic` as this client's graph sees them, with their QoS reliability (a
+    restarted node that hears nothing: is its subscription discovered at all?)."""
+    def who(infos):
+        return [f'{i.node_namespace.rstrip("/")}/{i.node_name} ({i.qos_profile.reliability.name.lower()})'
+                for i in infos]
+    return (f'publishers {who(ros.node.get_publishers_info_by_topic(topic))}, '
+            f'subscribers {who(ros.node.get_subscriptions_info_by_topic(topic))}')
 
 
 def describe(status):
