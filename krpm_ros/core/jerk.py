@@ -5,8 +5,9 @@ Without jerk limits the servo's rates change by one factor within the accelerati
 (core/servo.py limit_rate_change) and a plan speeds up and slows down along a trapezoid
 (core/trajectory.py ramped_in_and_out): the acceleration jumps.  With them, ruckig's time-optimal profiles
 bring the acceleration up and down at most at the jerk limit: for the servo its velocity interface with
-phase synchronization (the joints' changes stay in proportion, so the hand keeps its direction), for a
-plan its one-axis profile of the path parameter.
+phase synchronization (the joints' changes stay in proportion where their accelerations allow it; else
+ruckig synchronizes them in time, and the hand may leave its line while a ramp runs), for a plan its
+one-axis profile of the path parameter.
 
 L. Berscheid and T. Kroeger, "Jerk-limited real-time trajectory generation with arbitrary target states",
 Robotics: Science and Systems XVII, 2021.
