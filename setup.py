@@ -94,6 +94,7 @@ setup(
             'plot_bag = krpm_ros.tools.plot_bag:main',
             'demo = krpm_ros.demo.runner:main',
             'study = krpm_ros.tools.study:main',
+            'collision_matrix = krpm_ros.tools.collision_matrix:main',
         ],
     },
 )

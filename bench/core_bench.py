@@ -24,6 +24,10 @@
    the servo's rates toward new ones (JerkLimitedRates, each tick while the rates change with jerk_limits
    set) and a plan's tracking onto its reference state (JerkLimitedTracking, each tick of a plan executed
    with them).
+5. A tick's collision stages on the Panda (its 10 self pairs and 10 primitives, boxes, spheres and cylinders
+   placed at random 0.3-0.6 m from the frames of its ready pose): the check of every pair (CollisionCheck.near, each
+   tick), and both stages with an obstacle near (steering and slowing); beside it coal's distance of every
+   pair of the same geometry (coal.distance, as pinocchio's collision checking calls it), the same run.
 Timings: median with min and max over repeated runs (per call).
 """
 
@@ -39,11 +43,15 @@ import numba
 import numpy as np
 
 from krpm_ros.core.arm_file import arm_from_urdf, load_arm
+from krpm_ros.core.collision import BOX, CYLINDER, SPHERE, obstacles_from
+from krpm_ros.core.collision_avoidance import AvoidCollisions, CollisionCheck, SlowForCollisions
 from krpm_ros.core.goal_move import goal_move
 from krpm_ros.core.jerk import JerkLimitedRates, JerkLimitedTracking
-from krpm_ros.core.kinematics import forward_kinematics, part_norms, planar_pose, task_error
+from krpm_ros.core.kinematics import chain_frames, forward_kinematics, part_norms, planar_pose, task_error
 from krpm_ros.core.objectives import NullSpaceObjectives
 from krpm_ros.core.rrl import HardLimits, rrl_step
+from krpm_ros.core.servo import ServoSettings
+from krpm_ros.core.stage import TickState
 from krpm_ros.core.weighting import make_weighting
 from report import ROOT, add_json_option, print_table, progress, spread, summary, write_json  # bench/report.py
 
@@ -187,6 +195,64 @@ def jerk_bench(arm, number, repeat, jerk=50.0, period=0.01):
                                     number, repeat, 1e6)}
 
 
+def collision_bench(arm, number, repeat, obstacles=10, seed=5):
+    """A tick's collision work on `arm` with `obstacles` primitives, and coal's distances of the same pairs, us."""
+    import coal  # requirements/dev.txt
+    rng = np.random.default_rng(seed)
+    rotations, origins = chain_frames(arm, arm.default_positions)
+    primitives, poses = [], []
+    for i in range(obstacles):  # each 0.3-0.6 m from a random link's frame origin
+        shape = (BOX, SPHERE, CYLINDER)[i % 3]
+        primitives.append((shape, {BOX: (0.1, 0.1, 0.1), SPHERE: (0.05,), CYLINDER: (0.2, 0.04)}[shape]))
+        direction = rng.normal(size=3)
+        place = origins[rng.integers(1, arm.n + 1)] + rng.uniform(0.3, 0.6) * direction / np.linalg.norm(direction)
+        poses.append((place, (0.0, 0.0, 0.0, 1.0)))
+    check = CollisionCheck(arm)
+    check.scene(obstacles_from(arm, 'bench', '', primitives, poses)[0])
+    settings = ServoSettings(arm.velocity_limits, acceleration_limits=arm.acceleration_limits)
+    ticks = iter(range(10 ** 9))
+    state = lambda: TickState(arm.default_positions, float(next(ticks)), 0.0, 0.01, settings)  # noqa: E731
+    near = check.near(state())
+    avoid, slow = AvoidCollisions(arm, check), SlowForCollisions(check)
+    rates = np.linalg.lstsq(near.rates[near.closest:near.closest + 1], [-0.5], rcond=None)[0]  # closing on the nearest
+
+    def stages():
+        now = state()
+        slow(now, avoid(now, rates).rates)
+
+    model = check.model
+    proximity = model.proximity(arm.default_positions)
+    ends = [(origins[c.frame] + rotations[c.frame] @ c.a, origins[c.frame] + rotations[c.frame] @ c.b, c.radius)
+            for c in arm.capsules]
+
+    def capsule(a, b, radius):
+        axis = b - a
+        length = float(np.linalg.norm(axis))
+        z = axis / length
+        x = np.cross(z, [1.0, 0.0, 0.0] if abs(z[0]) < 0.9 else [0.0, 1.0, 0.0])
+        x /= np.linalg.norm(x)
+        return coal.Capsule(radius, length), coal.Transform3s(np.column_stack([x, np.cross(z, x), z]), 0.5 * (a + b))
+
+    def primitive(o):
+        d = o.dimensions
+        geometry = {BOX: lambda: coal.Box(*d), SPHERE: lambda: coal.Sphere(d[0]),
+                    CYLINDER: lambda: coal.Cylinder(d[1], d[0])}[o.shape]()
+        return geometry, coal.Transform3s(o.rotation, o.centre)
+
+    pairs = [(capsule(*ends[i]), capsule(*ends[j])) for i, j in model.pairs]
+    pairs += [(primitive(o), capsule(*end)) for o in proximity.obstacles for end in ends]
+    request, result = coal.DistanceRequest(), coal.DistanceResult()
+
+    def coal_distances():
+        for first, second in pairs:
+            coal.distance(*first, *second, request, result)
+
+    return {'arm': arm.name, 'pairs': len(pairs), 'near': len(near.rows),
+            'check_us': per_call(lambda: check.near(state()), number, repeat, 1e6),
+            'stages_us': per_call(stages, number, repeat, 1e6),
+            'coal_us': per_call(coal_distances, number // 10, repeat, 1e6), 'coal_version': coal.__version__}
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--targets', type=int, default=1000, help='reach-quality targets per arm')
@@ -231,8 +297,17 @@ def main():
     print_table(['arm', 'joints', 'servo rates (JerkLimitedRates) us', 'plan tracking (JerkLimitedTracking) us'],
                 [[j['arm'], j['joints'], spread(j['rates_us']), spread(j['tracking_us'])] for j in jerks])
 
+    print('5. a tick\'s collision stages, us per call: median [min, max]')
+    collisions = [collision_bench(panda, 1000, args.repeat)]
+    print_table(['arm', 'pairs', 'near', 'check every pair us', 'both stages, one near us',
+                 'coal: every pair\'s distance us', 'faster than coal'],
+                [[c['arm'], c['pairs'], c['near'], spread(c['check_us']), spread(c['stages_us']),
+                  f"{spread(c['coal_us'])} (coal {c['coal_version']})",
+                  f"{c['coal_us']['median'] / c['stages_us']['median']:.1f}x"] for c in collisions])
+
     write_json(args.json, {'benchmark': 'core', 'numpy': np.__version__, 'numba': numba.__version__,
-                           'rrl_step': steps, 'goal_move': moves, 'reach': reach, 'jerk': jerks})
+                           'rrl_step': steps, 'goal_move': moves, 'reach': reach, 'jerk': jerks,
+                           'collisions': collisions})
 
 
 if __name__ == '__main__':

@@ -73,3 +73,29 @@ joints:
     acceleration: 20
     default: 0.7853981633974483
 tip: {xyz: [0, 0, 0.107], rpy: [0, 0, 0]}
+# Collision geometry: one capsule per link fitted to franka_description's collision meshes (example-robot-data
+# 6.0.0) by scripts/fit_capsules.py; it encloses every mesh vertex.  Capsule/hull volume:
+# link0 2.83, link1 2.79, link2 2.78, link3 2.25, link4 2.26, link5 2.74, link6 3.44, link7 2.34.
+collision:
+  capsules:
+    - {link: panda_link0, a: [-0.052, -0.001, 0.055], b: [-0.031, -0.001, 0.065], radius: 0.121}
+    - {link: panda_link1, a: [-0.001, -0.01, -0.114], b: [0, -0.074, -0.015], radius: 0.102}
+    - {link: panda_link2, a: [0, -0.118, 0.01], b: [0, -0.011, 0.076], radius: 0.101}
+    - {link: panda_link3, a: [0.002, 0.002, -0.057], b: [0.073, 0.057, -0.003], radius: 0.087}
+    - {link: panda_link4, a: [-0.082, 0.06, 0.003], b: [-0.008, 0.002, 0.06], radius: 0.087}
+    - {link: panda_link5, a: [-0.001, 0.009, -0.189], b: [0.001, 0.095, -0.004], radius: 0.095}
+    - {link: panda_link6, a: [0.042, 0.016, 0.012], b: [0.077, 0.028, 0.004], radius: 0.097}
+    - {link: panda_link7, a: [0, -0.001, 0.082], b: [0.029, 0.029, 0.083], radius: 0.054}
+  # Pairs never checked (`collision_matrix panda.yaml`, 10000 samples; adjacent links never are):
+  disabled:
+    - [panda_link0, panda_link2]  # never nearer than 37 mm in 10000 samples
+    - [panda_link0, panda_link3]  # never nearer than 65 mm in 10000 samples
+    - [panda_link1, panda_link3]  # never nearer than 68 mm in 10000 samples
+    - [panda_link1, panda_link4]  # never nearer than 71 mm in 10000 samples
+    - [panda_link2, panda_link4]  # never nearer than 22 mm in 10000 samples
+    - [panda_link3, panda_link5]  # never nearer than 27 mm in 10000 samples
+    - [panda_link3, panda_link6]  # never nearer than 147 mm in 10000 samples
+    - [panda_link3, panda_link7]  # never nearer than 128 mm in 10000 samples
+    - [panda_link4, panda_link6]  # never nearer than 121 mm in 10000 samples
+    - [panda_link4, panda_link7]  # never nearer than 104 mm in 10000 samples
+    - [panda_link5, panda_link7]  # always within 8 mm in 10000 samples

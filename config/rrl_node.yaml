@@ -50,6 +50,11 @@ rrl_node:
     damping: 0.0                  # damped least squares lambda; 0 = the paper's RRL
     singular_condition: 1.0e+8    # cond(J A^-1 J^T) above which a step is singular
     hard_limits: true             # refuse to execute plans that pass a reach limit
+    check_collisions: true        # the arm's capsules against each other and collision_object: slow down, halt
+    self_collision_proximity_threshold: 0.02   # m: links closing on each other nearer than this slow down
+    scene_collision_proximity_threshold: 0.1   # m: the arm closing on an obstacle nearer than this slows down
+    collision_halt_distance: 0.01  # m: closing on a collision halts here
+    collision_avoidance: redundancy  # redundancy (the null space steers clear, then slow_down) | slow_down
     fallback: joint_space         # straight line failed: joint_space (move to joint angles inside the limits) | none
     goal_position_tolerance: 1.0e-6     # execution done when the hand is this close, m
     goal_orientation_tolerance: 1.0e-6  # ... and this close in rotation, rad

@@ -44,9 +44,11 @@
         <mesh filename="package://example-robot-data/robots/ur_description/meshes/ur5/visual/base.dae"/>
       </geometry>
     </visual>
+    <!-- cylinders of length |b - a|: krpm_ros reads each as the capsule around that segment (scripts/fit_capsules.py fitted them to ur_description's collision meshes) -->
     <collision>
+      <origin xyz="-0.0005 -0.018 0.0065" rpy="0 1.543036392 1.54302569"/>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/ur_description/meshes/ur5/collision/base.stl"/>
+        <cylinder radius="0.075" length="0.036027767"/>
       </geometry>
     </collision>
     <inertial>
@@ -70,8 +72,9 @@
       </geometry>
     </visual>
     <collision>
+      <origin xyz="-0.0015 0.012 -0.0105" rpy="0 0.052583062 0"/>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/ur_description/meshes/ur5/collision/shoulder.stl"/>
+        <cylinder radius="0.084" length="0.019026298"/>
       </geometry>
     </collision>
     <inertial>
@@ -95,8 +98,9 @@
       </geometry>
     </visual>
     <collision>
+      <origin xyz="0 0.016 0.2125" rpy="0 0 0"/>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/ur_description/meshes/ur5/collision/upperarm.stl"/>
+        <cylinder radius="0.101" length="0.423"/>
       </geometry>
     </collision>
     <inertial>
@@ -120,8 +124,9 @@
       </geometry>
     </visual>
     <collision>
+      <origin xyz="-0.0005 -0.0025 0.2005" rpy="0 0.09116768 -1.542232669"/>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/ur_description/meshes/ur5/collision/forearm.stl"/>
+        <cylinder radius="0.078" length="0.384597192"/>
       </geometry>
     </collision>
     <inertial>
@@ -145,8 +150,9 @@
       </geometry>
     </visual>
     <collision>
+      <origin xyz="0 0.0845 0.003" rpy="0 0.078783961 -1.570796327"/>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/ur_description/meshes/ur5/collision/wrist1.stl"/>
+        <cylinder radius="0.054" length="0.038118237"/>
       </geometry>
     </collision>
     <inertial>
@@ -170,8 +176,9 @@
       </geometry>
     </visual>
     <collision>
+      <origin xyz="0.0005 0.0065 0.0845" rpy="0 1.681426458 1.548577761"/>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/ur_description/meshes/ur5/collision/wrist2.stl"/>
+        <cylinder radius="0.054" length="0.045287967"/>
       </geometry>
     </collision>
     <inertial>
@@ -195,8 +202,9 @@
       </geometry>
     </visual>
     <collision>
+      <origin xyz="0 0.073 0" rpy="0 0 0"/>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/ur_description/meshes/ur5/collision/wrist3.stl"/>
+        <sphere radius="0.046"/>
       </geometry>
     </collision>
     <inertial>

@@ -10,7 +10,7 @@ only selects which rows of the 6-D Jacobian form the task space.
 
 from dataclasses import dataclass, replace
 from functools import cached_property
-from typing import Optional, Sequence
+from typing import NamedTuple, Optional, Sequence
 
 import numpy as np
 
@@ -25,6 +25,20 @@ AXIS_NAMES = {PLANAR: ('x', 'z', 'pitch'), SPATIAL: ('x', 'y', 'z', 'rx', 'ry', 
 AXIS_GROUPS = {'position': ('x', 'y', 'z'), 'orientation': ('rx', 'ry', 'rz', 'pitch')}  # of either kind
 
 PLANAR_JOINTS = range(3, 11)  # the paper's KRPM has 3 to 10 pitch joints
+
+
+class Capsule(NamedTuple):
+    """A capsule of the arm's collision geometry: the points within `radius` of the segment a-b (a sphere
+    when a == b), fixed in one frame of the chain.
+
+    frame: the index in Arm.frames (0: the base, i: the link joint i moves, n + 1: the tip).
+    a, b: (3,) the segment's ends in that frame, m.  radius: m (>= 0).
+    """
+
+    frame: int
+    a: np.ndarray
+    b: np.ndarray
+    radius: float
 
 
 def transform(rotation: Optional[np.ndarray] = None, translation: Optional[Sequence[float]] = None) -> np.ndarray:
@@ -65,6 +79,10 @@ class Arm:
         link_names: n names of the frame each joint moves (a URDF joint's child link); empty: link1..link<n>.
         task_axes: the controlled axes of the task, names of AXIS_NAMES[kind] in its order; empty: all of
             them (see controlling).
+        capsules: the collision geometry, Capsules; empty: none (no self-collision checks).
+        disabled_collisions: pairs of frame indices (in Arm.frames) whose capsules are never checked against
+            each other (MoveIt's disabled collisions: they can never collide or always touch), besides the
+            pairs of one frame and of adjacent frames, which never are.
     """
 
     name: str
@@ -82,6 +100,8 @@ class Arm:
     acceleration_limits: np.ndarray = None
     link_names: tuple = ()
     task_axes: tuple = ()
+    capsules: tuple = ()
+    disabled_collisions: tuple = ()
 
     @property
     def n(self) -> int:

@@ -24,7 +24,8 @@ from typing import Union
 import numpy as np
 import yaml
 
-from krpm_ros.core.arm import PLANAR, PLANAR_JOINTS, SPATIAL, Arm, planar_arm, transform
+from krpm_ros.core.arm import PLANAR, PLANAR_JOINTS, SPATIAL, Arm, Capsule, planar_arm, transform
+from krpm_ros.core.collision import sampled_collision_matrix
 from krpm_ros.core.rotations import rpy_matrix
 from krpm_ros.core.rrl import SINGULAR_CONDITION
 from krpm_ros.core.singularity import condition
@@ -35,6 +36,7 @@ ANGLE_UNITS = {'rad': 1.0, 'deg': math.pi / 180.0}
 # this, 1e-4 of the RRL's singular threshold: weights A scale cond(J A^-1 J^T) by at most
 # max(A) / min(A), so the first steps stay far from the straight line's SINGULAR stop.
 START_CONDITION_BOUND = 1e-4 * SINGULAR_CONDITION
+URDF_SAMPLES = 1000  # configurations a URDF arm's capsule pairs are sampled at for the ones that always touch
 # The nudges tried, in order, as shares of each joint's half-range (pi for a continuous joint).
 START_NUDGES = (0.1, 0.2, 0.3, 0.4, 0.5)
 
@@ -157,7 +159,7 @@ def arm_from_dict(data: dict, source: str = '<arm data>') -> Arm:
                 fields.fail('acceleration', f'must be a list of {arm.n} numbers (got {accelerations!r})')
             arm = dataclasses.replace(arm, acceleration_limits=np.array(
                 [_positive(fields, a, f'acceleration[{i}]') for i, a in enumerate(accelerations)]) * unit)
-        return arm
+        return _with_collision(fields, data, arm)
     if kind not in (PLANAR, SPATIAL):
         fields.fail('kind', f"must be 'planar', 'spatial' or 'urdf' (got {kind!r})")
     unit = _unit(fields, data)
@@ -183,7 +185,7 @@ def arm_from_dict(data: dict, source: str = '<arm data>') -> Arm:
             if not length > 0:
                 fields.fail(f'joints[{i}].length', f'must be > 0 m (got {length})')
             lengths.append(length)
-        return planar_arm(lengths, lower, upper, velocity, default, names, **common)
+        return _with_collision(fields, data, planar_arm(lengths, lower, upper, velocity, default, names, **common))
     for i, j in enumerate(joints):
         if j.get('type', 'revolute') not in ('revolute', 'continuous'):
             fields.fail(f'joints[{i}].type', f"only revolute joints are supported (got {j.get('type')!r})")
@@ -192,8 +194,49 @@ def arm_from_dict(data: dict, source: str = '<arm data>') -> Arm:
     axes = np.array([_unit_axis(fields, fields.get(j, 'axis', f'joints[{i}]'), f'joints[{i}].axis')
                      for i, j in enumerate(joints)])
     tip = _origin(fields, fields.get(data, 'tip', '', {}), 'tip')
-    return Arm(kind=SPATIAL, joint_names=tuple(names), origins=origins, axes=axes, tip=tip,
-               lower=lower, upper=upper, velocity_limits=velocity, default_positions=default, **common)
+    return _with_collision(fields, data, Arm(kind=SPATIAL, joint_names=tuple(names), origins=origins, axes=axes,
+                                             tip=tip, lower=lower, upper=upper, velocity_limits=velocity,
+                                             default_positions=default, **common))
+
+
+def _frame(fields, arm, name, field):
+    if name not in arm.frames:
+        fields.fail(field, f"'{name}' is not a frame of the chain ({', '.join(arm.frames)})")
+    return arm.frames.index(name)
+
+
+def _link_capsules(arm, radius):
+    """A capsule of `radius` along each link, from its joint to the next joint (the last to the hand)."""
+    ends = [T[:3, 3] for T in arm.origins[1:]] + [arm.tip[:3, 3]]
+    return tuple(Capsule(i + 1, np.zeros(3), end, radius) for i, end in enumerate(ends))
+
+
+def _with_collision(fields, data, arm):
+    """The arm with the collision geometry of the file's `collision` block (config/README.md), if any."""
+    block = data.get('collision')
+    if block is None:
+        return arm
+    field = 'collision'
+    if not isinstance(block, dict):
+        fields.fail(field, 'must be a mapping (capsules, link_radius, disabled)')
+    capsules = [] if {'capsules', 'link_radius'} & set(block) else list(arm.capsules)  # a URDF's, unless replaced
+    if 'link_radius' in block:
+        capsules.extend(_link_capsules(arm, _positive(fields, block['link_radius'], f'{field}.link_radius')))
+    for i, c in enumerate(block.get('capsules', ())):
+        f = f'{field}.capsules[{i}]'
+        radius = fields.number(fields.get(c, 'radius', f), f'{f}.radius')
+        if radius < 0:
+            fields.fail(f'{f}.radius', f'must be >= 0 m (got {radius})')
+        capsules.append(Capsule(_frame(fields, arm, fields.get(c, 'link', f), f'{f}.link'),
+                                fields.vector(fields.get(c, 'a', f), f'{f}.a', 3),
+                                fields.vector(fields.get(c, 'b', f), f'{f}.b', 3), radius))
+    disabled = []
+    for i, pair in enumerate(block.get('disabled', ())):
+        f = f'{field}.disabled[{i}]'
+        if not isinstance(pair, list) or len(pair) != 2:
+            fields.fail(f, f'must be a pair of frame names (got {pair!r})')
+        disabled.append(tuple(_frame(fields, arm, name, f) for name in pair))
+    return dataclasses.replace(arm, capsules=tuple(capsules), disabled_collisions=tuple(disabled))
 
 
 def _unit(fields, data):
@@ -315,11 +358,46 @@ def arm_from_urdf(xml: str, base_link: str, tip_link: str, source: str = 'robot_
     if not names:
         fields.fail('tip_link', f"no revolute joint between '{base_link}' and '{tip_link}'")
     lower, upper, velocity = np.array(limits).T
+    link_elements = {link.get('name'): link for link in robot.iter('link')}
+    # The tip link's own geometry when fixed joints lead to it (else it is the last joint's link)
+    chain_links = (base_link, *links, *((tip_link,) if tip_link != links[-1] else ()))
+    capsules = tuple(capsule for frame, link in enumerate(chain_links)
+                     for capsule in _urdf_capsules(fields, link_elements[link], frame))
     arm = Arm(name=robot.get('name', 'urdf'), kind=SPATIAL, joint_names=tuple(names),
               origins=np.array(origins), axes=np.array(axes), tip=pending, lower=lower, upper=upper,
               velocity_limits=velocity, default_positions=np.zeros(len(names)), base_frame=base_link,
-              tip_frame=tip_link, link_names=tuple(links))
-    return dataclasses.replace(arm, default_positions=non_singular_start(arm))
+              tip_frame=tip_link, link_names=tuple(links), capsules=capsules)
+    # A URDF has no collision matrix (MoveIt keeps it in the SRDF): the pairs that touch everywhere are disabled
+    touching = [(a, b) for a, b, _ in sampled_collision_matrix(arm, URDF_SAMPLES, near=np.inf)] if capsules else []
+    return dataclasses.replace(arm, default_positions=non_singular_start(arm), disabled_collisions=tuple(touching))
+
+
+def _urdf_capsules(fields, link, frame):
+    """The capsules of a URDF link's <collision> elements: a sphere as it is; a cylinder as the capsule of its
+    axis and radius (which holds it); a box as the capsule along its longest side that holds it.  A <mesh>
+    is not read: give such an arm capsules in an arm file's `collision` block."""
+    for element in link.iter('collision'):
+        origin, geometry = element.find('origin'), element.find('geometry')
+        f = f"link '{link.get('name')}' collision"
+        T = np.eye(4) if origin is None else _origin(fields, {
+            'xyz': _floats(fields, origin.get('xyz', '0 0 0'), f'{f} origin xyz'),
+            'rpy': _floats(fields, origin.get('rpy', '0 0 0'), f'{f} origin rpy')}, f'{f} origin')
+        centre = T[:3, 3]
+        shape = None if geometry is None else next(iter(geometry), None)
+        if shape is None or shape.tag == 'mesh':
+            continue
+        if shape.tag == 'sphere':
+            radius = _floats(fields, shape.get('radius', ''), f'{f} sphere radius')[0]
+            yield Capsule(frame, centre, centre, radius)
+        elif shape.tag == 'cylinder':
+            radius, length = (_floats(fields, shape.get(k, ''), f'{f} cylinder {k}')[0] for k in ('radius', 'length'))
+            half = 0.5 * length * T[:3, 2]
+            yield Capsule(frame, centre - half, centre + half, radius)
+        elif shape.tag == 'box':
+            size = np.array(_floats(fields, shape.get('size', ''), f'{f} box size'))
+            longest = int(np.argmax(size))
+            half = 0.5 * size[longest] * T[:3, longest]
+            yield Capsule(frame, centre - half, centre + half, 0.5 * np.linalg.norm(np.delete(size, longest)))
 
 
 def non_singular_start(arm: Arm) -> np.ndarray:

@@ -19,6 +19,7 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 
 from krpm_ros.core.arm import Arm
+from krpm_ros.core.collision import ADD, REMOVE, obstacles_from
 from krpm_ros.core.execution import Execution, ExecutionSlot, controller_end
 from krpm_ros.core.frames import BASE, frame_index, pose_to_base, twist_to_base
 from krpm_ros.core.goal_move import GoalMoveResult, goal_move, joint_move, reach_problem
@@ -105,6 +106,7 @@ class Controller:
         self.servo = Servo(arm.controlling(self.parameters['task_axes']), self.settings_for(self.parameters))
         # The stages after the servo, to the message for the arm (command_interface is read-only: fixed at start)
         self.pipeline = pipeline_for(arm, self.parameters['command_interface'])
+        self.scene = {}  # collision_object id: its Obstacles
         self.tick_state = None  # the last tick's TickState: the command of next_command is shaped with it
         self.refused = ()  # what the last tick's rate stages refused, for the log
         self.q = None
@@ -294,6 +296,38 @@ class Controller:
         if problem:
             return None, self.reject('posture', problem)
         return posture.tolist(), None
+
+    def collision_object(self, object_id: str, operation: int, frame_id: str, primitives: Sequence[tuple],
+                         poses: Sequence[tuple]) -> str | None:
+        """Take a scene object (collision_object, krpm_interfaces/CollisionObject): its latest primitives are
+        kept by id and checked from the next tick on; REMOVE drops them.  A bad object changes nothing.
+
+        Args:
+            object_id: its id.
+            operation: ADD (0) or REMOVE (1).
+            frame_id: the frame of its poses, one of the chain's ('' is the base).
+            primitives: (SolidPrimitive type, dimensions) of each.
+            poses: (position (3,), quaternion x, y, z, w) of each.
+        Returns:
+            The warning to log (naming the id and the reason), or None.
+        """
+        if operation == REMOVE:
+            self.scene.pop(object_id, None)
+        elif operation == ADD:
+            obstacles, problem = obstacles_from(self.arm, object_id, frame_id, primitives, poses)
+            if problem:
+                return self.reject('collision_object', f"object '{object_id}' refused: {problem}")
+            self.scene[object_id] = obstacles
+        else:
+            return self.reject('collision_object', f"object '{object_id}' refused: operation {operation} is not "
+                                                   f'ADD ({ADD}) or REMOVE ({REMOVE})')
+        self.pipeline.collisions.scene([o for kept in self.scene.values() for o in kept])
+        return None
+
+    @property
+    def obstacles(self) -> tuple:
+        """The scene's obstacles checked now (core.collision.Obstacle), every collision_object's."""
+        return self.pipeline.collisions.model.scene_arrays.obstacles
 
     def _command(self, mode, value, frame=BASE, lasts=None):
         if self.paused:

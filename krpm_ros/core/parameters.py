@@ -14,6 +14,7 @@ import numpy as np
 
 from krpm_ros.core.arm import Arm
 from krpm_ros.core.arm_file import DEFAULT_ARM
+from krpm_ros.core.collision import COLLISION_AVOIDANCE, REDUNDANCY
 from krpm_ros.core.goal_move import FALLBACKS
 from krpm_ros.core.joint_commands import INTERFACES, TOPICS
 from krpm_ros.core.rrl import SINGULAR_CONDITION
@@ -235,6 +236,19 @@ RRL_NODE = table(
     Spec('hard_limits', bool, True,
          'A move_to plan that passes a reach limit fails (LIMIT_VIOLATED) and is not executed; false: it is '
          'executed, and the joints stop on their limits (which every command keeps).'),
+    Spec('check_collisions', bool, True, 'Check the arm\'s collision capsules (its arm file\'s or URDF\'s) against '
+         'each other and the obstacles of collision_object each period: slow down closing on a collision inside the '
+         'proximity thresholds, halt at collision_halt_distance (status DECELERATE_FOR_COLLISION, '
+         'HALT_FOR_COLLISION).'),
+    Spec('self_collision_proximity_threshold', float, 0.02, 'Distance between two of the arm\'s links below which '
+         'closing on each other is slowed, m (> collision_halt_distance).', (0.0, 1.0)),
+    Spec('scene_collision_proximity_threshold', float, 0.1, 'Distance between the arm and an obstacle below which '
+         'closing on it is slowed (and, collision_avoidance redundancy, steered clear of), m.', (0.0, 1.0)),
+    Spec('collision_halt_distance', float, 0.01, 'Distance at which motion closing on a collision halts, m.',
+         (0.0, 1.0)),
+    Spec('collision_avoidance', str, REDUNDANCY, 'redundancy: the null space of the task keeps the arm clear '
+         'while the hand does its task, then slow_down; slow_down: only slowing and halting (MoveIt Servo\'s).',
+         choices=COLLISION_AVOIDANCE),
     Spec('fallback', str, 'joint_space', "When the paper's straight line fails (passes a limit, singular, not "
          'converged): joint_space moves to joint angles inside the limits that reach the target (hand path not '
          'straight); none answers the failure.', choices=FALLBACKS),

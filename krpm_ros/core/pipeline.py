@@ -4,81 +4,40 @@ Assembled in one place, `pipeline_for`, in this order:
 
     Servo (core/servo.py): eq. 8 (the joints at their reach limits held) or joint-space tracking,
                            velocity scaling, singular slowing
+      -> AvoidCollisions (core/collision_avoidance.py): near an obstacle or itself, the redundancy steers clear
       -> AccelerationLimit: each rate changes by at most acceleration_limits * dt (with jerk_limits: ruckig's
                             jerk-limited profile)
       -> ReachLimit: a joint faster than its braking bound brakes back onto it; none passes its reach limit
+      -> SlowForCollisions (core/collision_avoidance.py): closing on a collision, slowed, halted before it
       -> RateGuard: rates not finite or over the velocity limits become zero, said as an error
       -> the command interface's CommandShaper (core/joint_commands.py): rates -> a JointCommand
       -> ReachGuard: angles not finite or outside the reach limits are not sent, said as an error
 
 A rate stage is any object with two calls:
 
-    stage(state: TickState, rates) -> Step    the rates on, and what it did (for ~/status or the log)
+    stage(state: TickState, rates) -> Step    the rates on, and what it did (for ~/status or the log; a code)
     stage.reset()                              forget the motion (paused: another controller may move the arm)
 
 The rates the last tick sent in the end, and the time since, are the Pipeline's (state.previous,
 state.dt): a stage that limits their change starts from what the arm was commanded, not from its own
 output, which a later stage may have changed.
 
-A new stage (a position guard, collision avoidance, jerk limits) is a class with those two calls, its
-test, and one line in pipeline_for.  Its place in the list is its order: a guard comes last.
+A new stage is a class with those two calls (core/stage.py), its test, and one line in pipeline_for.  Its
+place in the list is its order: a guard comes last.
 """
 
-from dataclasses import dataclass, replace
-from typing import NamedTuple, Protocol, Sequence
+from dataclasses import replace
+from typing import Sequence
 
 import numpy as np
 
 from krpm_ros.core.arm import Arm
+from krpm_ros.core.collision_avoidance import AvoidCollisions, CollisionCheck, SlowForCollisions
 from krpm_ros.core.hard_limits import brake_to_reach
 from krpm_ros.core.jerk import JerkLimitedRates, JerkLimitedTracking
 from krpm_ros.core.joint_commands import VELOCITY, CommandShaper, JointCommand, shaper_for, within_reach
-from krpm_ros.core.servo import ServoOutput, ServoSettings, limit_rate_change, within_limits
-
-
-@dataclass(frozen=True)
-class TickState:
-    """What the stages of one tick may read; read-only.
-
-    q: (n,) the latest measured joint angles, rad (None before the first joint_states).
-    tick: the loop's monotonic clock, s.  now: the node's clock, s.  period: 1 / rate, s.
-    settings: the servo's limits.  halt_messages: rrl_node's parameter (CommandShaper).
-    moving: a twist, pose, jog or move_to drives the arm.  execution: the executing move_to or None.
-    at_once: the servo stopped the arm with no ramp (the arm is lost, or its rates were not finite).
-    previous: (n,) the rates the last tick sent in the end (zeros after a reset or a stop at once): what
-    a limit on their change starts from.  dt: s since the last tick, at most a period (a late tick allows
-    no bigger step).  elapsed: s since the last tick, as late as it came (a jerk-limited profile runs in
-    time: the arm ran the last rates that long); a period after a reset.  All three are the Pipeline's
-    (Pipeline.since_last).
-    """
-
-    q: np.ndarray | None
-    tick: float
-    now: float
-    period: float
-    settings: ServoSettings
-    halt_messages: int = 0
-    moving: bool = False
-    execution: object = None
-    at_once: bool = False
-    previous: np.ndarray | None = None
-    dt: float = 0.0
-    elapsed: float = 0.0
-
-
-class Step(NamedTuple):
-    """What a rate stage made of the rates: the rates on, a note for ~/status ('' when it changed nothing)
-    and a refusal for the log as an error ('' when none)."""
-
-    rates: np.ndarray
-    note: str = ''
-    refused: str = ''
-
-
-class RateStage(Protocol):
-    def __call__(self, state: TickState, rates: np.ndarray) -> Step: ...
-
-    def reset(self) -> None: ...
+from krpm_ros.core.servo import ServoOutput, limit_rate_change, within_limits
+from krpm_ros.core.stage import RateStage, Step, TickState
 
 
 class AccelerationLimit:
@@ -202,8 +161,10 @@ class Pipeline:
     tick sent in the end (the stages' state.previous: a limit on the change of the rates starts from what
     the arm was commanded, whichever stage changed it last) and when."""
 
-    def __init__(self, stages: Sequence[RateStage], shaper: CommandShaper, guard: ReachGuard):
+    def __init__(self, stages: Sequence[RateStage], shaper: CommandShaper, guard: ReachGuard,
+                 collisions: CollisionCheck | None = None):
         self.stages, self.shaper, self.guard = tuple(stages), shaper, guard
+        self.collisions = collisions  # the stages' collision check, whose scene the controller sets
         self.rest = np.zeros(shaper.arm.n)
         self.sent = self.rest  # (n,) the rates the last tick sent (rest after a reset)
         self.last_tick = None  # monotonic time of the last tick, s; None after a reset
@@ -228,7 +189,7 @@ class Pipeline:
         Returns:
             (the output with the final rates, the stages' notes added to its message; the refusals to log).
         """
-        rates, notes, refused = out.rates, [], []
+        rates, notes, refused, code = out.rates, [], [], out.code
         for stage in self.stages:
             step = stage(state, rates)
             rates = step.rates
@@ -236,11 +197,13 @@ class Pipeline:
                 notes.append(step.note)
             if step.refused:
                 refused.append(step.refused)
+            if step.code is not None:
+                code = step.code
         self.sent, self.last_tick = (self.rest if state.at_once else rates), state.tick
         if rates is out.rates and not notes:
             return out, tuple(refused)
         message = '; '.join(filter(None, (out.message, *notes)))
-        return replace(out, rates=rates, message=message), tuple(refused)
+        return replace(out, rates=rates, message=message, code=code), tuple(refused)
 
     def command(self, state: TickState, rates: np.ndarray) -> tuple[JointCommand | None, tuple[str, ...]]:
         """The message for the command interface, checked.
@@ -274,5 +237,7 @@ def pipeline_for(arm: Arm, interface: str) -> Pipeline:
     Returns:
         The Pipeline.
     """
-    return Pipeline([AccelerationLimit(), ReachLimit(arm), RateGuard()], shaper_for(arm, interface),
-                    ReachGuard(arm))
+    collisions = CollisionCheck(arm)
+    return Pipeline([AvoidCollisions(arm, collisions), AccelerationLimit(), ReachLimit(arm),
+                     SlowForCollisions(collisions), RateGuard()], shaper_for(arm, interface), ReachGuard(arm),
+                    collisions)

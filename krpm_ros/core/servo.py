@@ -41,6 +41,8 @@ class ServoSettings:
     speed_override: 0..1, the share of the commanded speed a twist, pose or jog moves at.
     period: the control period, s (1 / rrl_node's rate): how far a joint may go toward its reach limit.
     objectives: what twist and pose commands pursue in the null space of J (krpm_ros.core.objectives).
+    check_collisions, self_collision_proximity_threshold, scene_collision_proximity_threshold,
+    collision_halt_distance, collision_avoidance: the collision stages' (core/collision_avoidance.py).
     hard_limits: derived, what the RRL keeps (krpm_ros.core.hard_limits).
     """
 
@@ -57,9 +59,18 @@ class ServoSettings:
     jerk_limits: np.ndarray = None
     period: float = 1.0 / RRL_NODE['rate'].default
     objectives: NullSpaceObjectives = NullSpaceObjectives()
+    check_collisions: bool = RRL_NODE['check_collisions'].default
+    self_collision_proximity_threshold: float = RRL_NODE['self_collision_proximity_threshold'].default
+    scene_collision_proximity_threshold: float = RRL_NODE['scene_collision_proximity_threshold'].default
+    collision_halt_distance: float = RRL_NODE['collision_halt_distance'].default
+    collision_avoidance: str = RRL_NODE['collision_avoidance'].default
     hard_limits: HardLimits = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
+        halt = self.collision_halt_distance
+        for name in ('self_collision_proximity_threshold', 'scene_collision_proximity_threshold'):
+            if not getattr(self, name) > halt:
+                raise ValueError(f'{name} must be > collision_halt_distance {halt:g} m (got {getattr(self, name):g})')
         accelerations = (np.full(len(self.velocity_limits), np.inf) if self.acceleration_limits is None
                          else np.ascontiguousarray(self.acceleration_limits, dtype=float))
         object.__setattr__(self, 'hard_limits', HardLimits(

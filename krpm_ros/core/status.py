@@ -24,3 +24,5 @@ class Code(IntEnum):
     SLOW_LOOP = 15
     PAUSED = 16
     JOINT_BOUND = 17
+    DECELERATE_FOR_COLLISION = 18
+    HALT_FOR_COLLISION = 19

@@ -21,6 +21,7 @@ wrote).
 """
 
 import argparse
+import dataclasses
 import fcntl
 import importlib
 import os
@@ -34,8 +35,9 @@ from typing import Callable, Iterator, NamedTuple
 import numpy as np
 from numba.core.dispatcher import Dispatcher
 
-from krpm_ros.core.arm import Arm
+from krpm_ros.core.arm import Arm, Capsule
 from krpm_ros.core.arm_file import find_arm_file, load_arm
+from krpm_ros.core.collision import SHAPES, CollisionModel, Obstacle
 from krpm_ros.core.frames import pose_to_base
 from krpm_ros.core.goal_move import goal_move
 from krpm_ros.core.hard_limits import brake_to_reach
@@ -110,8 +112,19 @@ def _run_kernels(arm):
     pose_to_base(arm, arm.default_positions, len(arm.frames) - 1, target)  # the chain's frames (twist_to_base too)
     matrix_quaternion(target.rotation)  # the poses a node publishes
     matrix_quaternions(target.rotation[None])
+    _run_collision_kernels(arm)
     for name in kernel_modules_outside_the_core():  # found by their sources, not imported by the core
         importlib.import_module(name).warm_up_kernels(arm)
+
+
+def _run_collision_kernels(arm):
+    """The collision kernels, with two capsules of the arm's first and last links and a primitive of each kind."""
+    capsules = (Capsule(1, np.zeros(3), np.full(3, 0.1), 0.05), Capsule(arm.n + 1, np.zeros(3), np.zeros(3), 0.05))
+    model = CollisionModel(dataclasses.replace(arm, capsules=capsules, disabled_collisions=()))
+    model.pairs = np.array([[0, 1]])  # checked even when adjacent: every kernel runs
+    model.scene([Obstacle('warm-up', 0, shape, (0.1,) * SHAPES[shape][1], np.eye(3), np.full(3, 0.5))
+                 for shape in SHAPES])
+    model.distance_rates(model.proximity(arm.default_positions, 1.0), np.arange(3))
 
 
 def kernel_modules_outside_the_core() -> list[str]:

@@ -125,7 +125,9 @@ def test_servo_settings_defaults_are_the_documented_ones(krpm4):
     for field in fields(ServoSettings):
         if field.name not in ('velocity_limits', 'acceleration_limits', 'jerk_limits', 'weighting', 'period',
                               'objectives', 'hard_limits'):
-            expected = float(documented[field.name])  # PyYAML reads '1.0e8' as a string
+            expected = documented[field.name]
+            if not isinstance(expected, (bool, str)) or field.name == 'singular_condition':
+                expected = float(expected)  # PyYAML reads '1.0e8' as a string
             assert getattr(settings, field.name) == getattr(plain, field.name) == expected, field.name
     assert settings.period == plain.period == 1.0 / float(documented['rate'])
     assert settings.jerk_limits is None and plain.jerk_limits is None  # none by default: no ruckig per tick

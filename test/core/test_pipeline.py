@@ -5,6 +5,7 @@ import pytest
 
 from krpm_ros.core.joint_commands import POSITION, TRAJECTORY, VELOCITY, JointCommand, shaper_for
 from krpm_ros.core.parameters import RRL_NODE, defaults
+from krpm_ros.core.collision_avoidance import AvoidCollisions, SlowForCollisions
 from krpm_ros.core.pipeline import (AccelerationLimit, Pipeline, RateGuard, ReachGuard, ReachLimit, Step, TickState,
                                     pipeline_for)
 from krpm_ros.core.servo import ServoOutput, ServoSettings
@@ -124,5 +125,6 @@ def test_an_output_no_stage_changes_is_passed_on_unchanged(krpm4, settings):
 
 def test_rrl_nodes_pipeline_is_acceleration_limit_reach_limit_rate_guard_then_the_interfaces_shaper(krpm4):
     pipeline = pipeline_for(krpm4, POSITION)
-    assert [type(stage) for stage in pipeline.stages] == [AccelerationLimit, ReachLimit, RateGuard]
+    assert [type(stage) for stage in pipeline.stages] == [AvoidCollisions, AccelerationLimit, ReachLimit,
+                                                          SlowForCollisions, RateGuard]
     assert pipeline.shaper.interface == POSITION and isinstance(pipeline.guard, ReachGuard)

@@ -1,0 +1,227 @@
+"""The collision stages of the pipeline: the redundancy steers clear, and a floor slows and halts the arm.
+
+Each period the distances of the arm's capsule pairs and of the capsules to the scene's obstacles
+(core/collision.py) are computed once; the pairs inside their proximity threshold d_t
+(self_collision_proximity_threshold or scene_collision_proximity_threshold) are near.  For a near pair at
+distance d, with g its row of the distance's Jacobian (d' = g w) and d_h the collision_halt_distance:
+
+    AvoidCollisions (collision_avoidance redundancy; before the acceleration limit): a velocity damper
+    (after Faverjon and Tournassoud 1987): a near pair does not close, and opens nearer its halt distance,
+
+        g w >= b = e v (d_t - d) / (d_t - d_h),   v = max_linear_speed, e = ESCAPE_SHARE,
+
+    kept by motion in the null space of the task, N = I - J^+ J (Maciejewski and Klein 1985):
+
+        w' = w + N G^T lambda,   (G N G^T + mu I) lambda = b - G w   over the pairs it binds, lambda >= 0,
+
+    so the hand keeps its twist while the elbow moves away; joints held by their reach limits take no part,
+    and no joint passes its velocity limit for it.  When a closing pair is one the null space cannot move
+    (N g = 0: a link the hand carries, whose motion is the task), nothing is steered: the floor halts it.
+
+    SlowForCollisions (always, with check_collisions; after the reach limit): MoveIt Servo's behaviour as the
+    floor.  While a near pair closes (g w < 0), every rate is scaled by
+
+        s = min over the closing pairs of  min(sqrt((d - d_h) / (d_t - d_h)), (d - d_h) / (-g w T)),
+
+    (1 at d_t, 0 at d_h, and never a step past d_h within the period T), and 0 within HALT_BAND of d_h.  The
+    square root brakes the approach as a constant deceleration does, to a stop at d_h in finite time (a
+    linear ramp would approach it ever slower, as MoveIt Servo's exponential one does).  ~/status:
+    DECELERATE_FOR_COLLISION below 1, HALT_FOR_COLLISION at 0.  Motion that opens every near gap is never
+    slowed.
+"""
+
+from typing import NamedTuple
+
+import numpy as np
+
+from krpm_ros.core.arm import Arm
+from krpm_ros.core.collision import REDUNDANCY, CollisionModel, Proximity
+from krpm_ros.core.hard_limits import braking_bounds, largest_share
+from krpm_ros.core.kinematics import jacobian
+from krpm_ros.core.stage import Step, TickState
+from krpm_ros.core.status import Code
+
+ESCAPE_SHARE = 0.1  # of max_linear_speed: how fast a near pair opens at the halt distance (0 at the threshold)
+HALT_BAND = 5e-4  # m beyond the halt distance that count as on it
+ACTIVE_SET_PASSES = 4  # the pairs bound by the damper: a pass drops those pulled (lambda < 0), adds those broken
+STEERABLE = 1e-6  # |N g| / |g| at or below which a pair is not steerable (0 but for rounding)
+REGULARIZATION = 1e-6  # mu, relative to the largest diagonal of G N G^T: a pair the null space cannot move stays
+
+
+class Near(NamedTuple):
+    """The pairs inside their thresholds at one configuration."""
+
+    rows: np.ndarray  # (k,) int, indices in the Proximity
+    distances: np.ndarray  # (k,) m
+    thresholds: np.ndarray  # (k,) m
+    rates: np.ndarray  # (k, n): G, d' = G w
+    closest: int  # the index in rows of the nearest pair
+    proximity: Proximity  # all of the configuration's pairs
+
+
+class CollisionCheck:
+    """The near pairs of the tick, computed once for the stages that share it.
+
+    arm: the arm (its capsules).  The scene: `scene(obstacles)`, replaced whole (safe from another thread).
+    """
+
+    def __init__(self, arm: Arm):
+        self.model = CollisionModel(arm)
+        self._seen = (None, None, None)  # (tick, q, Near) of the last computation
+
+    def scene(self, obstacles) -> None:
+        """Check against these obstacles from the next tick on (core.collision.Obstacle, the whole scene)."""
+        self.model.scene(obstacles)
+
+    def near(self, state: TickState) -> Near | None:
+        """The near pairs at state.q (None: none, or no joint angles yet, or check_collisions off).
+
+        Args:
+            state: the tick's TickState.
+        Returns:
+            The Near pairs, or None.
+        """
+        s = state.settings
+        if not s.check_collisions or state.q is None:
+            return None
+        tick, q, near = self._seen
+        if tick == state.tick and q is state.q:
+            return near
+        scene = self.model.scene_arrays  # read once: the executor thread may replace the scene
+        if not len(self.model.pairs) and not len(scene.obstacles):
+            near = None
+        else:
+            proximity = self.model.proximity(state.q, max(s.self_collision_proximity_threshold,
+                                                          s.scene_collision_proximity_threshold), scene)
+            thresholds = np.full(len(proximity.distances), s.scene_collision_proximity_threshold)
+            thresholds[:len(self.model.pairs)] = s.self_collision_proximity_threshold
+            rows = np.flatnonzero(proximity.distances < thresholds)
+            near = None
+            if rows.size:
+                distances = proximity.distances[rows]
+                near = Near(rows, distances, thresholds[rows], self.model.distance_rates(proximity, rows),
+                            int(np.argmin(distances)), proximity)
+        self._seen = (state.tick, state.q, near)
+        return near
+
+    def describe(self, near: Near, index: int) -> str:
+        """'panda_link3 and obstacle 'box' at 12.3 mm' for near pair `index`."""
+        return f'{self.model.pair(near.proximity, int(near.rows[index])).text} at {1e3 * near.distances[index]:.1f} mm'
+
+
+class AvoidCollisions:
+    """Rate stage: the velocity damper kept by the null space of the task (module docstring)."""
+
+    def __init__(self, arm: Arm, check: CollisionCheck):
+        self.arm, self.check = arm, check
+
+    def __call__(self, state: TickState, rates: np.ndarray) -> Step:
+        s = state.settings
+        if s.collision_avoidance != REDUNDANCY or not rates.any():
+            return Step(rates)
+        near = self.check.near(state)
+        if near is None:
+            return Step(rates)
+        halt = s.collision_halt_distance
+        floor = ESCAPE_SHARE * s.max_linear_speed * (near.thresholds - near.distances) / (near.thresholds - halt)
+        G = near.rates
+        if np.all(G @ rates >= floor):
+            return Step(rates)
+        lowest, highest = braking_bounds(state.q, self.arm.lower, self.arm.upper, s.hard_limits.accelerations,
+                                         s.period)
+        lowest, highest = np.maximum(lowest, -s.velocity_limits), np.minimum(highest, s.velocity_limits)
+        free = (rates > lowest + 1e-9) & (rates < highest - 1e-9)  # a joint on its braking bound is held
+        change = null_space_correction(jacobian(self.arm, state.q), G, rates, floor, free)
+        if change is None:
+            return Step(rates)
+        # As much of the change as the joints' bounds allow: the task's rates are not scaled for it (a pair the
+        # null space hardly moves, as the hand's own approach, is left to SlowForCollisions)
+        avoided = rates + largest_share(rates, change, lowest, highest) * change
+        return Step(avoided, f'steering clear of {self.check.describe(near, near.closest)}')
+
+    def reset(self) -> None:
+        pass
+
+
+def null_space_correction(J: np.ndarray, G: np.ndarray, rates: np.ndarray, floor: np.ndarray,
+                          free: np.ndarray) -> np.ndarray | None:
+    """The change of the rates in the null space of the task that keeps G w >= floor, over the pairs it binds.
+
+    Args:
+        J: (m, n) the task Jacobian.
+        G: (k, n) the near pairs' rows (d' = G w).
+        rates: (n,) w.
+        floor: (k,) the smallest d' allowed, m/s.
+        free: (n,) bool, the joints that may change.
+    Returns:
+        (n,) the change N G_A^T lambda (lambda >= 0 over the bound pairs A), or None when none helps or the
+        task itself closes a gap (the pair of a body the null space does not move is closing).
+
+    Example: a 3-joint arm (unit links along x), task the hand's x only; the elbow (joint 2's point) must
+    not move down: the correction keeps the hand's x rate and meets the floor.
+
+    >>> J = np.ones((1, 3))  # dx = w1 + w2 + w3
+    >>> G = np.array([[1.0, 0.0, 0.0]])  # the gap's rate is w1
+    >>> change = null_space_correction(J, G, np.array([-1.0, 0.0, 0.0]), np.array([0.0]), np.ones(3, bool))
+    >>> (J @ change).round(12).tolist(), (G @ (np.array([-1.0, 0, 0]) + change)).round(5).tolist()
+    ([0.0], [-0.0])
+    """
+    Jf = J * free
+    N = np.diag(free.astype(float)) - Jf.T @ np.linalg.pinv(Jf @ Jf.T, rcond=1e-10) @ Jf
+    # A closing pair the null space cannot move (|N g| = 0: carried by the hand, whose motion is the task) will
+    # halt the arm whatever the posture: no steering then, which would only churn it
+    GN = G @ N
+    steerable = (GN * G).sum(axis=1) > STEERABLE ** 2 * (G * G).sum(axis=1)
+    bound = G @ rates < floor
+    if (bound & ~steerable).any():
+        return None
+    change = None
+    for _ in range(ACTIVE_SET_PASSES):
+        if not bound.any():
+            break
+        GA = G[bound]
+        M = GN[bound] @ GA.T
+        M += REGULARIZATION * max(float(np.max(np.diag(M))), 1e-12) * np.eye(len(M))
+        lam = np.linalg.solve(M, floor[bound] - GA @ rates)
+        if np.any(lam < 0.0):
+            bound[np.flatnonzero(bound)[lam < 0.0]] = False
+            continue
+        change = N @ GA.T @ lam
+        broken = G @ (rates + change) < floor - 1e-12
+        if not (broken & ~bound).any():
+            break
+        bound |= broken
+    return change
+
+
+class SlowForCollisions:
+    """Rate stage: Servo's slow-down and halt before contact (module docstring)."""
+
+    def __init__(self, check: CollisionCheck):
+        self.check = check
+
+    def __call__(self, state: TickState, rates: np.ndarray) -> Step:
+        if not rates.any():
+            return Step(rates)
+        near = self.check.near(state)
+        if near is None:
+            return Step(rates)
+        closing = near.rates @ rates
+        approaching = closing < 0.0
+        if not approaching.any():
+            return Step(rates)
+        s = state.settings
+        room = near.distances[approaching] - s.collision_halt_distance
+        ramp = np.sqrt(np.maximum(room, 0.0) / (near.thresholds[approaching] - s.collision_halt_distance))
+        within = room / (-closing[approaching] * s.period)
+        shares = np.where(room > HALT_BAND, np.clip(np.minimum(ramp, within), 0.0, 1.0), 0.0)
+        scale = float(shares.min())
+        if scale >= 1.0:
+            return Step(rates)
+        pair = self.check.describe(near, int(np.flatnonzero(approaching)[np.argmin(shares)]))
+        if scale <= 0.0:
+            return Step(np.zeros_like(rates), f'halted for collision: {pair}', code=Code.HALT_FOR_COLLISION)
+        return Step(rates * scale, f'slowed to {scale:.0%} for collision: {pair}', code=Code.DECELERATE_FOR_COLLISION)
+
+    def reset(self) -> None:
+        pass

@@ -1,0 +1,314 @@
+"""Collision geometry, distances and the collision stages (core/collision.py, core/collision_avoidance.py).
+
+coal (the distance library under pinocchio) is the independent judge of the distances.  The stages are
+driven as mock_arm_node drives an arm: each command integrated for a period."""
+
+import coal
+import numpy as np
+import pytest
+
+from krpm_ros.core.arm_file import ArmFileError, arm_from_dict, arm_from_urdf, load_arm
+from krpm_ros.core.collision import (ADD, BOX, CYLINDER, REMOVE, SPHERE, CollisionModel, obstacles_from,
+                                     sampled_collision_matrix)
+from krpm_ros.core.controller import Controller
+from krpm_ros.core.kinematics import chain_frames, forward_kinematics
+from krpm_ros.core.parameters import RRL_NODE, defaults
+from krpm_ros.core.rotations import quaternion_matrix
+from krpm_ros.core.status import Code
+from conftest import CONFIG
+
+HALT = RRL_NODE['collision_halt_distance'].default
+
+
+@pytest.fixture(scope='module')
+def ur5():
+    return arm_from_urdf((CONFIG / 'ur5.urdf').read_text(), 'base_link', 'tool0')
+
+
+def random_obstacles(arm, rng, count=10):
+    """`count` primitives of every kind, posed at random in the base frame within the arm's reach."""
+    primitives, poses = [], []
+    for i in range(count):
+        shape = (BOX, SPHERE, CYLINDER)[i % 3]
+        dims = {BOX: rng.uniform(0.05, 0.3, 3), SPHERE: rng.uniform(0.03, 0.15, 1),
+                CYLINDER: rng.uniform([0.05, 0.02], [0.4, 0.15])}[shape]
+        quaternion = rng.normal(size=4)
+        primitives.append((shape, tuple(dims)))
+        poses.append((rng.uniform(-0.8, 0.8, 3), tuple(quaternion / np.linalg.norm(quaternion))))
+    obstacles, problem = obstacles_from(arm, 'random', '', primitives, poses)
+    assert problem is None
+    return obstacles
+
+
+def coal_capsule(a, b, radius):
+    """A coal geometry and its placement for the capsule of segment a-b (world frame)."""
+    axis = b - a
+    length = float(np.linalg.norm(axis))
+    if length < 1e-12:
+        return coal.Sphere(radius), coal.Transform3s(np.eye(3), a)
+    z = axis / length
+    x = np.cross(z, [1.0, 0.0, 0.0] if abs(z[0]) < 0.9 else [0.0, 1.0, 0.0])
+    x /= np.linalg.norm(x)
+    return coal.Capsule(radius, length), coal.Transform3s(np.column_stack([x, np.cross(z, x), z]), 0.5 * (a + b))
+
+
+def coal_primitive(obstacle):
+    d = obstacle.dimensions
+    shape = {BOX: lambda: coal.Box(*d), SPHERE: lambda: coal.Sphere(d[0]), CYLINDER: lambda: coal.Cylinder(d[1], d[0])}
+    return shape[obstacle.shape](), coal.Transform3s(obstacle.rotation, obstacle.centre)
+
+
+def coal_distance(first, second):
+    request, result = coal.DistanceRequest(), coal.DistanceResult()
+    request.gjk_tolerance = 1e-10  # its default 1e-6 leaves cylinder distances 3e-6 m off
+    return coal.distance(*first, *second, request, result)
+
+
+@pytest.mark.parametrize('name', ['panda', 'ur5'])
+def test_distances_agree_with_coal_to_a_micrometre(name, panda, ur5):
+    arm = {'panda': panda, 'ur5': ur5}[name]
+    rng = np.random.default_rng(7)
+    model = CollisionModel(arm)
+    model.scene(random_obstacles(arm, rng))
+    worst, compared = 0.0, 0
+    for q in rng.uniform(np.maximum(arm.lower, -np.pi), np.minimum(arm.upper, np.pi), (100, arm.n)):
+        proximity = model.proximity(q)
+        rotations, origins = chain_frames(arm, q)
+        ends = [(origins[c.frame] + rotations[c.frame] @ c.a, origins[c.frame] + rotations[c.frame] @ c.b, c.radius)
+                for c in arm.capsules]
+        pairs = [(coal_capsule(*ends[i]), coal_capsule(*ends[j])) for i, j in model.pairs]
+        pairs += [(coal_primitive(o), coal_capsule(*end)) for o in model.scene_arrays.obstacles for end in ends]
+        for ours, (first, second) in zip(proximity.distances, pairs):
+            theirs = coal_distance(first, second)
+            if ours > 1e-4 and theirs > 1e-4:  # separated: inside, a depth is a lower bound (module docstring)
+                worst, compared = max(worst, abs(ours - theirs)), compared + 1
+    print(f'{name}: {compared} pairs, largest difference from coal {worst:.2e} m', end=' ')
+    assert compared > 1000 and worst <= 1e-6
+
+
+def test_distance_rates_are_the_distances_derivative(panda):
+    rng = np.random.default_rng(3)
+    model = CollisionModel(panda)
+    model.scene(random_obstacles(panda, rng))
+    for q in rng.uniform(panda.lower, panda.upper, (20, panda.n)):
+        w, h = rng.normal(size=panda.n), 1e-6
+        proximity = model.proximity(q)
+        rows = np.flatnonzero(proximity.distances > 1e-3)
+        G = model.distance_rates(proximity, rows)
+        numeric = (model.proximity(q + h * w).distances - model.proximity(q - h * w).distances)[rows] / (2 * h)
+        np.testing.assert_allclose(G @ w, numeric, atol=1e-5)
+
+
+def test_the_panda_checks_the_pairs_that_can_collide(panda):
+    # Adjacent links never (they share a joint); the sampled matrix of config/panda.yaml disables the rest
+    model = CollisionModel(panda)
+    names = {tuple(sorted((panda.frames[panda.capsules[i].frame], panda.frames[panda.capsules[j].frame])))
+             for i, j in model.pairs}
+    assert names == {('panda_link0', 'panda_link4'), ('panda_link0', 'panda_link5'), ('panda_link0', 'panda_link6'),
+                     ('panda_link0', 'panda_link7'), ('panda_link1', 'panda_link5'), ('panda_link1', 'panda_link6'),
+                     ('panda_link1', 'panda_link7'), ('panda_link2', 'panda_link5'), ('panda_link2', 'panda_link6'),
+                     ('panda_link2', 'panda_link7')}
+    sampled = {(a, b) for a, b, _ in sampled_collision_matrix(panda)}  # what `collision_matrix panda.yaml` prints
+    assert sampled == set(panda.disabled_collisions)
+    assert min(model.proximity(panda.default_positions).distances) > 0.1  # the ready pose is clear
+
+
+def test_urdf_collision_elements_become_capsules():
+    urdf = """<robot name="r">
+      <link name="base"><collision><geometry><sphere radius="0.1"/></geometry></collision></link>
+      <link name="l1"><collision><origin xyz="0 0 0.2" rpy="0 0 0"/>
+        <geometry><cylinder radius="0.05" length="0.4"/></geometry></collision></link>
+      <link name="l2"><collision><geometry><box size="0.1 0.2 0.6"/></geometry></collision>
+        <collision><geometry><mesh filename="package://x.stl"/></geometry></collision></link>
+      <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>
+        <limit lower="-1" upper="1" velocity="1"/></joint>
+      <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="0 0 0.5"/>
+        <axis xyz="0 1 0"/><limit lower="-1" upper="1" velocity="1"/></joint>
+    </robot>"""
+    arm = arm_from_urdf(urdf, 'base', 'l2')
+    sphere, cylinder, box = arm.capsules  # the mesh is not read
+    assert sphere.frame == 0 and sphere.radius == 0.1 and np.array_equal(sphere.a, sphere.b)
+    np.testing.assert_allclose([cylinder.a, cylinder.b], [[0, 0, 0], [0, 0, 0.4]])
+    assert cylinder.frame == 1 and cylinder.radius == 0.05
+    # The box along its longest side (z), the radius its cross-section's half diagonal: it holds the box
+    np.testing.assert_allclose([box.a, box.b], [[0, 0, -0.3], [0, 0, 0.3]])
+    assert box.radius == pytest.approx(0.5 * np.hypot(0.1, 0.2))
+
+
+def test_the_ur5_urdf_has_capsules_and_disables_the_pairs_that_always_touch(ur5):
+    assert len(ur5.capsules) == 7
+    assert {(ur5.frames[a], ur5.frames[b]) for a, b in ur5.disabled_collisions} == {
+        ('base_link', 'upper_arm_link'), ('forearm_link', 'wrist_2_link')}
+
+
+def test_a_collision_block_naming_an_unknown_link_is_refused(krpm4):
+    data = {'kind': 'planar', 'joints': [{'name': f'j{i}', 'length': 1.0, 'lower': -1, 'upper': 1} for i in range(3)],
+            'collision': {'capsules': [{'link': 'elbow', 'a': [0, 0, 0], 'b': [1, 0, 0], 'radius': 0.1}]}}
+    with pytest.raises(ArmFileError, match=r"collision.capsules\[0\].link: 'elbow' is not a frame of the chain"):
+        arm_from_dict(data, 'x.yaml')
+
+
+def test_the_krpm_links_are_capsules_of_their_length(krpm4):
+    assert [(c.frame, c.b.tolist(), c.radius) for c in krpm4.capsules] == [
+        (i, [1.0, 0.0, 0.0], 0.05) for i in range(1, 5)]
+    assert CollisionModel(krpm4).pairs.size == 0  # its links pass each other (parallel planes): obstacles only
+
+
+class Clock:
+    def __init__(self):
+        self.t = 1000.0
+
+    def __call__(self):
+        return self.t
+
+
+class Drive:
+    """A controller driving an arm that goes where it is commanded, with a scene, for `seconds`."""
+
+    def __init__(self, arm, twist, seconds, scene=(), q=None, **parameters):
+        self.arm, self.clock = arm, Clock()
+        self.controller = Controller(arm, {**defaults(RRL_NODE, arm), **parameters}, self.clock, self.clock)
+        for object_id, primitives, poses in scene:
+            assert self.controller.collision_object(object_id, ADD, '', primitives, poses) is None
+        judge = CollisionModel(arm)
+        judge.scene(self.controller.pipeline.collisions.model.scene_arrays.obstacles)
+        period = 1.0 / self.controller.parameters['rate']
+        q = arm.default_positions.copy() if q is None else q.copy()
+        self.start, self.codes, self.messages, self.scene_clearance, self.self_clearance = q.copy(), [], [], [], []
+        for _ in range(round(seconds / period)):
+            self.controller.joint_state(q.copy(), None, 0.0)
+            self.controller.twist(np.asarray(twist, dtype=float), None, '')
+            tick = self.controller.next_command(self.clock.t)
+            self.codes.append(self.controller.last.code)
+            self.messages.append(self.controller.last.message)
+            q = q + np.asarray(tick.rates) * period
+            self.clock.t += period
+            distances = judge.proximity(q).distances
+            self.self_clearance.append(distances[:len(judge.pairs)].min(initial=np.inf))
+            self.scene_clearance.append(distances[len(judge.pairs):].min(initial=np.inf))
+        self.q = q
+
+    def hand_moved(self) -> np.ndarray:
+        return forward_kinematics(self.arm, self.q).position - forward_kinematics(self.arm, self.start).position
+
+
+TABLE = ('table', [(BOX, (0.4, 0.6, 0.1))], [((0.45, 0.0, 0.35), (0.0, 0.0, 0.0, 1.0))])  # top at z 0.4
+
+
+@pytest.mark.parametrize('avoidance', ['redundancy', 'slow_down'])
+def test_the_hand_driven_into_a_table_halts_before_it(panda, avoidance):
+    # The ready pose's flange is at z 0.59, 0.19 m above the table's top; driven down at 0.1 m/s for 8 s
+    run = Drive(panda, [0, 0, -0.1, 0, 0, 0], 8.0, [TABLE], collision_avoidance=avoidance)
+    closest = min(run.scene_clearance)
+    print(f'{avoidance}: the hand came down {-run.hand_moved()[2]:.3f} m, closest {1e3 * closest:.1f} mm;', end=' ')
+    assert closest >= 0.9 * HALT  # no contact: it halted at the halt distance
+    assert run.codes[-1] == Code.HALT_FOR_COLLISION and "obstacle 'table'" in run.messages[-1]
+    assert Code.DECELERATE_FOR_COLLISION in run.codes  # it slowed down before halting
+
+
+def test_motion_that_opens_the_gap_is_not_slowed(panda):
+    down = Drive(panda, [0, 0, -0.1, 0, 0, 0], 8.0, [TABLE])
+    assert down.codes[-1] == Code.HALT_FOR_COLLISION
+    up, free = (Drive(panda, [0, 0, 0.1, 0, 0, 0], 0.5, scene, q=down.q) for scene in ([TABLE], ()))
+    assert up.codes == free.codes and np.array_equal(up.q, free.q)  # as if there were no table
+
+
+def test_check_collisions_false_drives_into_the_table(panda):
+    run = Drive(panda, [0, 0, -0.1, 0, 0, 0], 3.0, [TABLE], check_collisions=False)
+    assert min(run.scene_clearance) < 0.0 and Code.HALT_FOR_COLLISION not in run.codes
+
+
+# The hand pulled 0.3 m toward the base: the elbow comes down and back, onto a ball
+BALL = ('ball', [(SPHERE, (0.05,))], [((-0.35, 0.0, 0.30), (0.0, 0.0, 0.0, 1.0))])
+
+
+def test_the_redundancy_steers_the_elbow_clear_where_slowing_down_halts(panda):
+    runs = {mode: Drive(panda, [-0.1, 0, 0, 0, 0, 0], 3.0, [BALL], collision_avoidance=mode)
+            for mode in ('redundancy', 'slow_down')}
+    shares = {mode: -run.hand_moved()[0] / 0.3 for mode, run in runs.items()}
+    clearance = {mode: min(run.scene_clearance) for mode, run in runs.items()}
+    print(f"hand path done: redundancy {shares['redundancy']:.0%} (closest {1e3 * clearance['redundancy']:.0f} mm), "
+          f"slow_down {shares['slow_down']:.0%} (closest {1e3 * clearance['slow_down']:.0f} mm);", end=' ')
+    assert shares['redundancy'] >= 0.9 and shares['slow_down'] < 0.6
+    assert clearance['redundancy'] >= 0.9 * RRL_NODE['scene_collision_proximity_threshold'].default
+    assert any('steering clear of' in m for m in runs['redundancy'].messages)
+    # The hand kept its line (integrating the commands, it drifts 0.4 mm in z with no ball)
+    assert np.abs(runs['redundancy'].hand_moved()[1:]).max() < 2e-3
+
+
+def test_self_collision_halts_the_panda_before_its_links_touch(panda):
+    # Straight down from the ready pose, the forearm folds onto the upper arm
+    run = Drive(panda, [0, 0, -0.1, 0, 0, 0], 10.0)
+    assert min(run.self_clearance) >= 0.9 * HALT
+    assert run.codes[-1] == Code.HALT_FOR_COLLISION and 'panda_link2 and panda_link5' in run.messages[-1]
+
+
+BAD_OBJECTS = {
+    'unknown frame': ('world', [(BOX, (1, 1, 1))], [((0, 0, 0), (0, 0, 0, 1))], "frame 'world' is not one of"),
+    'NaN pose': ('', [(BOX, (1, 1, 1))], [((np.nan, 0, 0), (0, 0, 0, 1))], 'not a finite pose'),
+    'zero quaternion': ('', [(BOX, (1, 1, 1))], [((0, 0, 0), (0, 0, 0, 0))], 'unit quaternion'),
+    'zero size': ('', [(BOX, (1, 0, 1))], [((0, 0, 0), (0, 0, 0, 1))], 'dimensions must be finite and > 0'),
+    'negative radius': ('', [(SPHERE, (-0.1,))], [((0, 0, 0), (0, 0, 0, 1))], 'dimensions must be finite and > 0'),
+    'unknown type': ('', [(5, (1, 1, 1))], [((0, 0, 0), (0, 0, 0, 1))], 'type 5 is not one of BOX (1)'),
+    'mismatched lengths': ('', [(BOX, (1, 1, 1))], [], '1 primitives but 0 primitive_poses'),
+    'dimension count': ('', [(CYLINDER, (1,))], [((0, 0, 0), (0, 0, 0, 1))], 'a CYLINDER has 2 dimensions, not 1'),
+}
+
+
+@pytest.mark.parametrize('case', sorted(BAD_OBJECTS))
+def test_a_bad_collision_object_is_refused_naming_it_and_nothing_changes(panda, case):
+    frame, primitives, poses, reason = BAD_OBJECTS[case]
+    controller = Controller(panda, defaults(RRL_NODE, panda), Clock(), Clock())
+    assert controller.collision_object(*TABLE[:1], ADD, '', *TABLE[1:]) is None
+    before = controller.pipeline.collisions.model.scene_arrays
+    warning = controller.collision_object('table', ADD, frame, primitives, poses)
+    assert "object 'table' refused" in warning and reason in warning
+    assert controller.pipeline.collisions.model.scene_arrays is before
+
+
+def test_an_unknown_operation_is_refused(panda):
+    controller = Controller(panda, defaults(RRL_NODE, panda), Clock(), Clock())
+    assert 'operation 3 is not ADD (0) or REMOVE (1)' in controller.collision_object('x', 3, '', [], [])
+
+
+def test_the_latest_object_of_an_id_is_kept_and_remove_drops_it(panda):
+    controller = Controller(panda, defaults(RRL_NODE, panda), Clock(), Clock())
+    check = controller.pipeline.collisions.model
+    controller.collision_object('a', ADD, '', [(SPHERE, (0.1,))], [((1, 0, 0), (0, 0, 0, 1))])
+    controller.collision_object('b', ADD, 'panda_link8', [(BOX, (0.1, 0.1, 0.1))], [((0, 0, 0.05), (0, 0, 0, 1))])
+    controller.collision_object('a', ADD, '', [(SPHERE, (0.2,)), (SPHERE, (0.3,))],
+                                [((1, 0, 0), (0, 0, 0, 1)), ((2, 0, 0), (0, 0, 0, 1))])
+    assert [(o.id, o.dimensions) for o in check.scene_arrays.obstacles] == [('a', (0.2,)), ('a', (0.3,)),
+                                                                            ('b', (0.1, 0.1, 0.1))]
+    assert check.scene_arrays.obstacles[2].frame == panda.frames.index('panda_link8')  # moves with the hand
+    controller.collision_object('a', REMOVE, '', [], [])
+    assert [o.id for o in check.scene_arrays.obstacles] == ['b']
+
+
+def test_obstacle_poses_are_read_as_quaternions_x_y_z_w(panda):
+    turn = (0.0, 0.0, np.sin(np.pi / 4), np.cos(np.pi / 4))  # 90 deg about z
+    obstacles, _ = obstacles_from(panda, 'x', '', [(BOX, (0.1, 0.2, 0.3))], [((0, 0, 0), turn)])
+    np.testing.assert_allclose(obstacles[0].rotation, quaternion_matrix(turn))
+    np.testing.assert_allclose(obstacles[0].rotation @ [1, 0, 0], [0, 1, 0], atol=1e-12)
+
+
+def test_thresholds_at_or_below_the_halt_distance_are_refused(panda):
+    from krpm_ros.core.servo import ServoSettings
+    with pytest.raises(ValueError, match='self_collision_proximity_threshold must be > collision_halt_distance'):
+        ServoSettings.from_parameters({**defaults(RRL_NODE, panda), 'self_collision_proximity_threshold': 0.01})
+
+
+def test_the_arm_files_load_with_their_geometry():
+    assert len(load_arm(CONFIG / 'panda.yaml').capsules) == 8
+    assert len(load_arm(CONFIG / 'krpm4_fig4.yaml').capsules) == 4
+
+
+def test_an_obstacle_fixed_to_the_hand_is_drawn_where_the_hand_is(panda):
+    from krpm_ros.core.markers import obstacle_shapes
+    obstacles, _ = obstacles_from(panda, 'tool', 'panda_link8', [(CYLINDER, (0.2, 0.03))],
+                                  [((0, 0, 0.1), (0, 0, 0, 1))])
+    shape, = obstacle_shapes(panda, panda.default_positions, obstacles)
+    hand = forward_kinematics(panda, panda.default_positions)
+    np.testing.assert_allclose(shape.points[0], hand.position + hand.rotation @ [0, 0, 0.1], atol=1e-12)
+    np.testing.assert_allclose(shape.rotation, hand.rotation, atol=1e-12)
+    assert shape.kind == 'cylinder' and shape.extent == (0.06, 0.06, 0.2)
