@@ -8,14 +8,16 @@ find_package(rosidl_default_generators REQUIRED)
 find_package(std_msgs REQUIRED)
 find_package(geometry_msgs REQUIRED)
 find_package(trajectory_msgs REQUIRED)
+find_package(shape_msgs REQUIRED)
 find_package(action_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Status.msg"
+  "msg/CollisionObject.msg"
   "srv/MoveTo.srv"
   "srv/ResetJoints.srv"
   "action/MoveTo.action"
-  DEPENDENCIES std_msgs geometry_msgs trajectory_msgs action_msgs
+  DEPENDENCIES std_msgs geometry_msgs trajectory_msgs shape_msgs action_msgs
 )
 
 ament_export_dependencies(rosidl_default_runtime)

@@ -1,5 +1,6 @@
 """What rrl_node's ~/markers draws, as plain shapes (no ROS): the arm, its joints coloured by weight and
-limit margin, the hand's trail, the move_to target and planned hand path, the planar arm's limit zones.
+limit margin, the hand's trail, the move_to target and planned hand path, the planar arm's limit zones, the
+scene's obstacles.
 
 The node turns each Shape into a visualization_msgs/Marker (RViz, Foxglove's 3D panel); the demo draws
 the same shapes with matplotlib from a recorded bag.  All points are in the arm's base frame, m.
@@ -11,28 +12,55 @@ from dataclasses import dataclass
 import numpy as np
 
 from krpm_ros.core.arm import PLANAR, Arm
-from krpm_ros.core.kinematics import joint_positions
+from krpm_ros.core.collision import BOX, CYLINDER, SPHERE
+from krpm_ros.core.kinematics import chain_frames, joint_positions
 
 LINE_STRIP, SPHERES, TRIANGLES = 'line_strip', 'spheres', 'triangles'
+SOLIDS = {BOX: 'cube', SPHERE: 'sphere', CYLINDER: 'cylinder'}  # one solid at a pose: an obstacle's primitive
 WEIGHT_RED = 100.0  # A_ii drawn fully red: the paper's ABIG (Figure 4)
 LINK_GREY = (0.6, 0.6, 0.65, 1.0)
 TRAIL_BLUE = (0.2, 0.5, 1.0, 0.8)
 PATH_VIOLET = (0.7, 0.3, 0.9, 0.9)
 TARGET_ORANGE = (1.0, 0.6, 0.0, 1.0)
 ZONE_RED = (1.0, 0.1, 0.1, 0.35)
+OBSTACLE_AMBER = (0.9, 0.5, 0.1, 0.5)
 ZONE_SEGMENTS = 12  # triangles of a limit zone's fan
 
 
 @dataclass
 class Shape:
     """One marker: points (k, 3), one colour (4,) or one per point (k, 4), RGBA in 0..1, and a size, m
-    (line width, sphere diameter)."""
+    (line width, sphere diameter).  A solid (SOLIDS) is one point, its centre, with its rotation (3, 3) and
+    its extent along its own axes (3,), m (a cylinder's axis is z)."""
 
     name: str
     kind: str
     points: np.ndarray
     colors: np.ndarray
     size: float
+    rotation: np.ndarray = None
+    extent: tuple = ()
+
+
+def obstacle_shapes(arm: Arm, q: np.ndarray, obstacles) -> list[Shape]:
+    """The scene's obstacles (core.collision.Obstacle), placed in the base frame at joint angles q.
+
+    Args:
+        arm: the arm (an obstacle may be fixed in a frame of its chain).
+        q: (n,) joint angles, rad.
+        obstacles: the Obstacles.
+    Returns:
+        A solid Shape per obstacle, named 'obstacles'.
+    """
+    rotations, origins = chain_frames(arm, q)
+    shapes = []
+    for o in obstacles:
+        R = rotations[o.frame]
+        d = o.dimensions
+        extent = d if o.shape == BOX else (2 * d[0],) * 3 if o.shape == SPHERE else (2 * d[1], 2 * d[1], d[0])
+        shapes.append(Shape('obstacles', SOLIDS[o.shape], (origins[o.frame] + R @ o.centre)[None],
+                            np.array(OBSTACLE_AMBER), 1.0, R @ o.rotation, tuple(extent)))
+    return shapes
 
 
 def joint_colours(weights: np.ndarray, margins: np.ndarray, zone: float) -> np.ndarray:

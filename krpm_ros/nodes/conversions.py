@@ -14,11 +14,13 @@ from builtin_interfaces.msg import Duration, Time
 from krpm_ros.core.arm import PLANAR
 from krpm_ros.core.follow_trajectory import ReceivedTrajectory
 from krpm_ros.core.kinematics import Pose
-from krpm_ros.core.markers import LINE_STRIP, SPHERES, TRIANGLES
+from krpm_ros.core.collision import BOX, CYLINDER, SPHERE
+from krpm_ros.core.markers import LINE_STRIP, SOLIDS, SPHERES, TRIANGLES
 from krpm_ros.core.rotations import matrix_quaternions, quaternion_matrix
 
-MARKER_TYPES = {LINE_STRIP: Marker.LINE_STRIP, SPHERES: Marker.SPHERE_LIST, TRIANGLES: Marker.TRIANGLE_LIST}
-MARKER_MIN_POINTS = {LINE_STRIP: 2, SPHERES: 1, TRIANGLES: 3}  # fewer: the marker is deleted (nothing to draw)
+MARKER_TYPES = {LINE_STRIP: Marker.LINE_STRIP, SPHERES: Marker.SPHERE_LIST, TRIANGLES: Marker.TRIANGLE_LIST,
+                SOLIDS[BOX]: Marker.CUBE, SOLIDS[SPHERE]: Marker.SPHERE, SOLIDS[CYLINDER]: Marker.CYLINDER}
+MARKER_MIN_POINTS = {LINE_STRIP: 2, SPHERES: 1, TRIANGLES: 3, **{kind: 1 for kind in SOLIDS.values()}}  # fewer: deleted
 
 # Components of a TwistStamped that a planar arm can follow: linear.x, linear.z, angular.y.
 PLANAR_TWIST = (0, 2, 4)
@@ -94,6 +96,16 @@ def pose_from_msg(msg):
     if not 1e-3 < norm < 1e3:
         return None, f'orientation quaternion of norm {norm:.3g} is not a rotation'
     return Pose(p, quaternion_matrix(q)), None
+
+
+def collision_object_from_msg(msg):
+    """(id, operation, frame_id, primitives [(type, dimensions)], poses [(position, quaternion x y z w)]) of a
+    krpm_interfaces/CollisionObject, as Controller.collision_object takes them."""
+    poses = [((p.position.x, p.position.y, p.position.z), (p.orientation.x, p.orientation.y, p.orientation.z,
+                                                          p.orientation.w)) for p in msg.primitive_poses]
+    operation = msg.operation if isinstance(msg.operation, int) else int.from_bytes(msg.operation, 'little')
+    return (msg.id, operation, msg.header.frame_id,
+            [(int(p.type), tuple(float(v) for v in p.dimensions)) for p in msg.primitives], poses)
 
 
 def pose_msgs(positions, rotations):
@@ -176,9 +188,13 @@ def marker_array(shapes, header):
             marker.action = Marker.DELETE
             markers.append(marker)
             continue
-        marker.pose.orientation.w = 1.0
-        marker.scale.x = marker.scale.y = marker.scale.z = float(shape.size)
-        marker.points = [Point(x=x, y=y, z=z) for x, y, z in shape.points.tolist()]
+        if shape.rotation is not None:  # a solid at its pose
+            marker.pose = pose_to_msg(shape.points[0], shape.rotation)
+            marker.scale.x, marker.scale.y, marker.scale.z = (float(v) for v in shape.extent)
+        else:
+            marker.pose.orientation.w = 1.0
+            marker.scale.x = marker.scale.y = marker.scale.z = float(shape.size)
+            marker.points = [Point(x=x, y=y, z=z) for x, y, z in shape.points.tolist()]
         if shape.colors.ndim == 2:
             marker.colors = [ColorRGBA(r=r, g=g, b=b, a=a) for r, g, b, a in shape.colors.tolist()]
             marker.color.a = 1.0

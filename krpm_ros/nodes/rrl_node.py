@@ -3,7 +3,8 @@
 Subscribes  joint_states (sensor_msgs/JointState), ~/twist_cmd (geometry_msgs/TwistStamped),
             ~/pose_cmd (geometry_msgs/PoseStamped), in a frame of the arm's chain (krpm_ros.core.frames),
             ~/joint_jog (control_msgs/JointJog: velocities, or displacements over a duration),
-            ~/posture (sensor_msgs/JointState: names + position, sets the `posture` parameter)
+            ~/posture (sensor_msgs/JointState: names + position, sets the `posture` parameter),
+            collision_object (krpm_interfaces/CollisionObject: the scene's obstacles, by id)
 Publishes   on command_interface's topic: velocity_controller/commands or position_controller/commands
             (std_msgs/Float64MultiArray: ros2_control's JointGroupVelocityController, forward_command_controller)
             or joint_trajectory_controller/joint_trajectory (trajectory_msgs/JointTrajectory),
@@ -40,7 +41,7 @@ import time
 import numpy as np
 from control_msgs.msg import JointJog
 from geometry_msgs.msg import PoseStamped, TwistStamped
-from krpm_interfaces.msg import Status
+from krpm_interfaces.msg import CollisionObject, Status
 from krpm_interfaces.srv import MoveTo
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import ReentrantCallbackGroup
@@ -53,20 +54,20 @@ from rclpy.service_introspection import ServiceIntrospectionState
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, Header
-from visualization_msgs.msg import MarkerArray
+from visualization_msgs.msg import Marker, MarkerArray
 from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from krpm_ros.core.controller import Controller
 from krpm_ros.core.inputs import Reading
 from krpm_ros.core.joint_commands import COMMAND_INTERFACES, JointCommand
-from krpm_ros.core.markers import Trail, scene
+from krpm_ros.core.markers import Trail, obstacle_shapes, scene
 from krpm_ros.core.parameters import RRL_NODE, converted
 from krpm_ros.core.schedule import LoopSchedule
 from krpm_ros.core.status import Code
 from krpm_ros.core.warm_up import cache_folder, kernels, uncached_kernels, warm_up
-from krpm_ros.nodes.conversions import (JointStateReader, fill_plan_response, jog_from_msg, marker_array,
-                                        pose_from_msg, pose_to_msg, trajectory_msg, twist_to_task)
+from krpm_ros.nodes.conversions import (JointStateReader, collision_object_from_msg, fill_plan_response, jog_from_msg,
+                                        marker_array, pose_from_msg, pose_to_msg, trajectory_msg, twist_to_task)
 from krpm_ros.nodes.fixed_cdr import Float64MultiArrayEncoder, JointStateDecoder, JointStateEncoder
 from krpm_ros.nodes.message_loop import MessageLoop, take_all
 from krpm_ros.nodes.move_to_action import MoveToActionServer
@@ -75,6 +76,7 @@ from krpm_ros.nodes.support import LoopNode, declare, spin, take_typed
 
 # Sensor-data QoS (best effort: it hears every publisher), deeper than its 5: a loaded machine may hold the
 # loop back for several messages (50: 10 ms of joint_states at 5 kHz), and every one is checked.
+SCENE_QOS = 100  # collision_object: reliable, volatile, as MoveIt publishes it; deep enough for a scene at once
 JOINT_STATES_QOS = QoSProfile(depth=50, history=qos_profile_sensor_data.history,
                               reliability=qos_profile_sensor_data.reliability,
                               durability=qos_profile_sensor_data.durability)
@@ -138,7 +140,7 @@ class RRLNode(LoopNode):
         self.encode_array = Float64MultiArrayEncoder(self.arm.n)  # the velocity and position commands
         self._introspect(p['service_introspection'])
         # ~/markers are built on a timer only while heard (matched events): an idle executor does not wake
-        self.markers_heard, self.marker_timer = False, None
+        self.markers_heard, self.marker_timer, self.markers_drawn = False, None, 0
         self.markers_pub = self.create_publisher(MarkerArray, '~/markers', 10, event_callbacks=PublisherEventCallbacks(
             matched=self._on_markers_matched, use_default_callbacks=False))
         self.trail, self.shown_plan = Trail(), (None, ())  # the loop adds to the trail; shown_plan: (target, hand path)
@@ -146,6 +148,7 @@ class RRLNode(LoopNode):
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
         self.create_subscription(JointState, '~/posture', self._on_posture, 10)
+        self.create_subscription(CollisionObject, 'collision_object', self._on_collision_object, SCENE_QOS)
         loaded = warm_up(self.arm, load_only=True)  # at once, when the cache is complete and nobody compiles
         if loaded is not None:
             self._run(loaded)
@@ -291,6 +294,9 @@ class RRLNode(LoopNode):
     def _on_joint_jog(self, msg):
         self._warn(self.controller.joint_jog(*jog_from_msg(msg)))
 
+    def _on_collision_object(self, msg):
+        self._warn(self.controller.collision_object(*collision_object_from_msg(msg)))
+
     def _on_posture(self, msg):
         """A preferred posture for the null space: set as the `posture` parameter, checked as any set is."""
         posture, warning = self.controller.posture(list(msg.name), np.asarray(msg.position, dtype=float))
@@ -411,8 +417,13 @@ class RRLNode(LoopNode):
         target, plan = self.shown_plan
         shapes = scene(self.arm, q, out.weights, out.limit_margins, self.controller.parameters['tolerance'],
                        np.array(self.trail.points.copy()), target, plan)  # a copy: the loop appends meanwhile
+        shapes += obstacle_shapes(self.arm, q, self.controller.obstacles)
         header = Header(stamp=self.get_clock().now().to_msg(), frame_id=self.arm.base_frame)
-        self.markers_pub.publish(marker_array(shapes, header))
+        markers = marker_array(shapes, header)
+        if len(shapes) < self.markers_drawn:  # an obstacle removed: clear the viewer's copies first
+            markers.markers.insert(0, Marker(header=header, action=Marker.DELETEALL))
+        self.markers_drawn = len(shapes)
+        self.markers_pub.publish(markers)
 
     # --- services -------------------------------------------------------------------------------
     def _on_stop(self, request, response):

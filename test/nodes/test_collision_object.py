@@ -1,0 +1,115 @@
+"""Scene obstacles over ROS (processes): collision_object as a user publishes it (reliable, depth 10, as
+`ros2 topic pub`), the arm halting before an obstacle, REMOVE, and a bad object refused."""
+
+import numpy as np
+import pytest
+
+from conftest import CONFIG, deg
+from ros_support import arm_and_rrl_node, positions, stream, twist, wait_for
+
+from geometry_msgs.msg import Pose, TwistStamped  # noqa: E402 (ros_support sets the environment)
+from krpm_interfaces.msg import CollisionObject, Status
+from krpm_interfaces.srv import ResetJoints
+from shape_msgs.msg import SolidPrimitive
+from std_srvs.srv import Trigger
+
+from krpm_ros.core.arm_file import load_arm
+from krpm_ros.core.collision import SPHERE, CollisionModel, obstacles_from
+from krpm_ros.core.parameters import RRL_NODE
+from krpm_ros.core.status import Code
+
+ARM_FILE = str(CONFIG / 'krpm4.yaml')
+ARM = load_arm(ARM_FILE)
+START = deg(90, 0, -90, 0)  # the hand at x 2, z -2, its link along +x
+BALL = (2.4, -2.0, 0.1)  # x, z, radius: 0.25 m ahead of the hand's capsule
+
+
+def ball(operation=CollisionObject.ADD, position=BALL[:2], object_id='ball'):
+    msg = CollisionObject(id=object_id, operation=operation)
+    msg.header.frame_id = 'base_link'
+    msg.primitives = [SolidPrimitive(type=SolidPrimitive.SPHERE, dimensions=[BALL[2]])]
+    pose = Pose()
+    pose.position.x, pose.position.z = position
+    pose.orientation.w = 1.0
+    msg.primitive_poses = [pose]
+    return msg
+
+
+@pytest.fixture(scope='module')
+def ros(tmp_path_factory):
+    with arm_and_rrl_node(tmp_path_factory.mktemp('node_logs'), ARM_FILE) as client:
+        client.twist_pub = client.node.create_publisher(TwistStamped, '/rrl_node/twist_cmd', 10)
+        client.scene_pub = client.node.create_publisher(CollisionObject, '/collision_object', 10)
+        wait_for(lambda: client.node.count_subscribers('/collision_object') > 0, 10, 'rrl_node does not subscribe')
+        yield client
+
+
+@pytest.fixture
+def fresh(ros):
+    ros.call(Trigger, '/rrl_node/stop', Trigger.Request())
+    assert ros.call(ResetJoints, '/mock_arm_node/reset', ResetJoints.Request(positions=START.tolist())).success
+    wait_for(lambda: ros.status.last().mode == Status.MODE_IDLE, 5, 'rrl_node not idle')
+    ros.joint_states.clear()
+    ros.status.clear()
+    return ros
+
+
+def clearance(joint_states):
+    """The smallest distance of the arm's capsules from the ball over the joint_states."""
+    judge = CollisionModel(ARM)
+    obstacles, _ = obstacles_from(ARM, 'ball', '', [(SPHERE, (BALL[2],))], [((BALL[0], 0.0, BALL[1]), (0, 0, 0, 1))])
+    judge.scene(obstacles)
+    return min(judge.proximity(q).distances[len(judge.pairs):].min() for q in positions(joint_states, ARM.joint_names))
+
+
+def test_the_hand_driven_at_an_obstacle_halts_before_it_and_goes_on_once_it_is_removed(fresh):
+    fresh.scene_pub.publish(ball())
+    halted = lambda: any(s.code == Code.HALT_FOR_COLLISION for s in fresh.status.snapshot())  # noqa: E731
+    stream(fresh.twist_pub, twist(x=0.1), 20.0, until=halted)
+    assert halted(), [s.message for s in fresh.status.snapshot()[-3:]]
+    status = next(s for s in fresh.status.snapshot() if s.code == Code.HALT_FOR_COLLISION)
+    assert "link4 and obstacle 'ball'" in status.message
+    assert any(s.code == Code.DECELERATE_FOR_COLLISION for s in fresh.status.snapshot())  # slowed first
+    halt = RRL_NODE['collision_halt_distance'].default
+    assert clearance(fresh.joint_states.snapshot()) >= 0.9 * halt  # every measured configuration clear of it
+
+    fresh.scene_pub.publish(ball(CollisionObject.REMOVE))
+    fresh.status.clear()
+    moving = lambda: any(s.code == Code.OK and s.mode == Status.MODE_TWIST for s in fresh.status.snapshot())  # noqa
+    stream(fresh.twist_pub, twist(x=0.1), 10.0, until=moving)
+    assert moving(), [s.message for s in fresh.status.snapshot()[-3:]]
+    fresh.joint_states.clear()
+    stream(fresh.twist_pub, twist(x=0.1), 10.0, until=lambda: clearance(fresh.joint_states.snapshot()) < 0.0
+           if len(fresh.joint_states.snapshot()) > 10 else False)
+    assert clearance(fresh.joint_states.snapshot()) < 0.0  # the hand passes where the ball was
+
+
+def test_a_bad_object_is_refused_naming_it(fresh):
+    msg = ball(object_id='bad', position=(np.nan, -2.0))
+    fresh.scene_pub.publish(msg)
+    refused = lambda: any(s.code == Code.BAD_INPUT and "object 'bad' refused" in s.message  # noqa: E731
+                          for s in fresh.status.snapshot())
+    wait_for(refused, 10, lambda: [s.message for s in fresh.status.snapshot()[-3:]])
+    assert 'not a finite pose' in next(s.message for s in fresh.status.snapshot() if "'bad'" in s.message)
+    # Nothing else changed: the hand moves on along x, no obstacle in its way
+    fresh.status.clear()
+    stream(fresh.twist_pub, twist(x=0.1), 3.0)
+    assert not any(s.code in (Code.HALT_FOR_COLLISION, Code.DECELERATE_FOR_COLLISION) for s in fresh.status.snapshot())
+
+
+def test_obstacles_are_drawn_on_markers_and_cleared_when_removed(fresh):
+    from visualization_msgs.msg import Marker, MarkerArray
+    markers = fresh.record(MarkerArray, '/rrl_node/markers')  # a default subscriber: the node draws while heard
+
+    def drawn():
+        last = markers.last()
+        return [] if last is None else [m for m in last.markers if m.ns == 'obstacles']
+
+    fresh.scene_pub.publish(ball())
+    wait_for(lambda: drawn(), 10, 'no obstacle on ~/markers')
+    sphere, = drawn()
+    assert sphere.type == Marker.SPHERE and (sphere.pose.position.x, sphere.pose.position.z) == BALL[:2]
+    assert sphere.scale.x == sphere.scale.y == sphere.scale.z == 2 * BALL[2]
+    fresh.scene_pub.publish(ball(CollisionObject.REMOVE))
+    wait_for(lambda: markers.last() is not None and not drawn() and any(
+        m.action == Marker.DELETEALL for a in markers.snapshot() for m in a.markers), 10, 'the obstacle stays drawn')
