@@ -32,6 +32,7 @@ Timings: median with min and max over repeated runs (per call).
 """
 
 import argparse
+import sys
 import sysconfig
 import time
 import timeit
@@ -198,6 +199,8 @@ def jerk_bench(arm, number, repeat, jerk=50.0, period=0.01):
 def collision_bench(arm, number, repeat, obstacles=10, seed=5):
     """A tick's collision work on `arm` with `obstacles` primitives, and coal's distances of the same pairs, us."""
     import coal  # requirements/dev.txt
+    sys.path.insert(0, str(ROOT / 'test'))
+    import coal_reference  # the same geometry in coal, as the tests judge with it
     rng = np.random.default_rng(seed)
     rotations, origins = chain_frames(arm, arm.default_positions)
     primitives, poses = [], []
@@ -220,32 +223,13 @@ def collision_bench(arm, number, repeat, obstacles=10, seed=5):
         now = state()
         slow(now, avoid(now, rates).rates)
 
-    model = check.model
-    proximity = model.proximity(arm.default_positions)
-    ends = [(origins[c.frame] + rotations[c.frame] @ c.a, origins[c.frame] + rotations[c.frame] @ c.b, c.radius)
-            for c in arm.capsules]
-
-    def capsule(a, b, radius):
-        axis = b - a
-        length = float(np.linalg.norm(axis))
-        z = axis / length
-        x = np.cross(z, [1.0, 0.0, 0.0] if abs(z[0]) < 0.9 else [0.0, 1.0, 0.0])
-        x /= np.linalg.norm(x)
-        return coal.Capsule(radius, length), coal.Transform3s(np.column_stack([x, np.cross(z, x), z]), 0.5 * (a + b))
-
-    def primitive(o):
-        d = o.dimensions
-        geometry = {BOX: lambda: coal.Box(*d), SPHERE: lambda: coal.Sphere(d[0]),
-                    CYLINDER: lambda: coal.Cylinder(d[1], d[0])}[o.shape]()
-        return geometry, coal.Transform3s(o.rotation, o.centre)
-
-    pairs = [(capsule(*ends[i]), capsule(*ends[j])) for i, j in model.pairs]
-    pairs += [(primitive(o), capsule(*end)) for o in proximity.obstacles for end in ends]
-    request, result = coal.DistanceRequest(), coal.DistanceResult()
+    pairs = coal_reference.model_pairs(check.model, check.model.scene_arrays.obstacles,
+                                       coal_reference.world_capsules(arm, rotations, origins))
+    request, result = coal.DistanceRequest(), coal.DistanceResult()  # its defaults, as pinocchio calls it
 
     def coal_distances():
         for first, second in pairs:
-            coal.distance(*first, *second, request, result)
+            coal_reference.distance(first, second, request, result)
 
     return {'arm': arm.name, 'pairs': len(pairs), 'near': len(near.rows),
             'check_us': per_call(lambda: check.near(state()), number, repeat, 1e6),

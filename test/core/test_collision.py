@@ -3,7 +3,6 @@
 coal (the distance library under pinocchio) is the independent judge of the distances.  The stages are
 driven as mock_arm_node drives an arm: each command integrated for a period."""
 
-import coal
 import numpy as np
 import pytest
 
@@ -15,6 +14,7 @@ from krpm_ros.core.kinematics import chain_frames, forward_kinematics
 from krpm_ros.core.parameters import RRL_NODE, defaults
 from krpm_ros.core.rotations import quaternion_matrix
 from krpm_ros.core.status import Code
+import coal_reference
 from conftest import CONFIG
 
 HALT = RRL_NODE['collision_halt_distance'].default
@@ -40,30 +40,6 @@ def random_obstacles(arm, rng, count=10):
     return obstacles
 
 
-def coal_capsule(a, b, radius):
-    """A coal geometry and its placement for the capsule of segment a-b (world frame)."""
-    axis = b - a
-    length = float(np.linalg.norm(axis))
-    if length < 1e-12:
-        return coal.Sphere(radius), coal.Transform3s(np.eye(3), a)
-    z = axis / length
-    x = np.cross(z, [1.0, 0.0, 0.0] if abs(z[0]) < 0.9 else [0.0, 1.0, 0.0])
-    x /= np.linalg.norm(x)
-    return coal.Capsule(radius, length), coal.Transform3s(np.column_stack([x, np.cross(z, x), z]), 0.5 * (a + b))
-
-
-def coal_primitive(obstacle):
-    d = obstacle.dimensions
-    shape = {BOX: lambda: coal.Box(*d), SPHERE: lambda: coal.Sphere(d[0]), CYLINDER: lambda: coal.Cylinder(d[1], d[0])}
-    return shape[obstacle.shape](), coal.Transform3s(obstacle.rotation, obstacle.centre)
-
-
-def coal_distance(first, second):
-    request, result = coal.DistanceRequest(), coal.DistanceResult()
-    request.gjk_tolerance = 1e-10  # its default 1e-6 leaves cylinder distances 3e-6 m off
-    return coal.distance(*first, *second, request, result)
-
-
 @pytest.mark.parametrize('name', ['panda', 'ur5'])
 def test_distances_agree_with_coal_to_a_micrometre(name, panda, ur5):
     arm = {'panda': panda, 'ur5': ur5}[name]
@@ -73,13 +49,10 @@ def test_distances_agree_with_coal_to_a_micrometre(name, panda, ur5):
     worst, compared = 0.0, 0
     for q in rng.uniform(np.maximum(arm.lower, -np.pi), np.minimum(arm.upper, np.pi), (100, arm.n)):
         proximity = model.proximity(q)
-        rotations, origins = chain_frames(arm, q)
-        ends = [(origins[c.frame] + rotations[c.frame] @ c.a, origins[c.frame] + rotations[c.frame] @ c.b, c.radius)
-                for c in arm.capsules]
-        pairs = [(coal_capsule(*ends[i]), coal_capsule(*ends[j])) for i, j in model.pairs]
-        pairs += [(coal_primitive(o), coal_capsule(*end)) for o in model.scene_arrays.obstacles for end in ends]
+        ends = coal_reference.world_capsules(arm, *chain_frames(arm, q))
+        pairs = coal_reference.model_pairs(model, model.scene_arrays.obstacles, ends)
         for ours, (first, second) in zip(proximity.distances, pairs):
-            theirs = coal_distance(first, second)
+            theirs = coal_reference.distance(first, second)
             if ours > 1e-4 and theirs > 1e-4:  # separated: inside, a depth is a lower bound (module docstring)
                 worst, compared = max(worst, abs(ours - theirs)), compared + 1
     print(f'{name}: {compared} pairs, largest difference from coal {worst:.2e} m', end=' ')
