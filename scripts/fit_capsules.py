@@ -1,0 +1,471 @@
+"""Fit one enclosing capsule per link to the Panda's and UR5's collision meshes; write them as our arms' geometry.
+
+For each arm link (Panda: panda_link0 .. panda_link7; UR5: base_link, shoulder_link, upper_arm_link, forearm_link,
+wrist_1_link, wrist_2_link, wrist_3_link) it reads the collision mesh that the makers' URDF names (franka_description
+and ur_description as example-robot-data 6.0.0 ships them), with coal's mesh loader (assimp), places the vertices in
+the link frame by the URDF's <collision><origin> and then in OUR arm file's link frame (config/panda.yaml,
+config/ur5.urdf: the script compares both files' link frames with the makers' and applies any difference), and fits a
+capsule: its segment lies on the vertices' principal axis (largest PCA axis, through their centroid); for each trial
+radius (1 mm steps from the vertices' largest distance to that axis) the segment is the shortest one on the axis that
+puts every vertex inside, and the radius giving the smallest capsule volume is kept.  End points are rounded to 1 mm
+and the radius up to 1 mm, and the enclosure is checked again after rounding (largest vertex excess <= 0).
+
+It prints the fit table (radius, length, largest vertex excess, capsule volume / convex hull volume, the hull by coal's
+qhull), the YAML block for config/panda.yaml and the <collision> elements for config/ur5.urdf.  With --write it
+writes them into those two files (replacing what an earlier run wrote, and the UR5's <mesh> collisions; a UR5 link
+whose best capsule is a sphere gets a <sphere>), then reloads both files and checks again that every capsule encloses
+its mesh.
+
+Needs example-robot-data and coal (pip install -r requirements/bench.txt).  Run:
+
+    python scripts/fit_capsules.py [--write]
+"""
+import argparse
+import math
+import re
+import sys
+import sysconfig
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+
+from krpm_ros.core.arm import transform
+from krpm_ros.core.arm_file import arm_from_urdf, load_arm
+from krpm_ros.core.kinematics import chain_frames
+from krpm_ros.core.rotations import rpy_matrix
+
+ROOT = Path(__file__).resolve().parent.parent
+PANDA_YAML = ROOT / 'config' / 'panda.yaml'
+UR5_URDF = ROOT / 'config' / 'ur5.urdf'
+ROBOTS = Path(sysconfig.get_paths()['purelib']) / 'cmeel.prefix' / 'share' / 'example-robot-data' / 'robots'
+PANDA_MAKER_URDF = ROBOTS / 'panda_description' / 'urdf' / 'panda.urdf'
+UR5_MAKER_URDF = ROBOTS / 'ur_description' / 'urdf' / 'ur5_joint_limited_robot.urdf'   # config/ur5.urdf's source
+PACKAGE_PREFIX = 'package://example-robot-data/robots/'
+PANDA_CHAIN = ('panda_link0', 'panda_link8')   # base and tip links of both Panda files (panda.yaml: base/tip_frame)
+UR5_CHAIN = ('base_link', 'tool0')
+STEP = 1e-3                 # rounding grid of radii and end points, m
+ENCLOSURE_TOLERANCE = 1e-6  # an accepted capsule clears every vertex by this much (m), so printing it cannot break it
+FRAME_TOLERANCE = 1e-9
+ROUNDING_SHRINKS = [0.0, 0.25e-3, 0.5e-3, 0.75e-3, math.sqrt(3) * STEP / 2]   # the last one always suffices
+YAML_HEADER = '# Collision geometry:'
+URDF_COMMENT = ('<!-- cylinders of length |b - a|: krpm_ros reads each as the capsule around that segment '
+                '(scripts/fit_capsules.py fitted them to ur_description\'s collision meshes) -->')
+
+
+# ---------------------------------------------------------------------------------------------- frames
+
+def rpy_of_z_axis(direction):
+    """URDF rpy of a frame whose z axis is the given direction (roll 0).
+
+    Args:
+        direction: unit 3-vector.
+    Returns:
+        (roll, pitch, yaw) in rad with rpy_matrix(...) @ [0, 0, 1] == direction.
+    """
+    pitch = math.acos(max(-1.0, min(1.0, direction[2])))
+    yaw = math.atan2(direction[1], direction[0]) if math.hypot(direction[0], direction[1]) > 1e-12 else 0.0
+    return 0.0, pitch, yaw
+
+
+def frame_offsets(our_arm, maker_arm):
+    """The fixed transform from the makers' link frame to ours, per frame, and how the two files differ.
+
+    Both chains (krpm_ros.core.kinematics.chain_frames) are compared at q = 0: the offset of a frame is
+    inv(our pose) @ maker pose; the joint axes (in the base frame) must agree too, or the two chains move differently
+    and no fixed offset maps one on the other.
+
+    Args:
+        our_arm, maker_arm: the Arms of our file and of the makers' URDF, with the same frames.
+    Returns:
+        ({frame: 4x4 offset, maker link frame -> our link frame}, [differences found, as text]).
+    """
+    if our_arm.frames != maker_arm.frames:
+        raise SystemExit(f'frames differ: ours {our_arm.frames}, the makers\' {maker_arm.frames}')
+    (ours, our_origins), (makers, maker_origins) = (chain_frames(arm, np.zeros(arm.n)) for arm in (our_arm, maker_arm))
+    offsets, differences = {}, []
+    for i, link in enumerate(our_arm.frames):
+        offset = np.linalg.inv(transform(ours[i], our_origins[i])) @ transform(makers[i], maker_origins[i])
+        offsets[link] = offset
+        if not np.allclose(offset, np.eye(4), atol=FRAME_TOLERANCE):
+            differences.append(f'{link}: our frame = maker frame moved by {np.round(offset[:3, 3], 6).tolist()} m, '
+                               f'rotated by {np.round(offset[:3, :3], 6).tolist()} (vertices transformed into ours)')
+        if 0 < i <= our_arm.n:
+            our_axis, maker_axis = ours[i] @ our_arm.axes[i - 1], makers[i] @ maker_arm.axes[i - 1]
+            if not np.allclose(our_axis, maker_axis, atol=FRAME_TOLERANCE):
+                differences.append(f'{link}: joint axis {our_axis.round(6).tolist()} != '
+                                   f'maker {maker_axis.round(6).tolist()}')
+    return offsets, differences
+
+
+# ---------------------------------------------------------------------------------------------- meshes
+
+def collision_vertices(maker_urdf, link):
+    """The vertices of a link's collision mesh(es) in the makers' link frame.
+
+    Args:
+        maker_urdf: the makers' URDF, whose <collision><geometry><mesh> name files under example-robot-data.
+        link: the link's name.
+    Returns:
+        (n, 3) array in m, every <collision> of the link with a mesh, each moved by its <origin> and scaled by its
+        mesh's scale.
+    """
+    import coal   # example-robot-data's own dependency (requirements/bench.txt)
+    element = ET.parse(maker_urdf).getroot().find(f"link[@name='{link}']")
+    parts = []
+    for collision in element.findall('collision'):
+        mesh = collision.find('geometry/mesh')
+        if mesh is None:
+            continue
+        path = ROBOTS / mesh.get('filename').removeprefix(PACKAGE_PREFIX)
+        scale = np.array([float(v) for v in mesh.get('scale', '1 1 1').split()])
+        vertices = np.asarray(coal.MeshLoader().load(str(path), scale).vertices())
+        origin = collision.find('origin')
+        xyz, rpy = ([float(v) for v in (origin.get(key, '0 0 0') if origin is not None else '0 0 0').split()]
+                    for key in ('xyz', 'rpy'))
+        parts.append(apply(transform(rpy_matrix(rpy), xyz), vertices))
+    if not parts:
+        raise SystemExit(f'{maker_urdf}: link {link} has no collision mesh')
+    return np.vstack(parts)
+
+
+def convex_hull_volume(vertices):
+    """Volume of the vertices' convex hull (coal's qhull).
+
+    Args:
+        vertices: (n, 3) array.
+    Returns:
+        volume in m^3.
+    """
+    import coal
+    points = coal.StdVec_Vec3s()
+    points.extend(list(vertices))
+    return coal.Convex.convexHull(points, True, 'Qt').computeVolume()
+
+
+def apply(pose, vertices):
+    """Points moved by a rigid transform.
+
+    Args:
+        pose: 4x4 matrix.
+        vertices: (n, 3) array.
+    Returns:
+        (n, 3) array.
+    """
+    return vertices @ pose[:3, :3].T + pose[:3, 3]
+
+
+# ---------------------------------------------------------------------------------------------- capsule fit
+
+def capsule_volume(a, b, radius):
+    """Volume of a capsule.
+
+    Args:
+        a, b: segment end points.
+        radius: radius.
+    Returns:
+        volume (pi r^2 |b - a| + 4/3 pi r^3).
+    """
+    return math.pi * radius ** 2 * float(np.linalg.norm(np.subtract(b, a))) + 4 / 3 * math.pi * radius ** 3
+
+
+def largest_excess(vertices, a, b, radius):
+    """How far the vertex farthest outside the capsule lies outside it.
+
+    Args:
+        vertices: (n, 3) array.
+        a, b: segment end points.
+        radius: radius.
+    Returns:
+        max over vertices of distance(vertex, segment ab) - radius (<= 0: the capsule encloses them all).
+    """
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    segment = b - a
+    length_squared = float(segment @ segment)
+    share = np.clip((vertices - a) @ segment / length_squared, 0, 1) if length_squared > 0 else np.zeros(len(vertices))
+    closest = a + share[:, None] * segment
+    return float(np.max(np.linalg.norm(vertices - closest, axis=1)) - radius)
+
+
+def principal_axis(vertices):
+    """The vertices' centroid and largest principal direction.
+
+    Args:
+        vertices: (n, 3) array.
+    Returns:
+        (centroid, unit direction), the direction's largest component positive (a repeatable sign).
+    """
+    centroid = vertices.mean(axis=0)
+    _, _, right = np.linalg.svd(vertices - centroid, full_matrices=False)
+    direction = right[0]
+    return centroid, direction if direction[np.argmax(np.abs(direction))] > 0 else -direction
+
+
+def shortest_segment(along, off_axis, radius):
+    """The shortest segment on the axis whose capsule of the given radius holds every vertex.
+
+    A vertex at axial coordinate t and distance d from the axis lies inside if the segment reaches
+    t - sqrt(r^2 - d^2) (its far end) and t + sqrt(r^2 - d^2) (its near end); when the two bounds cross, one point
+    (a sphere) between them does.
+
+    Args:
+        along: (n,) vertices' coordinates along the axis.
+        off_axis: (n,) vertices' distances from the axis (all <= radius).
+        radius: the trial radius.
+    Returns:
+        (t_start, t_end) with t_start <= t_end.
+    """
+    reach = np.sqrt(np.maximum(radius ** 2 - off_axis ** 2, 0.0))
+    t_start, t_end = float(np.min(along + reach)), float(np.max(along - reach))
+    if t_start > t_end:
+        t_start = t_end = (t_start + t_end) / 2
+    return t_start, t_end
+
+
+def rounded_capsule(vertices, centroid, direction, radius):
+    """The capsule of a radius on the grid, its end points rounded to the grid, that encloses the vertices.
+
+    The segment is fitted for a slightly smaller radius when rounding the end points would push a vertex out; at a
+    shrink of half the grid's diagonal no vertex can be pushed out (an end point moves by at most that much).
+
+    Args:
+        vertices: (n, 3) array in the link frame.
+        centroid, direction: the axis.
+        radius: trial radius, a multiple of STEP.
+    Returns:
+        (a, b, excess) or None when no shrink keeps both the radius feasible and the vertices inside.
+    """
+    relative = vertices - centroid
+    along = relative @ direction
+    off_axis = np.linalg.norm(relative - np.outer(along, direction), axis=1)
+    for shrink in ROUNDING_SHRINKS:
+        if radius - shrink < off_axis.max():
+            return None
+        t_start, t_end = shortest_segment(along, off_axis, radius - shrink)
+        a = np.round((centroid + t_start * direction) / STEP) * STEP
+        b = np.round((centroid + t_end * direction) / STEP) * STEP
+        excess = largest_excess(vertices, a, b, radius)
+        if excess <= -ENCLOSURE_TOLERANCE:
+            return a, b, excess
+    return None
+
+
+def fit_capsule(vertices):
+    """The enclosing capsule of smallest volume on the vertices' principal axis, rounded to the grid.
+
+    Args:
+        vertices: (n, 3) array in the link frame.
+    Returns:
+        dict with a, b (m), radius (m), excess (m, <= 0).
+    """
+    centroid, direction = principal_axis(vertices)
+    relative = vertices - centroid
+    along = relative @ direction
+    smallest = float(np.max(np.linalg.norm(relative - np.outer(along, direction), axis=1)))
+    largest = float(np.max(np.linalg.norm(relative, axis=1))) + 2 * STEP   # at this radius a sphere does
+    best = None
+    for steps in range(math.ceil(smallest / STEP), math.ceil(largest / STEP) + 1):
+        radius = round(steps * STEP, 6)
+        fit = rounded_capsule(vertices, centroid, direction, radius)
+        if fit is not None and (best is None or capsule_volume(fit[0], fit[1], radius) < best['volume']):
+            best = {'a': fit[0], 'b': fit[1], 'radius': radius, 'excess': fit[2],
+                    'volume': capsule_volume(fit[0], fit[1], radius)}
+    return best
+
+
+# ---------------------------------------------------------------------------------------------- output
+
+def metres(value, digits=3):
+    """A length as the files write it.
+
+    Args:
+        value: m.
+        digits: decimals.
+    Returns:
+        text without trailing zeros ('0' for zero).
+    """
+    text = f'{value:.{digits}f}'.rstrip('0').rstrip('.')
+    return '0' if text in ('', '-0') else text
+
+
+def panda_yaml_block(capsules):
+    """The `collision:` block of config/panda.yaml (its header comment, `collision:` and `capsules:`).
+
+    Args:
+        capsules: {link: fit} of the Panda.
+    Returns:
+        text (ends with a newline).
+    """
+    ratios = ', '.join(f"{link.removeprefix('panda_')} {fit['hull_ratio']:.2f}" for link, fit in capsules.items())
+    lines = ["# Collision geometry: one capsule per link fitted to franka_description's collision meshes "
+             '(example-robot-data', '# 6.0.0) by scripts/fit_capsules.py; it encloses every mesh vertex.  '
+             'Capsule/hull volume:', f'# {ratios}.', 'collision:', '  capsules:']
+    for link, fit in capsules.items():
+        a, b = (', '.join(metres(v) for v in point) for point in (fit['a'], fit['b']))
+        lines.append(f"    - {{link: {link}, a: [{a}], b: [{b}], radius: {metres(fit['radius'])}}}")
+    return '\n'.join(lines) + '\n'
+
+
+def urdf_collision(fit, indent='    '):
+    """A URDF <collision> whose cylinder's axis is the capsule's segment, centred on its midpoint (a <sphere> at the
+    point when the segment is one point).
+
+    Args:
+        fit: the capsule.
+        indent: the <collision> line's indentation.
+    Returns:
+        text of the element (no trailing newline).
+    """
+    a, b = np.asarray(fit['a']), np.asarray(fit['b'])
+    length = float(np.linalg.norm(b - a))
+    rpy = rpy_of_z_axis((b - a) / length) if length > 0 else (0.0, 0.0, 0.0)
+    xyz = ' '.join(metres(v, 4) for v in (a + b) / 2)
+    rpy_text = ' '.join(metres(v, 9) for v in rpy)
+    shape = (f'<cylinder radius="{metres(fit["radius"])}" length="{metres(length, 9)}"/>' if length > 0
+             else f'<sphere radius="{metres(fit["radius"])}"/>')
+    return (f'{indent}<collision>\n{indent}  <origin xyz="{xyz}" rpy="{rpy_text}"/>\n{indent}  <geometry>\n'
+            f'{indent}    {shape}\n{indent}  </geometry>\n{indent}</collision>')
+
+
+def fit_table(rows):
+    """The fit table as text.
+
+    Args:
+        rows: [(arm, link, fit)].
+    Returns:
+        text.
+    """
+    lines = [f"{'arm':6} {'link':15} {'radius mm':>9} {'length mm':>9} {'excess mm':>9} {'capsule/hull':>12}"]
+    for arm, link, fit in rows:
+        length = float(np.linalg.norm(np.subtract(fit['b'], fit['a'])))
+        lines.append(f"{arm:6} {link:15} {fit['radius'] * 1e3:9.0f} {length * 1e3:9.1f} {fit['excess'] * 1e3:9.3f} "
+                     f"{fit['hull_ratio']:12.2f}")
+    return '\n'.join(lines)
+
+
+# ---------------------------------------------------------------------------------------------- writing
+
+def write_panda_yaml(block):
+    """Put the collision block into config/panda.yaml: in place of an earlier run's (its header comment, `collision:`,
+    `capsules:` and their list; what follows, e.g. the `disabled:` list, is kept), else at the end.
+
+    Args:
+        block: output of panda_yaml_block.
+    """
+    lines = PANDA_YAML.read_text(encoding='utf-8').splitlines(keepends=True)
+    if not any(line.startswith('collision:') for line in lines):
+        PANDA_YAML.write_text(''.join(lines).rstrip('\n') + '\n' + block, encoding='utf-8')
+        return
+    headers = [i for i, line in enumerate(lines) if line.startswith(YAML_HEADER)]
+    key = next(i for i, line in enumerate(lines) if line.startswith('collision:'))
+    if not headers or headers[0] > key or not lines[key + 1:key + 2] == ['  capsules:\n']:
+        raise SystemExit(f'{PANDA_YAML}: has a collision block not written by this script; remove it first')
+    end = key + 2
+    while end < len(lines) and lines[end].startswith('    '):
+        end += 1
+    lines[headers[0]:end] = [block]
+    PANDA_YAML.write_text(''.join(lines), encoding='utf-8')
+
+
+def write_ur5_urdf(capsules):
+    """Replace each arm link's <collision> in config/ur5.urdf by its capsule's cylinder; the rest is kept unchanged.
+
+    Args:
+        capsules: {link: fit} of the UR5.
+    """
+    text = UR5_URDF.read_text(encoding='utf-8').replace(f'    {URDF_COMMENT}\n', '')
+    for index, (link, fit) in enumerate(capsules.items()):
+        pattern = re.compile(r'(<link name="' + re.escape(link) + r'">(?:(?!</link>).)*?)'
+                             r'(^[ \t]*<collision>(?:(?!</link>).)*?</collision>)', re.S | re.M)
+        match = pattern.search(text)
+        if match is None:
+            raise SystemExit(f'{UR5_URDF}: link {link} has no <collision> to replace')
+        element = urdf_collision(fit)
+        if index == 0:
+            element = f'    {URDF_COMMENT}\n' + element
+        text = text[:match.start(2)] + element + text[match.end(2):]
+    UR5_URDF.write_text(text, encoding='utf-8')
+
+
+def capsules_in_files():
+    """The capsules as the written files give them, read by krpm_ros (load_arm, arm_from_urdf).
+
+    Returns:
+        {(arm, link): (a, b, radius)}.
+    """
+    arms = {'panda': load_arm(PANDA_YAML), 'ur5': arm_from_urdf(UR5_URDF.read_text(encoding='utf-8'), *UR5_CHAIN)}
+    return {(name, arm.frames[c.frame]): (c.a, c.b, c.radius) for name, arm in arms.items() for c in arm.capsules}
+
+
+# ---------------------------------------------------------------------------------------------- main
+
+def arm_vertices():
+    """Every arm link's collision vertices in our file's link frame, and the frame differences found.
+
+    Returns:
+        ([(arm, link, vertices)], [differences as text]), the links being each chain's frames but the tip.
+    """
+    arms = [('panda', load_arm(PANDA_YAML), PANDA_MAKER_URDF, PANDA_CHAIN),
+            ('ur5', arm_from_urdf(UR5_URDF.read_text(encoding='utf-8'), *UR5_CHAIN), UR5_MAKER_URDF, UR5_CHAIN)]
+    meshes, differences = [], []
+    for name, ours, maker_urdf, chain in arms:
+        offsets, found = frame_offsets(ours, arm_from_urdf(maker_urdf.read_text(encoding='utf-8'), *chain))
+        meshes += [(name, link, apply(offsets[link], collision_vertices(maker_urdf, link)))
+                   for link in ours.frames[:-1]]
+        differences += [f'{name} {d}' for d in found]
+    return meshes, differences
+
+
+def check_written(meshes):
+    """Reload both files and check every capsule encloses its mesh.
+
+    Args:
+        meshes: [(arm, link, vertices)] in our link frames.
+    Returns:
+        the number of links whose capsule leaves a vertex out (0: all enclose).
+    """
+    capsules = capsules_in_files()
+    failures = 0
+    for arm, link, vertices in meshes:
+        a, b, radius = capsules[arm, link]
+        excess = largest_excess(vertices, a, b, radius)
+        failures += excess > 0
+        print(f'check {arm:6} {link:15} excess {excess * 1e3:8.3f} mm {"ok" if excess <= 0 else "OUTSIDE"}')
+    return failures
+
+
+def main():
+    """Fit, print and (with --write) write and check the capsules.
+
+    Returns:
+        exit status.
+    """
+    parser = argparse.ArgumentParser(description=__doc__.split('\n', 1)[0])
+    parser.add_argument('--write', action='store_true', help='write config/panda.yaml and config/ur5.urdf')
+    args = parser.parse_args()
+    if not ROBOTS.is_dir():
+        raise SystemExit(f'example-robot-data is not installed ({ROBOTS}): pip install -r requirements/bench.txt')
+    meshes, differences = arm_vertices()
+    print('link frames: ' + ('; '.join(differences) if differences else
+                             'config/panda.yaml and config/ur5.urdf match the makers\' URDFs (every link, q = 0)'))
+    rows = []
+    for arm, link, vertices in meshes:
+        fit = fit_capsule(vertices)
+        fit['hull_ratio'] = fit['volume'] / convex_hull_volume(vertices)
+        rows.append((arm, link, fit))
+    panda = {link: fit for arm, link, fit in rows if arm == 'panda'}
+    ur5 = {link: fit for arm, link, fit in rows if arm == 'ur5'}
+    print(fit_table(rows))
+    print('\n# config/panda.yaml\n' + panda_yaml_block(panda))
+    print('<!-- config/ur5.urdf -->\n' + '\n'.join(f'<!-- {link} -->\n' + urdf_collision(fit, '')
+                                                  for link, fit in ur5.items()))
+    if not args.write:
+        return 0
+    write_panda_yaml(panda_yaml_block(panda))
+    write_ur5_urdf(ur5)
+    print(f'wrote {PANDA_YAML.relative_to(ROOT)} and {UR5_URDF.relative_to(ROOT)}')
+    return 1 if check_written(meshes) else 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
