@@ -33,6 +33,9 @@ class Mutation(NamedTuple):
 
 
 MUTATIONS = [
+    Mutation('a move_to plan is checked for collisions between its rows', 'krpm_ros/core/collision.py',
+             '        count = max(1, int(np.ceil(np.abs(b - a).max(initial=0.0) / resolution)))', '        count = 1',
+             ('test/core/test_collision.py::test_a_move_to_plan_through_an_obstacle_is_refused_in_collision',)),
     Mutation('closing on a collision slows and halts the arm', 'krpm_ros/core/collision_avoidance.py',
              '        if not approaching.any():\n            return Step(rates)',
              '        if True:\n            return Step(rates)',

@@ -22,6 +22,7 @@ uint8 PAUSED = 16            # ~/pause is on: nothing published, move_to refused
 uint8 JOINT_BOUND = 17       # a joint reached its reach limit and is held there, the others do what they can (message names it)
 uint8 DECELERATE_FOR_COLLISION = 18  # closing on a collision inside a proximity threshold: slowed (message names the pair)
 uint8 HALT_FOR_COLLISION = 19        # at collision_halt_distance: the motion that closes the gap is halted (message names the pair)
+uint8 IN_COLLISION = 20              # a move_to plan passes nearer than collision_halt_distance to a collision: not executed (message names the pair)
 
 # Modes.
 uint8 MODE_IDLE = 0          # no command: zero velocity

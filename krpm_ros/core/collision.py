@@ -557,3 +557,30 @@ def sampled_collision_matrix(arm: Arm, samples: int = 10000, seed: int = 0, near
         elif high < touching:
             disabled.append((a, b, f'always within {1e3 * high:.0f} mm in {samples} samples'))
     return disabled
+
+
+def path_contact(model: CollisionModel, positions: np.ndarray, clearance: float,
+                 resolution: float = 0.01) -> tuple[int, str, float] | None:
+    """The first configuration of a joint path, its rows and between them, where a pair comes nearer than
+    `clearance` (and nearer than at the path's start: a pair that starts closer may only open).
+
+    Args:
+        model: the arm's collision model, with its scene.
+        positions: (k, n) joint angles, rad, the start first (a plan's rows).
+        clearance: m.
+        resolution: rad; between two rows, a configuration every `resolution` of the largest joint change.
+    Returns:
+        (the row the contact comes before or at, what the pair is, its distance, m), or None.
+    """
+    positions = np.asarray(positions, dtype=float)
+    start = model.proximity(positions[0], clearance).distances
+    for row in range(1, len(positions)):
+        a, b = positions[row - 1], positions[row]
+        count = max(1, int(np.ceil(np.abs(b - a).max(initial=0.0) / resolution)))
+        for j in range(1, count + 1):
+            proximity = model.proximity(a + (b - a) * (j / count), clearance)
+            closer = (proximity.distances < clearance) & (proximity.distances < start)
+            if closer.any():
+                k = int(np.flatnonzero(closer)[np.argmin(proximity.distances[closer])])
+                return row, model.pair(proximity, k).text, float(proximity.distances[k])
+    return None

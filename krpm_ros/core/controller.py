@@ -12,14 +12,14 @@ calls configure, plan, execute, stop and pause.
 """
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import IntEnum
 from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
 from krpm_ros.core.arm import Arm
-from krpm_ros.core.collision import ADD, REMOVE, obstacles_from
+from krpm_ros.core.collision import ADD, REMOVE, obstacles_from, path_contact
 from krpm_ros.core.execution import Execution, ExecutionSlot, controller_end
 from krpm_ros.core.frames import BASE, frame_index, pose_to_base, twist_to_base
 from krpm_ros.core.goal_move import GoalMoveResult, goal_move, joint_move, reach_problem
@@ -525,7 +525,21 @@ class Controller:
                 return None, Code.INVALID_REQUEST, str(e)
             result = goal_move(arm, q, target, int(steps), weighting, p['nr_tolerance'], p['nr_max_iterations'],
                                p['hard_limits'], p['damping'], p['singular_condition'], p['fallback'])
+        if result.reached and p['check_collisions']:
+            result = self._collision_checked(result)
         return result, result.code, result.message
+
+    def _collision_checked(self, result: GoalMoveResult) -> GoalMoveResult:
+        """The plan, or IN_COLLISION when its path (rows and between them) comes nearer than
+        collision_halt_distance to an obstacle or to the arm itself (core.collision.path_contact)."""
+        contact = path_contact(self.pipeline.collisions.model, result.positions,
+                               self.parameters['collision_halt_distance'])
+        if contact is None:
+            return result
+        row, pair, distance = contact
+        return replace(result, code=Code.IN_COLLISION,
+                       message=f'the plan passes {pair} at {1e3 * distance:.1f} mm (< collision_halt_distance) by '
+                               f'row {row} of {len(result.positions) - 1}: not executed')
 
     def timed(self, result: GoalMoveResult) -> TimedPath:
         """A plan's joint path timed for execution: each segment at trajectory_speed_scale of the velocity

@@ -285,3 +285,21 @@ def test_an_obstacle_fixed_to_the_hand_is_drawn_where_the_hand_is(panda):
     np.testing.assert_allclose(shape.points[0], hand.position + hand.rotation @ [0, 0, 0.1], atol=1e-12)
     np.testing.assert_allclose(shape.rotation, hand.rotation, atol=1e-12)
     assert shape.kind == 'cylinder' and shape.extent == (0.06, 0.06, 0.2)
+
+
+@pytest.mark.parametrize('steps', [80, 1])
+def test_a_move_to_plan_through_an_obstacle_is_refused_in_collision(krpm4, steps):
+    from krpm_ros.core.kinematics import planar_pose
+    clock = Clock()
+    controller = Controller(krpm4, defaults(RRL_NODE, krpm4), clock, clock)
+    controller.joint_state(np.radians([90.0, 0.0, -90.0, 0.0]), None, 0.0)
+    target = planar_pose(3.0, 0.0, 0.0)  # the hand from (2, -2) to (3, 0)
+    free, code, _ = controller.plan(target, None, steps)
+    assert code == Code.OK
+    # A ball on the hand's path: with s = 1 between the plan's first two rows, where only the check between them
+    # looks (the arm goes from row to row in joint space)
+    hand = (free.hand_path[len(free.hand_path) // 2] if steps > 1 else
+            forward_kinematics(krpm4, 0.5 * (free.positions[0] + free.positions[1])).position)
+    assert controller.collision_object('ball', ADD, '', [(SPHERE, (0.05,))], [(hand, (0, 0, 0, 1))]) is None
+    result, code, message = controller.plan(target, None, steps)
+    assert code == Code.IN_COLLISION and not result.reached and "obstacle 'ball'" in message, message
