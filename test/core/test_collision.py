@@ -15,6 +15,7 @@ from krpm_ros.core.parameters import RRL_NODE, defaults
 from krpm_ros.core.rotations import quaternion_matrix
 from krpm_ros.core.status import Code
 import coal_reference
+from mujoco_reference import ContactJudge
 from conftest import CONFIG
 
 HALT = RRL_NODE['collision_halt_distance'].default
@@ -147,7 +148,9 @@ class Drive:
         judge.scene(self.controller.pipeline.collisions.model.scene_arrays.obstacles)
         period = 1.0 / self.controller.parameters['rate']
         q = arm.default_positions.copy() if q is None else q.copy()
+        self.judge = judge
         self.start, self.codes, self.messages, self.scene_clearance, self.self_clearance = q.copy(), [], [], [], []
+        self.path = []
         for _ in range(round(seconds / period)):
             self.controller.joint_state(q.copy(), None, 0.0)
             self.controller.twist(np.asarray(twist, dtype=float), None, '')
@@ -155,11 +158,17 @@ class Drive:
             self.codes.append(self.controller.last.code)
             self.messages.append(self.controller.last.message)
             q = q + np.asarray(tick.rates) * period
+            self.path.append(q.copy())
             self.clock.t += period
             distances = judge.proximity(q).distances
             self.self_clearance.append(distances[:len(judge.pairs)].min(initial=np.inf))
             self.scene_clearance.append(distances[len(judge.pairs):].min(initial=np.inf))
         self.q = q
+
+    def mujoco_contacts(self, every: int = 10) -> list:
+        """What MuJoCo's collision detection finds along the run (every `every`th configuration and the last)."""
+        contact = ContactJudge(self.judge)
+        return [found for q in (*self.path[::every], self.path[-1]) for found in contact.contacts(q)]
 
     def hand_moved(self) -> np.ndarray:
         return forward_kinematics(self.arm, self.q).position - forward_kinematics(self.arm, self.start).position
@@ -175,6 +184,7 @@ def test_the_hand_driven_into_a_table_halts_before_it(panda, avoidance):
     closest = min(run.scene_clearance)
     print(f'{avoidance}: the hand came down {-run.hand_moved()[2]:.3f} m, closest {1e3 * closest:.1f} mm;', end=' ')
     assert closest >= 0.9 * HALT  # no contact: it halted at the halt distance
+    assert run.mujoco_contacts() == []  # nor does MuJoCo's collision detection find one
     assert run.codes[-1] == Code.HALT_FOR_COLLISION and "obstacle 'table'" in run.messages[-1]
     assert Code.DECELERATE_FOR_COLLISION in run.codes  # it slowed down before halting
 
@@ -189,6 +199,7 @@ def test_motion_that_opens_the_gap_is_not_slowed(panda):
 def test_check_collisions_false_drives_into_the_table(panda):
     run = Drive(panda, [0, 0, -0.1, 0, 0, 0], 3.0, [TABLE], check_collisions=False)
     assert min(run.scene_clearance) < 0.0 and Code.HALT_FOR_COLLISION not in run.codes
+    assert any('obstacle0' in contact for contact in run.mujoco_contacts())  # MuJoCo sees the hand in the table
 
 
 # The hand pulled 0.3 m toward the base: the elbow comes down and back, onto a ball
@@ -205,6 +216,7 @@ def test_the_redundancy_steers_the_elbow_clear_where_slowing_down_halts(panda):
     assert shares['redundancy'] >= 0.9 and shares['slow_down'] < 0.6
     assert clearance['redundancy'] >= 0.9 * RRL_NODE['scene_collision_proximity_threshold'].default
     assert any('steering clear of' in m for m in runs['redundancy'].messages)
+    assert runs['redundancy'].mujoco_contacts() == runs['slow_down'].mujoco_contacts() == []
     # The hand kept its line (integrating the commands, it drifts 0.4 mm in z with no ball)
     assert np.abs(runs['redundancy'].hand_moved()[1:]).max() < 2e-3
 
@@ -212,7 +224,9 @@ def test_the_redundancy_steers_the_elbow_clear_where_slowing_down_halts(panda):
 def test_self_collision_halts_the_panda_before_its_links_touch(panda):
     # Straight down from the ready pose, the forearm folds onto the upper arm
     run = Drive(panda, [0, 0, -0.1, 0, 0, 0], 10.0)
-    assert min(run.self_clearance) >= 0.9 * HALT
+    assert min(run.self_clearance) >= 0.9 * HALT and run.mujoco_contacts() == []
+    unchecked = Drive(panda, [0, 0, -0.1, 0, 0, 0], 10.0, check_collisions=False)
+    assert ('capsule2', 'capsule5') in {contact[:2] for contact in unchecked.mujoco_contacts()}  # MuJoCo: touching
     assert run.codes[-1] == Code.HALT_FOR_COLLISION and 'panda_link2 and panda_link5' in run.messages[-1]
 
 

@@ -1,10 +1,12 @@
 """Scene obstacles over ROS (processes): collision_object as a user publishes it (reliable, depth 10, as
-`ros2 topic pub`), the arm halting before an obstacle, REMOVE, and a bad object refused."""
+`ros2 topic pub`), the arm (the mock and the MuJoCo-simulated one) halting before an obstacle, judged by
+MuJoCo's own collision detection, REMOVE, and a bad object refused."""
 
 import numpy as np
 import pytest
 
 from conftest import CONFIG, deg
+from mujoco_reference import ContactJudge
 from ros_support import arm_and_rrl_node, positions, stream, twist, wait_for
 
 from geometry_msgs.msg import Pose, TwistStamped  # noqa: E402 (ros_support sets the environment)
@@ -35,9 +37,10 @@ def ball(operation=CollisionObject.ADD, position=BALL[:2], object_id='ball'):
     return msg
 
 
-@pytest.fixture(scope='module')
-def ros(tmp_path_factory):
-    with arm_and_rrl_node(tmp_path_factory.mktemp('node_logs'), ARM_FILE) as client:
+@pytest.fixture(scope='module', params=['mock_arm_node', 'sim_arm_node'])
+def ros(tmp_path_factory, request):
+    with arm_and_rrl_node(tmp_path_factory.mktemp('node_logs'), ARM_FILE, arm_node=request.param) as client:
+        client.arm_node = request.param
         client.twist_pub = client.node.create_publisher(TwistStamped, '/rrl_node/twist_cmd', 10)
         client.scene_pub = client.node.create_publisher(CollisionObject, '/collision_object', 10)
         wait_for(lambda: client.node.count_subscribers('/collision_object') > 0, 10, 'rrl_node does not subscribe')
@@ -47,19 +50,24 @@ def ros(tmp_path_factory):
 @pytest.fixture
 def fresh(ros):
     ros.call(Trigger, '/rrl_node/stop', Trigger.Request())
-    assert ros.call(ResetJoints, '/mock_arm_node/reset', ResetJoints.Request(positions=START.tolist())).success
+    assert ros.call(ResetJoints, f'/{ros.arm_node}/reset', ResetJoints.Request(positions=START.tolist())).success
     wait_for(lambda: ros.status.last().mode == Status.MODE_IDLE, 5, 'rrl_node not idle')
     ros.joint_states.clear()
     ros.status.clear()
     return ros
 
 
+def ball_model():
+    model = CollisionModel(ARM)
+    obstacles, _ = obstacles_from(ARM, 'ball', '', [(SPHERE, (BALL[2],))], [((BALL[0], 0.0, BALL[1]), (0, 0, 0, 1))])
+    model.scene(obstacles)
+    return model
+
+
 def clearance(joint_states):
     """The smallest distance of the arm's capsules from the ball over the joint_states."""
-    judge = CollisionModel(ARM)
-    obstacles, _ = obstacles_from(ARM, 'ball', '', [(SPHERE, (BALL[2],))], [((BALL[0], 0.0, BALL[1]), (0, 0, 0, 1))])
-    judge.scene(obstacles)
-    return min(judge.proximity(q).distances[len(judge.pairs):].min() for q in positions(joint_states, ARM.joint_names))
+    model = ball_model()
+    return min(model.proximity(q).distances[len(model.pairs):].min() for q in positions(joint_states, ARM.joint_names))
 
 
 def test_the_hand_driven_at_an_obstacle_halts_before_it_and_goes_on_once_it_is_removed(fresh):
@@ -72,6 +80,8 @@ def test_the_hand_driven_at_an_obstacle_halts_before_it_and_goes_on_once_it_is_r
     assert any(s.code == Code.DECELERATE_FOR_COLLISION for s in fresh.status.snapshot())  # slowed first
     halt = RRL_NODE['collision_halt_distance'].default
     assert clearance(fresh.joint_states.snapshot()) >= 0.9 * halt  # every measured configuration clear of it
+    judge = ContactJudge(ball_model())  # and MuJoCo's collision detection finds no contact at any of them
+    assert [c for q in positions(fresh.joint_states.snapshot()[::5], ARM.joint_names) for c in judge.contacts(q)] == []
 
     fresh.scene_pub.publish(ball(CollisionObject.REMOVE))
     fresh.status.clear()
