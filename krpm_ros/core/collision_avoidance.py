@@ -37,7 +37,9 @@ import numpy as np
 from krpm_ros.core.arm import Arm
 from krpm_ros.core.collision import REDUNDANCY, CollisionModel, Proximity
 from krpm_ros.core.hard_limits import braking_bounds, largest_share
+from krpm_ros.core.kernels import as_floats, compiled
 from krpm_ros.core.kinematics import jacobian
+from krpm_ros.core.rrl import cholesky_solve_kernel, symmetric_eigen_kernel
 from krpm_ros.core.stage import Step, TickState
 from krpm_ros.core.status import Code
 
@@ -166,32 +168,101 @@ def null_space_correction(J: np.ndarray, G: np.ndarray, rates: np.ndarray, floor
     >>> (J @ change).round(12).tolist(), (G @ (np.array([-1.0, 0, 0]) + change)).round(5).tolist()
     ([0.0], [-0.0])
     """
-    Jf = J * free
-    N = np.diag(free.astype(float)) - Jf.T @ np.linalg.pinv(Jf @ Jf.T, rcond=1e-10) @ Jf
-    # A closing pair the null space cannot move (|N g| = 0: carried by the hand, whose motion is the task) will
-    # halt the arm whatever the posture: no steering then, which would only churn it
-    GN = G @ N
-    steerable = (GN * G).sum(axis=1) > STEERABLE ** 2 * (G * G).sum(axis=1)
-    bound = G @ rates < floor
-    if (bound & ~steerable).any():
-        return None
-    change = None
+    change, found = null_space_correction_kernel(*as_floats(J, G, rates, floor, free))
+    return change if found else None
+
+
+@compiled
+def _pseudo_inverse(M: np.ndarray) -> np.ndarray:
+    """M^+ of the small symmetric positive semi-definite M from its eigenvectors (eigenvalues below 1e-10 of
+    the largest count as zero), as loops: numba's np.linalg needs SciPy's LAPACK."""
+    values, V = symmetric_eigen_kernel(M, True)
+    m, largest = len(M), max(values.max(), 0.0)
+    P = np.zeros((m, m))
+    for i in range(m):
+        if values[i] > 1e-10 * largest:
+            for r in range(m):
+                for c in range(m):
+                    P[r, c] += V[r, i] * V[c, i] / values[i]
+    return P
+
+
+@compiled
+def null_space_correction_kernel(J, G, rates, floor, free):
+    """null_space_correction, compiled: (the change (n,), whether there is one).  free: 1.0 or 0.0 each."""
+    m, n, k = J.shape[0], J.shape[1], G.shape[0]
+    Jf = np.empty((m, n))
+    for r in range(m):
+        for i in range(n):
+            Jf[r, i] = J[r, i] * free[i]
+    JJt = np.zeros((m, m))
+    for r in range(m):
+        for c in range(m):
+            for i in range(n):
+                JJt[r, c] += Jf[r, i] * Jf[c, i]
+    P = _pseudo_inverse(JJt)
+    PJ = np.zeros((m, n))  # P Jf
+    for r in range(m):
+        for i in range(n):
+            for c in range(m):
+                PJ[r, i] += P[r, c] * Jf[c, i]
+    N = np.zeros((n, n))  # diag(free) - Jf^T P Jf
+    for i in range(n):
+        N[i, i] = free[i]
+        for j in range(n):
+            for r in range(m):
+                N[i, j] -= Jf[r, i] * PJ[r, j]
+    GN = np.zeros((k, n))
+    closing = np.zeros(k)
+    bound = np.zeros(k, np.bool_)
+    for a in range(k):
+        reach, own = 0.0, 0.0
+        for j in range(n):
+            closing[a] += G[a, j] * rates[j]
+            for i in range(n):
+                GN[a, j] += G[a, i] * N[i, j]
+            reach += GN[a, j] * G[a, j]
+            own += G[a, j] * G[a, j]
+        bound[a] = closing[a] < floor[a]
+        if bound[a] and not reach > STEERABLE ** 2 * own:
+            return np.zeros(n), False  # the task itself closes it: no steering (module docstring)
+    change, found = np.zeros(n), False
     for _ in range(ACTIVE_SET_PASSES):
-        if not bound.any():
+        rows = np.flatnonzero(bound)
+        b = len(rows)
+        if b == 0:
             break
-        GA = G[bound]
-        M = GN[bound] @ GA.T
-        M += REGULARIZATION * max(float(np.max(np.diag(M))), 1e-12) * np.eye(len(M))
-        lam = np.linalg.solve(M, floor[bound] - GA @ rates)
+        M = np.empty((b, b))
+        largest = 0.0
+        for x in range(b):
+            for y in range(b):
+                M[x, y] = 0.0
+                for j in range(n):
+                    M[x, y] += GN[rows[x], j] * G[rows[y], j]
+            largest = max(largest, M[x, x])
+        for x in range(b):
+            M[x, x] += REGULARIZATION * max(largest, 1e-12)
+        lam = cholesky_solve_kernel(M, floor[rows] - closing[rows])
         if np.any(lam < 0.0):
-            bound[np.flatnonzero(bound)[lam < 0.0]] = False
+            for x in range(b):
+                if lam[x] < 0.0:
+                    bound[rows[x]] = False
             continue
-        change = N @ GA.T @ lam
-        broken = G @ (rates + change) < floor - 1e-12
-        if not (broken & ~bound).any():
+        change[:] = 0.0
+        for x in range(b):
+            for j in range(n):
+                change[j] += GN[rows[x], j] * lam[x]  # N G^T lambda (N symmetric)
+        found = True
+        broken = False
+        for a in range(k):
+            after = closing[a]
+            for j in range(n):
+                after += G[a, j] * change[j]
+            if after < floor[a] - 1e-12 and not bound[a]:
+                bound[a], broken = True, True
+        if not broken:
             break
-        bound |= broken
-    return change
+    return change, found
 
 
 class SlowForCollisions:

@@ -39,8 +39,8 @@ class RateSolution(NamedTuple):
 
 
 @compiled
-def extreme_eigenvalues(M: np.ndarray) -> tuple:
-    """The smallest and largest eigenvalue of the small symmetric positive semi-definite M.
+def symmetric_eigen_kernel(M: np.ndarray, vectors: bool) -> tuple:
+    """The eigenvalues (and eigenvectors) of the small symmetric positive semi-definite M.
 
     Cyclic Jacobi rotations until every off-diagonal entry is below 1e-15 of the
     geometric mean of its diagonal pair, which for such matrices gives the
@@ -50,12 +50,13 @@ def extreme_eigenvalues(M: np.ndarray) -> tuple:
 
     Args:
         M: (m, m) float array, symmetric positive semi-definite (J A^-1 J^T).
-
+        vectors: whether to accumulate the eigenvectors (the RRL's step needs only the values).
     Returns:
-        (lowest, highest): its smallest and largest eigenvalue.
+        ((m,) the eigenvalues, (m, m) V with M = V diag(values) V^T; the identity without `vectors`).
     """
     A = M.copy()
     m = len(A)
+    V = np.eye(m)
     for _ in range(30):  # quadratic convergence: 3-7 sweeps in practice
         rotated = False
         for p in range(m - 1):
@@ -76,16 +77,34 @@ def extreme_eigenvalues(M: np.ndarray) -> tuple:
                         akp, akq = A[k, p], A[k, q]
                         A[k, p] = A[p, k] = c * akp - s * akq
                         A[k, q] = A[q, k] = s * akp + c * akq
+                    if vectors:
+                        vkp, vkq = V[k, p], V[k, q]
+                        V[k, p], V[k, q] = c * vkp - s * vkq, s * vkp + c * vkq
         if not rotated:
             break
-    lowest = highest = A[0, 0]
-    for i in range(1, m):
-        lowest, highest = min(lowest, A[i, i]), max(highest, A[i, i])
-    return lowest, highest
+    values = np.empty(m)
+    for i in range(m):
+        values[i] = A[i, i]
+    return values, V
 
 
 @compiled
-def _cholesky_solve(M, v):
+def extreme_eigenvalues(M: np.ndarray) -> tuple:
+    """The smallest and largest eigenvalue of the small symmetric positive semi-definite M
+    (symmetric_eigen_kernel).
+
+    Args:
+        M: (m, m) float array, symmetric positive semi-definite (J A^-1 J^T).
+
+    Returns:
+        (lowest, highest): its smallest and largest eigenvalue.
+    """
+    values, _ = symmetric_eigen_kernel(M, False)
+    return values.min(), values.max()
+
+
+@compiled
+def cholesky_solve_kernel(M, v):
     """M^-1 v for the small symmetric positive definite M, by its Cholesky factor M = L L^T.
 
     As loops: numba's np.linalg calls LAPACK through SciPy, whose per-call
@@ -138,7 +157,7 @@ def _weighted_gram(J, weights):
 @compiled
 def _solved_rates(A_inv_JT, M, v):
     """w = A^-1 J^T M^-1 v, the right-hand side of eq. 8 for M = J A^-1 J^T (+ damping)."""
-    y = _cholesky_solve(M, v)
+    y = cholesky_solve_kernel(M, v)
     n, m = A_inv_JT.shape
     rates = np.zeros(n)
     for i in range(n):
