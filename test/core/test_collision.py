@@ -317,3 +317,14 @@ def test_a_move_to_plan_through_an_obstacle_is_refused_in_collision(krpm4, steps
     assert controller.collision_object('ball', ADD, '', [(SPHERE, (0.05,))], [(hand, (0, 0, 0, 1))]) is None
     result, code, message = controller.plan(target, None, steps)
     assert code == Code.IN_COLLISION and not result.reached and "obstacle 'ball'" in message, message
+
+
+def test_collision_matrix_prints_the_disabled_list_of_an_arm_file(capsys, tmp_path):
+    from krpm_ros.tools.collision_matrix import main
+    assert main(['panda.yaml', '--samples', '300']) == 0
+    printed = capsys.readouterr().out
+    assert printed.startswith('  disabled:') and '    - [panda_link5, panda_link7]  # always within' in printed
+    bare = tmp_path / 'bare.yaml'  # an arm without capsules
+    bare.write_text('kind: planar\njoints:\n' + ''.join(
+        f'  - {{name: j{i}, length: 1, lower: -1, upper: 1}}\n' for i in range(3)))
+    assert main([str(bare)]) == 1 and 'has no collision capsules' in capsys.readouterr().err
