@@ -532,8 +532,10 @@ class Controller:
     def _collision_checked(self, result: GoalMoveResult) -> GoalMoveResult:
         """The plan, or IN_COLLISION when its path (rows and between them) comes nearer than
         collision_halt_distance to an obstacle or to the arm itself (core.collision.path_contact)."""
-        contact = path_contact(self.pipeline.collisions.model, result.positions,
-                               self.parameters['collision_halt_distance'])
+        model = self.pipeline.collisions.model
+        if not len(model.pairs) and not model.scene_arrays.obstacles:
+            return result  # nothing to collide with
+        contact = path_contact(model, result.positions, self.parameters['collision_halt_distance'])
         if contact is None:
             return result
         row, pair, distance = contact
