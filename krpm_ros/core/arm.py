@@ -179,6 +179,11 @@ class Arm:
         """The frames of the chain, in the order of kinematics.chain_frames: base, each joint's link, tip."""
         return (self.base_frame, *self.link_names, self.tip_frame)
 
+    @property
+    def link_ends(self) -> list:
+        """Where each link ends in its own frame: the next joint's origin (the last link's, the hand's), (3,) m."""
+        return [T[:3, 3] for T in self.origins[1:]] + [self.tip[:3, 3]]
+
     def reach(self) -> float:
         """An upper bound of the distance from the first joint to the hand: the sum of the link offsets, m."""
         offsets = [np.linalg.norm(T[:3, 3]) for T in self.origins[1:]]

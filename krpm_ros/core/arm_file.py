@@ -26,6 +26,7 @@ import yaml
 
 from krpm_ros.core.arm import PLANAR, PLANAR_JOINTS, SPATIAL, Arm, Capsule, planar_arm, transform
 from krpm_ros.core.collision import sampled_collision_matrix
+from krpm_ros.core.frames import frame_index
 from krpm_ros.core.rotations import rpy_matrix
 from krpm_ros.core.rrl import SINGULAR_CONDITION
 from krpm_ros.core.singularity import condition
@@ -200,15 +201,15 @@ def arm_from_dict(data: dict, source: str = '<arm data>') -> Arm:
 
 
 def _frame(fields, arm, name, field):
-    if name not in arm.frames:
-        fields.fail(field, f"'{name}' is not a frame of the chain ({', '.join(arm.frames)})")
-    return arm.frames.index(name)
+    index, problem = frame_index(arm, fields.text(name, field))
+    if problem:
+        fields.fail(field, problem)
+    return index
 
 
 def _link_capsules(arm, radius):
     """A capsule of `radius` along each link, from its joint to the next joint (the last to the hand)."""
-    ends = [T[:3, 3] for T in arm.origins[1:]] + [arm.tip[:3, 3]]
-    return tuple(Capsule(i + 1, np.zeros(3), end, radius) for i, end in enumerate(ends))
+    return tuple(Capsule(i + 1, np.zeros(3), end, radius) for i, end in enumerate(arm.link_ends))
 
 
 def _with_collision(fields, data, arm):
@@ -277,6 +278,16 @@ def _floats(fields, text, field):
         fields.fail(field, f'must be numbers (got {text!r})')
 
 
+def _urdf_origin(fields, element, field):
+    """The transform of a URDF element's <origin> (the identity without one)."""
+    origin = element.find('origin')
+    if origin is None:
+        return np.eye(4)
+    return _origin(fields, {'xyz': _floats(fields, origin.get('xyz', '0 0 0'), f'{field} origin xyz'),
+                            'rpy': _floats(fields, origin.get('rpy', '0 0 0'), f'{field} origin rpy')},
+                   f'{field} origin')
+
+
 def arm_from_urdf(xml: str, base_link: str, tip_link: str, source: str = 'robot_description') -> Arm:
     """The revolute chain of a URDF (e.g. a robot_description string) from base_link to tip_link.
 
@@ -324,10 +335,7 @@ def arm_from_urdf(xml: str, base_link: str, tip_link: str, source: str = 'robot_
     for joint in chain:
         name, kind = joint.get('name'), joint.get('type')
         f = f"joint '{name}'"
-        origin = joint.find('origin')
-        T = pending if origin is None else pending @ _origin(fields, {
-            'xyz': _floats(fields, origin.get('xyz', '0 0 0'), f'{f} origin xyz'),
-            'rpy': _floats(fields, origin.get('rpy', '0 0 0'), f'{f} origin rpy')}, f'{f} origin')
+        T = pending @ _urdf_origin(fields, joint, f)
         if kind == 'fixed':
             pending = T
             continue
@@ -377,11 +385,9 @@ def _urdf_capsules(fields, link, frame):
     axis and radius (which holds it); a box as the capsule along its longest side that holds it.  A <mesh>
     is not read: give such an arm capsules in an arm file's `collision` block."""
     for element in link.iter('collision'):
-        origin, geometry = element.find('origin'), element.find('geometry')
+        geometry = element.find('geometry')
         f = f"link '{link.get('name')}' collision"
-        T = np.eye(4) if origin is None else _origin(fields, {
-            'xyz': _floats(fields, origin.get('xyz', '0 0 0'), f'{f} origin xyz'),
-            'rpy': _floats(fields, origin.get('rpy', '0 0 0'), f'{f} origin rpy')}, f'{f} origin')
+        T = _urdf_origin(fields, element, f)
         centre = T[:3, 3]
         shape = None if geometry is None else next(iter(geometry), None)
         if shape is None or shape.tag == 'mesh':

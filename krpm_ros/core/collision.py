@@ -30,8 +30,9 @@ from typing import NamedTuple, Sequence
 import numpy as np
 
 from krpm_ros.core.arm import Arm
+from krpm_ros.core.frames import frame_index
 from krpm_ros.core.kernels import compiled
-from krpm_ros.core.kinematics import chain_frames
+from krpm_ros.core.kinematics import chain_frames, mul3_kernel
 from krpm_ros.core.rotations import quaternion_matrix
 
 BOX, SPHERE, CYLINDER = 1, 2, 3  # shape_msgs/SolidPrimitive's types
@@ -59,15 +60,6 @@ def _rotate_back(R, x):
     """R^T x."""
     return np.array([R[0, 0] * x[0] + R[1, 0] * x[1] + R[2, 0] * x[2], R[0, 1] * x[0] + R[1, 1] * x[1] + R[2, 1] * x[2],
                      R[0, 2] * x[0] + R[1, 2] * x[1] + R[2, 2] * x[2]])
-
-
-@compiled
-def _matmul(R, S):
-    out = np.empty((3, 3))
-    for i in range(3):
-        for j in range(3):
-            out[i, j] = R[i, 0] * S[0, j] + R[i, 1] * S[1, j] + R[i, 2] * S[2, j]
-    return out
 
 
 @compiled
@@ -274,7 +266,8 @@ def proximity_kernel(rotations, origins, capsule_frames, capsule_a, capsule_b, c
         if f == 0:  # in the base frame, as most are: as it is
             R, c = obstacle_rotations[o], obstacle_centres[o]
         else:
-            R, c = _matmul(rotations[f], obstacle_rotations[o]), origins[f] + _rotate(rotations[f], obstacle_centres[o])
+            R, c = np.empty((3, 3)), origins[f] + _rotate(rotations[f], obstacle_centres[o])
+            mul3_kernel(rotations[f], obstacle_rotations[o], R)
         radius = bounding_radius(obstacle_shapes[o], obstacle_halves[o])
         for i in range(C):
             k = P + o * C + i
@@ -364,13 +357,12 @@ def obstacles_from(arm: Arm, object_id: str, frame_id: str, primitives: Sequence
     Example:
         >>> from krpm_ros.core.arm_file import find_arm_file, load_arm
         >>> arm = load_arm(find_arm_file())
-        >>> obstacles_from(arm, 'box', 'world', [(BOX, (1, 1, 1))], [((0, 0, 0), (0, 0, 0, 1))])[1]
-        "frame 'world' is not one of the arm's (base_link, link1, link2, link3, link4, hand)"
+        >>> obstacles_from(arm, 'box', 'world', [(BOX, (1, 1, 1))], [((0, 0, 0), (0, 0, 0, 1))])[1].split(';')[0]
+        "frame 'world' is not a frame of the arm's chain (no tf here)"
     """
-    frames = arm.frames
-    frame = 0 if frame_id in ('', arm.base_frame) else frames.index(frame_id) if frame_id in frames else None
-    if frame is None:
-        return None, f"frame '{frame_id}' is not one of the arm's ({', '.join(frames)})"
+    frame, problem = frame_index(arm, frame_id)
+    if problem:
+        return None, problem
     if len(primitives) != len(poses):
         return None, f'{len(primitives)} primitives but {len(poses)} primitive_poses: give one pose for each'
     if not primitives:

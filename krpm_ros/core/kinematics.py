@@ -23,7 +23,7 @@ class Pose(NamedTuple):
 
 
 @compiled
-def _mul3(A, B, out):
+def mul3_kernel(A, B, out):
     """out = A @ B for 3x3 blocks, as loops: numba's @ goes through BLAS, slow at this size."""
     for r in range(3):
         for c in range(3):
@@ -41,8 +41,8 @@ def _joint_frames(origins, axes, q):
         T = origins[i]
         for r in range(3):
             p[r] += R[r, 0] * T[0, 3] + R[r, 1] * T[1, 3] + R[r, 2] * T[2, 3]
-        _mul3(R, T, fixed)
-        _mul3(fixed, axis_angle_matrix(axes[i], q[i]), R)
+        mul3_kernel(R, T, fixed)
+        mul3_kernel(fixed, axis_angle_matrix(axes[i], q[i]), R)
         rotations[i], points[i] = R, p
     return rotations, points
 
@@ -69,7 +69,7 @@ def _pose_and_jacobian(origins, axes, tip, rows, q):
     R = rotations[-1]
     position = points[-1] + R[:, 0] * tip[0, 3] + R[:, 1] * tip[1, 3] + R[:, 2] * tip[2, 3]
     rotation = np.empty((3, 3))
-    _mul3(R, tip, rotation)
+    mul3_kernel(R, tip, rotation)
     J = np.empty((len(rows), len(q)))
     for i in range(len(q)):
         a, R, p = axes[i], rotations[i], points[i]
@@ -117,7 +117,7 @@ def _chain_frames(origins, axes, tip, q):
     rotations[0] = np.eye(3)
     rotations[1:n + 1], origins_out[1:n + 1] = _joint_frames(origins, axes, q)
     R = rotations[n]
-    _mul3(R, tip, rotations[n + 1])
+    mul3_kernel(R, tip, rotations[n + 1])
     for r in range(3):
         origins_out[n + 1, r] = origins_out[n, r] + R[r, 0] * tip[0, 3] + R[r, 1] * tip[1, 3] + R[r, 2] * tip[2, 3]
     return rotations, origins_out
@@ -209,7 +209,7 @@ def task_error_kernel(position: np.ndarray, rotation: np.ndarray, target_positio
     dx = np.empty(6)
     dx[:3] = target_position - position
     difference = np.empty((3, 3))
-    _mul3(target_rotation, rotation.T, difference)
+    mul3_kernel(target_rotation, rotation.T, difference)
     dx[3:] = rotation_vector(difference)
     return dx[rows]
 

@@ -66,8 +66,7 @@ def default_inertias(arm: Arm) -> list[LinkInertia]:
     Returns:
         n LinkInertia.
     """
-    ends = [T[:3, 3] for T in arm.origins[1:]] + [arm.tip[:3, 3]]
-    return [rod_inertia(np.zeros(3), end) for end in ends]
+    return [rod_inertia(np.zeros(3), end) for end in arm.link_ends]
 
 
 class UrdfDynamics(NamedTuple):

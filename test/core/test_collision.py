@@ -118,7 +118,8 @@ def test_the_ur5_urdf_has_capsules_and_disables_the_pairs_that_always_touch(ur5)
 def test_a_collision_block_naming_an_unknown_link_is_refused(krpm4):
     data = {'kind': 'planar', 'joints': [{'name': f'j{i}', 'length': 1.0, 'lower': -1, 'upper': 1} for i in range(3)],
             'collision': {'capsules': [{'link': 'elbow', 'a': [0, 0, 0], 'b': [1, 0, 0], 'radius': 0.1}]}}
-    with pytest.raises(ArmFileError, match=r"collision.capsules\[0\].link: 'elbow' is not a frame of the chain"):
+    with pytest.raises(ArmFileError, match=r"collision.capsules\[0\].link: frame 'elbow' is not a frame of the arm's "
+                                           r"chain"):
         arm_from_dict(data, 'x.yaml')
 
 
@@ -231,7 +232,8 @@ def test_self_collision_halts_the_panda_before_its_links_touch(panda):
 
 
 BAD_OBJECTS = {
-    'unknown frame': ('world', [(BOX, (1, 1, 1))], [((0, 0, 0), (0, 0, 0, 1))], "frame 'world' is not one of"),
+    'unknown frame': ('world', [(BOX, (1, 1, 1))], [((0, 0, 0), (0, 0, 0, 1))],
+                      "frame 'world' is not a frame of the arm's chain"),
     'NaN pose': ('', [(BOX, (1, 1, 1))], [((np.nan, 0, 0), (0, 0, 0, 1))], 'not a finite pose'),
     'zero quaternion': ('', [(BOX, (1, 1, 1))], [((0, 0, 0), (0, 0, 0, 0))], 'unit quaternion'),
     'zero size': ('', [(BOX, (1, 0, 1))], [((0, 0, 0), (0, 0, 0, 1))], 'dimensions must be finite and > 0'),
