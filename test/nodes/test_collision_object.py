@@ -7,7 +7,7 @@ import pytest
 
 from conftest import CONFIG, deg
 from mujoco_reference import ContactJudge
-from ros_support import arm_and_rrl_node, positions, stream, twist, wait_for
+from ros_support import arm_and_rrl_node, get_parameter, parameters, positions, set_parameter, stream, twist, wait_for
 
 from geometry_msgs.msg import Pose, TwistStamped  # noqa: E402 (ros_support sets the environment)
 from krpm_interfaces.msg import CollisionObject, Status
@@ -45,6 +45,13 @@ def ros(tmp_path_factory, request):
         client.scene_pub = client.node.create_publisher(CollisionObject, '/collision_object', 10)
         wait_for(lambda: client.node.count_subscribers('/collision_object') > 0, 10, 'rrl_node does not subscribe')
         yield client
+
+
+def test_collision_object_is_subscribed_reliable_and_volatile_as_moveit_publishes_it(ros):
+    from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+    info, = ros.node.get_subscriptions_info_by_topic('/collision_object')
+    assert (info.qos_profile.reliability, info.qos_profile.durability) == (ReliabilityPolicy.RELIABLE,
+                                                                          DurabilityPolicy.VOLATILE)
 
 
 @pytest.fixture
@@ -123,3 +130,13 @@ def test_obstacles_are_drawn_on_markers_and_cleared_when_removed(fresh):
     fresh.scene_pub.publish(ball(CollisionObject.REMOVE))
     wait_for(lambda: markers.last() is not None and not drawn() and any(
         m.action == Marker.DELETEALL for a in markers.snapshot() for m in a.markers), 10, 'the obstacle stays drawn')
+
+
+def test_collision_parameters_are_set_as_people_type_them(fresh):
+    # ros2 param set /rrl_node collision_halt_distance 0: an integer for a float parameter
+    with parameters(fresh, collision_halt_distance=0, collision_avoidance='slow_down', check_collisions=False):
+        assert get_parameter(fresh, 'collision_halt_distance') == 0.0
+    refused = set_parameter(fresh, 'self_collision_proximity_threshold', 0)  # not above the halt distance
+    assert not refused.successful and 'must be > collision_halt_distance' in refused.reason
+    assert get_parameter(fresh, 'self_collision_proximity_threshold') == RRL_NODE[
+        'self_collision_proximity_threshold'].default  # the old value kept
