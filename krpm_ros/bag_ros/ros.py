@@ -9,9 +9,10 @@ rosbag2 rules, followed here:
 """
 
 import importlib
+import os
+import select
 import signal
 import sys
-import threading
 
 import rclpy
 from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
@@ -104,23 +105,30 @@ def type_hash(endpoint_info):
 
 
 class StopSignal:
-    """SIGINT and SIGTERM set `event` instead of raising, while in a `with` block.
+    """SIGINT and SIGTERM stop the work instead of raising, while in a `with` block.
 
-    The work runs in other threads (an executor, a player loop); the main
-    thread waits on the event and then stops them at a clean point, so a
-    signal never interrupts a half-written message.
+    The work runs in loops that call wait() (the recorder's main loop, a
+    player's threads); they stop at a clean point, so a signal never
+    interrupts a half-written message.
+
+    The handler takes no lock: it writes a byte into a pipe, and wait()
+    selects on it.  A threading.Event would deadlock when the signal lands
+    while the main thread is inside Event.wait() holding the event's lock
+    (Python runs handlers between bytecodes, there too), which a loop of
+    short waits such as the recorder's hits sooner or later.
     """
 
     SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
     def __init__(self):
-        self.event = threading.Event()
         self.signal_name = ''
         self._previous = {}
+        self._read, self._write = os.pipe()
+        os.set_blocking(self._write, False)
 
     def _handle(self, signum, frame):
         self.signal_name = signal.Signals(signum).name
-        self.event.set()
+        self.set()
 
     def __enter__(self):
         self._previous = {s: signal.signal(s, self._handle) for s in self.SIGNALS}
@@ -129,15 +137,21 @@ class StopSignal:
     def __exit__(self, *exc):
         for s, handler in self._previous.items():
             signal.signal(s, handler)
+        os.close(self._read)
+        os.close(self._write)
         return False
 
     def wait(self, timeout=None):
-        """True when a signal came (or set() was called) within timeout seconds."""
-        return self.event.wait(timeout)
+        """True when a signal came (or set() was called), at once or within timeout seconds."""
+        readable, _, _ = select.select([self._read], [], [], timeout)  # retried after a signal (PEP 475)
+        return bool(readable)
 
     def set(self):
-        """Stop as if signalled (work that ended by itself)."""
-        self.event.set()
+        """Stop as if signalled (work that ended by itself); from any thread, any number of times."""
+        try:
+            os.write(self._write, b'!')  # never read: the pipe stays readable, every wait() returns True
+        except BlockingIOError:  # the pipe is full of earlier stops: it is set already
+            pass
 
 
 def start_ros(tool, ros_args):
