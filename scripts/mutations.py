@@ -135,7 +135,10 @@ MUTATIONS = [
     Mutation('servo commands are jerk-limited when jerk_limits are set', 'krpm_ros/core/pipeline.py',
              '        if jerks is None:\n            limited, share', '        if True:\n            limited, share',
              ('test/nodes/test_acceleration_action.py::'
-              'test_with_jerk_limits_a_twist_and_its_stop_change_their_steps_at_most_at_the_jerk_limit[mock_arm_node]',)),
+              'test_with_jerk_limits_a_twist_starts_from_rest_and_stops_in_small_steps[mock_arm_node]',)),
+    Mutation('a joint faster than its braking bound brakes onto it within its acceleration limit',
+             'krpm_ros/core/hard_limits.py', '        step = accelerations[i] * dt', '        step = np.inf',
+             ('test/nodes/test_acceleration_action.py::test_a_twist_into_a_reach_limit_does_not_chatter',)),
     Mutation('task_axes: the RRL solves only the rows of the axes controlled', 'krpm_ros/core/arm.py',
              "np.array(TASK_ROWS[self.kind])[self._task_index]", "np.array(TASK_ROWS[self.kind])",
              ('test/core/test_task_axes.py::test_task_axes_are_named_as_people_write_them',)),

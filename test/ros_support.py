@@ -92,14 +92,16 @@ def twist(x=0.0, z=0.0, pitch=0.0, frame='base_link'):
 def start_move_to(ros, target, steps=80, algorithm='graded', node='/rrl_node'):
     """Call NODE/move_to (executed) without waiting; (client, future) once NODE/status says it runs.
 
-    `ros.status` must record NODE/status.  Destroy the client when done.
+    `ros.status` must record NODE/status (cleared here: a status of an earlier move is not this one's).
+    Destroy the client when done.
     """
     from krpm_interfaces.msg import Status
     client = ros.node.create_client(MoveTo, f'{node}/move_to')
     assert client.wait_for_service(15), f'no {node}/move_to'
+    ros.status.clear()
     future = client.call_async(MoveTo.Request(target=pose_to_msg(*target), steps=steps, algorithm=algorithm,
                                               execute=True))
-    wait_for(lambda: ros.status.last().mode == Status.MODE_TRAJECTORY, 15,  # a loaded machine is slow to match
+    wait_for(lambda: ros.status.last() is not None and ros.status.last().mode == Status.MODE_TRAJECTORY, 15,  # a loaded machine is slow to match
              lambda: f'the move did not start (move_to answered: {future.done() and future.result().message})')
     return client, future
 

@@ -33,6 +33,8 @@ def ros(tmp_path_factory):
     with arm_and_rrl_node(tmp_path_factory.mktemp('node_logs'), ARM_FILE,
                           rrl_params={'rate': 100.0, 'algorithm': 'graded', 'pose_gain': 5.0}) as client:
         client.every_command = client.record(Float64MultiArray, '/velocity_controller/commands')  # never cleared
+        # the same commands with the time rrl_node sent each (its middleware's stamp), taken when asked
+        client.sent_commands = client.tap(Float64MultiArray, '/velocity_controller/commands')
         client.twist_pub = client.node.create_publisher(TwistStamped, '/rrl_node/twist_cmd', 10)
         client.pose_pub = client.node.create_publisher(PoseStamped, '/rrl_node/pose_cmd', 10)
         client.js_pub = client.node.create_publisher(JointState, '/joint_states', 10)
@@ -135,21 +137,24 @@ def test_twist_stops_within_the_command_timeout(fresh):
     params = fresh.call(GetParameters, '/rrl_node/get_parameters',
                         GetParameters.Request(names=['command_timeout', 'rate'])).values
     timeout, rate = params[0].double_value, params[1].double_value
-    sent = time.monotonic()
+    fresh.sent_commands.clear()
+    sent = time.time_ns()
     fresh.twist_pub.publish(twist(x=0.1))
 
     def idle_after_stale():  # the stale twist said, and a status after it (however long a loaded machine takes)
         said = [k for k, s in enumerate(fresh.status.snapshot()) if s.code == Code.STALE_COMMAND]
         return bool(said) and len(fresh.status.snapshot()) > said[-1] + 1
     wait_for(idle_after_stale, 10, 'the stale twist was not said in ~/status')
-    commands, times = fresh.commands.timed()
-    moving = [t for m, t in zip(commands, times) if t > sent and np.any(m.data)]
+    fresh.sent_commands.take()
+    # When rrl_node sent each command (not when this process, which a loaded machine may hold up, took it)
+    timed = [(m, (when - sent) / 1e9) for m, when, _ in fresh.sent_commands.messages if when > sent]
+    moving = [t for m, t in timed if np.any(m.data)]
     assert moving, 'the twist was not followed'
-    stopped = next(t for m, t in zip(commands, times) if t > moving[0] and not np.any(m.data))
+    stopped = next(t for m, t in timed if t > moving[0] and not np.any(m.data))
     # The command ends command_timeout after the twist's stamp, seen at the next control period;
-    # 0.05 s more for the trips of the twist and of the zero command through the transport.
-    assert stopped - sent <= timeout + 1.0 / rate + 0.05, f'stopped {stopped - sent:.3f} s after the twist'
-    assert stopped - sent >= timeout - 0.05  # ...and not before its time
+    # 0.05 s more for the twist's trip through the transport and a tick that comes late.
+    assert stopped <= timeout + 1.0 / rate + 0.05, f'stopped {stopped:.3f} s after the twist'
+    assert stopped >= timeout - 0.05  # ...and not before its time
     said = [s.message for s in fresh.status.snapshot() if s.code == Code.STALE_COMMAND]
     assert len(said) == 1 and said[0].startswith('stopped: twist stale for ')  # once, then idle
     status = fresh.status.last()
