@@ -143,11 +143,12 @@
       <origin rpy="0 0 0" xyz="0 0 0"/>
       <material name="White"/>
     </visual>
+    <!-- cylinders of length |b - a|: krpm_ros reads each as the capsule around that segment (scripts/fit_capsules.py fitted them to ur_description's collision meshes) -->
     <collision>
+      <origin xyz="-0.001 -0.003 0.023" rpy="0 0 0"/>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/xarm_description/meshes/xarm7/visual/link_base.stl"/>
+        <sphere radius="0.142"/>
       </geometry>
-      <origin rpy="0 0 0" xyz="0 0 0"/>
     </collision>
   </link>
   <link name="link1">
@@ -164,10 +165,10 @@
       <material name="White"/>
     </visual>
     <collision>
+      <origin xyz="-0.001 -0.001 -0.0175" rpy="0 0.128323228 -1.570796327"/>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/xarm_description/meshes/xarm7/visual/link1.stl"/>
+        <cylinder radius="0.093" length="0.031256999"/>
       </geometry>
-      <origin rpy="0 0 0" xyz="0 0 0"/>
     </collision>
   </link>
   <joint name="joint1" type="revolute">
@@ -192,10 +193,10 @@
       <material name="White"/>
     </visual>
     <collision>
+      <origin xyz="-0.0015 -0.0905 0.055" rpy="0 1.103137009 1.56069566"/>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/xarm_description/meshes/xarm7/visual/link2.stl"/>
+        <cylinder radius="0.089" length="0.110914381"/>
       </geometry>
-      <origin rpy="0 0 0" xyz="0 0 0"/>
     </collision>
   </link>
   <joint name="joint2" type="revolute">
@@ -220,10 +221,10 @@
       <material name="White"/>
     </visual>
     <collision>
+      <origin xyz="0.035 0.0145 -0.017" rpy="0 0.647821212 0.336674819"/>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/xarm_description/meshes/xarm7/visual/link3.stl"/>
+        <cylinder radius="0.099" length="0.0351141"/>
       </geometry>
-      <origin rpy="0 0 0" xyz="0 0 0"/>
     </collision>
   </link>
   <joint name="joint3" type="revolute">
@@ -248,10 +249,10 @@
       <material name="White"/>
     </visual>
     <collision>
+      <origin xyz="0.0655 -0.0735 0.0405" rpy="0 1.012075774 2.268916777"/>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/xarm_description/meshes/xarm7/visual/link4.stl"/>
+        <cylinder radius="0.085" length="0.133936552"/>
       </geometry>
-      <origin rpy="0 0 0" xyz="0 0 0"/>
     </collision>
   </link>
   <joint name="joint4" type="revolute">
@@ -276,10 +277,10 @@
       <material name="White"/>
     </visual>
     <collision>
+      <origin xyz="0.001 0.0445 -0.0665" rpy="0 0.396907042 1.61159001"/>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/xarm_description/meshes/xarm7/visual/link5.stl"/>
+        <cylinder radius="0.079" length="0.12686213"/>
       </geometry>
-      <origin rpy="0 0 0" xyz="0 0 0"/>
     </collision>
   </link>
   <joint name="joint5" type="revolute">
@@ -304,10 +305,10 @@
       <material name="White"/>
     </visual>
     <collision>
+      <origin xyz="0.0505 0.0045 0.0165" rpy="0 2.114842336 0.097726907"/>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/xarm_description/meshes/xarm7/visual/link6.stl"/>
+        <cylinder radius="0.073" length="0.059891569"/>
       </geometry>
-      <origin rpy="0 0 0" xyz="0 0 0"/>
     </collision>
   </link>
   <joint name="joint6" type="revolute">
@@ -332,10 +333,10 @@
       <material name="Silver"/>
     </visual>
     <collision>
+      <origin xyz="0.0005 -0.0055 -0.0105" rpy="0 1.460810453 1.460139106"/>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/xarm_description/meshes/xarm7/visual/link7.stl"/>
+        <cylinder radius="0.043" length="0.009110434"/>
       </geometry>
-      <origin rpy="0 0 0" xyz="0 0 0"/>
     </collision>
   </link>
   <joint name="joint7" type="revolute">

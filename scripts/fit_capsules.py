@@ -1,20 +1,23 @@
-"""Fit one enclosing capsule per link to the Panda's and UR5's collision meshes; write them as our arms' geometry.
+"""Fit one enclosing capsule per link to the Panda's, UR5's and xArm7's collision meshes; write them as our arms'
+geometry.
 
-For each arm link (Panda: panda_link0 .. panda_link7; UR5: base_link, shoulder_link, upper_arm_link, forearm_link,
-wrist_1_link, wrist_2_link, wrist_3_link) it reads the collision mesh that the makers' URDF names (franka_description
-and ur_description as example-robot-data 6.0.0 ships them), with coal's mesh loader (assimp), places the vertices in
+For each link of an arm's chain that has a collision mesh (Panda: panda_link0 .. panda_link7; UR5: base_link,
+shoulder_link, upper_arm_link, forearm_link, wrist_1_link, wrist_2_link, wrist_3_link; xArm7: link_base, link1 ..
+link7) it reads the collision mesh that the makers' URDF names (franka_description, ur_description and
+xarm_description as example-robot-data 6.0.0 ships them), with coal's mesh loader (assimp), places the vertices in
 the link frame by the URDF's <collision><origin> and then in OUR arm file's link frame (config/panda.yaml,
-config/ur5.urdf: the script compares both files' link frames with the makers' and applies any difference), and fits a
+config/ur5.urdf, config/xarm7.urdf: the script compares the files' link frames with the makers' and applies any
+difference), and fits a
 capsule: its segment lies on the vertices' principal axis (largest PCA axis, through their centroid); for each trial
 radius (1 mm steps from the vertices' largest distance to that axis) the segment is the shortest one on the axis that
 puts every vertex inside, and the radius giving the smallest capsule volume is kept.  End points are rounded to 1 mm
 and the radius up to 1 mm, and the enclosure is checked again after rounding (largest vertex excess <= 0).
 
 It prints the fit table (radius, length, largest vertex excess, capsule volume / convex hull volume, the hull by coal's
-qhull), the YAML block for config/panda.yaml and the <collision> elements for config/ur5.urdf.  With --write it
-writes them into those two files (replacing what an earlier run wrote, and the UR5's <mesh> collisions; a UR5 link
-whose best capsule is a sphere gets a <sphere>), then reloads both files and checks again that every capsule encloses
-its mesh.
+qhull), the YAML block for config/panda.yaml and the <collision> elements for the URDFs.  With --write it writes them
+into those files (replacing what an earlier run wrote, and the URDFs' <mesh> collisions, whose meshes are not
+shipped; a link whose best capsule is a sphere gets a <sphere>), then reloads the files and checks again that every
+capsule encloses its mesh.
 
 Needs example-robot-data and coal (pip install -r requirements/bench.txt).  Run:
 
@@ -37,13 +40,15 @@ from krpm_ros.core.rotations import rpy_matrix
 
 ROOT = Path(__file__).resolve().parent.parent
 PANDA_YAML = ROOT / 'config' / 'panda.yaml'
-UR5_URDF = ROOT / 'config' / 'ur5.urdf'
 ROBOTS = Path(sysconfig.get_paths()['purelib']) / 'cmeel.prefix' / 'share' / 'example-robot-data' / 'robots'
 PANDA_MAKER_URDF = ROBOTS / 'panda_description' / 'urdf' / 'panda.urdf'
-UR5_MAKER_URDF = ROBOTS / 'ur_description' / 'urdf' / 'ur5_joint_limited_robot.urdf'   # config/ur5.urdf's source
 PACKAGE_PREFIX = 'package://example-robot-data/robots/'
 PANDA_CHAIN = ('panda_link0', 'panda_link8')   # base and tip links of both Panda files (panda.yaml: base/tip_frame)
-UR5_CHAIN = ('base_link', 'tool0')
+# The URDF arms: (name, our file, the makers' URDF it was copied from, base and tip links)
+URDF_ARMS = [('ur5', ROOT / 'config' / 'ur5.urdf', ROBOTS / 'ur_description' / 'urdf' / 'ur5_joint_limited_robot.urdf',
+              ('base_link', 'tool0')),
+             ('xarm7', ROOT / 'config' / 'xarm7.urdf', ROBOTS / 'xarm_description' / 'urdf' / 'xarm7.urdf',
+              ('link_base', 'link7'))]
 STEP = 1e-3                 # rounding grid of radii and end points, m
 ENCLOSURE_TOLERANCE = 1e-6  # an accepted capsule clears every vertex by this much (m), so printing it cannot break it
 FRAME_TOLERANCE = 1e-9
@@ -99,6 +104,12 @@ def frame_offsets(our_arm, maker_arm):
 
 
 # ---------------------------------------------------------------------------------------------- meshes
+
+def has_collision_mesh(maker_urdf, link):
+    """Whether the makers' URDF gives the link a <collision> with a <mesh>."""
+    element = ET.parse(maker_urdf).getroot().find(f"link[@name='{link}']")
+    return element is not None and element.find('collision/geometry/mesh') is not None
+
 
 def collision_vertices(maker_urdf, link):
     """The vertices of a link's collision mesh(es) in the makers' link frame.
@@ -367,24 +378,25 @@ def write_panda_yaml(block):
     PANDA_YAML.write_text(''.join(lines), encoding='utf-8')
 
 
-def write_ur5_urdf(capsules):
-    """Replace each arm link's <collision> in config/ur5.urdf by its capsule's cylinder; the rest is kept unchanged.
+def write_urdf(path, capsules):
+    """Replace each link's <collision> in one of our URDFs by its capsule's cylinder; the rest is kept unchanged.
 
     Args:
-        capsules: {link: fit} of the UR5.
+        path: the URDF.
+        capsules: {link: fit}.
     """
-    text = UR5_URDF.read_text(encoding='utf-8').replace(f'    {URDF_COMMENT}\n', '')
+    text = path.read_text(encoding='utf-8').replace(f'    {URDF_COMMENT}\n', '')
     for index, (link, fit) in enumerate(capsules.items()):
         pattern = re.compile(r'(<link name="' + re.escape(link) + r'">(?:(?!</link>).)*?)'
                              r'(^[ \t]*<collision>(?:(?!</link>).)*?</collision>)', re.S | re.M)
         match = pattern.search(text)
         if match is None:
-            raise SystemExit(f'{UR5_URDF}: link {link} has no <collision> to replace')
+            raise SystemExit(f'{path}: link {link} has no <collision> to replace')
         element = urdf_collision(fit)
         if index == 0:
             element = f'    {URDF_COMMENT}\n' + element
         text = text[:match.start(2)] + element + text[match.end(2):]
-    UR5_URDF.write_text(text, encoding='utf-8')
+    path.write_text(text, encoding='utf-8')
 
 
 def capsules_in_files():
@@ -393,7 +405,8 @@ def capsules_in_files():
     Returns:
         {(arm, link): (a, b, radius)}.
     """
-    arms = {'panda': load_arm(PANDA_YAML), 'ur5': arm_from_urdf(UR5_URDF.read_text(encoding='utf-8'), *UR5_CHAIN)}
+    arms = {'panda': load_arm(PANDA_YAML),
+            **{name: arm_from_urdf(ours.read_text(encoding='utf-8'), *chain) for name, ours, _, chain in URDF_ARMS}}
     return {(name, arm.frames[c.frame]): (c.a, c.b, c.radius) for name, arm in arms.items() for c in arm.capsules}
 
 
@@ -403,21 +416,23 @@ def arm_vertices():
     """Every arm link's collision vertices in our file's link frame, and the frame differences found.
 
     Returns:
-        ([(arm, link, vertices)], [differences as text]), the links being each chain's frames but the tip.
+        ([(arm, link, vertices)], [differences as text]), the links being each chain's frames with a collision
+        mesh in the makers' URDF.
     """
-    arms = [('panda', load_arm(PANDA_YAML), PANDA_MAKER_URDF, PANDA_CHAIN),
-            ('ur5', arm_from_urdf(UR5_URDF.read_text(encoding='utf-8'), *UR5_CHAIN), UR5_MAKER_URDF, UR5_CHAIN)]
+    arms = [('panda', load_arm(PANDA_YAML), PANDA_MAKER_URDF, PANDA_CHAIN)]
+    arms += [(name, arm_from_urdf(ours.read_text(encoding='utf-8'), *chain), maker, chain)
+             for name, ours, maker, chain in URDF_ARMS]
     meshes, differences = [], []
     for name, ours, maker_urdf, chain in arms:
         offsets, found = frame_offsets(ours, arm_from_urdf(maker_urdf.read_text(encoding='utf-8'), *chain))
         meshes += [(name, link, apply(offsets[link], collision_vertices(maker_urdf, link)))
-                   for link in ours.frames[:-1]]
+                   for link in dict.fromkeys(ours.frames) if has_collision_mesh(maker_urdf, link)]
         differences += [f'{name} {d}' for d in found]
     return meshes, differences
 
 
 def check_written(meshes):
-    """Reload both files and check every capsule encloses its mesh.
+    """Reload the files and check every capsule encloses its mesh.
 
     Args:
         meshes: [(arm, link, vertices)] in our link frames.
@@ -441,29 +456,32 @@ def main():
         exit status.
     """
     parser = argparse.ArgumentParser(description=__doc__.split('\n', 1)[0])
-    parser.add_argument('--write', action='store_true', help='write config/panda.yaml and config/ur5.urdf')
+    parser.add_argument('--write', action='store_true',
+                        help='write config/panda.yaml, config/ur5.urdf and config/xarm7.urdf')
     args = parser.parse_args()
     if not ROBOTS.is_dir():
         raise SystemExit(f'example-robot-data is not installed ({ROBOTS}): pip install -r requirements/bench.txt')
     meshes, differences = arm_vertices()
     print('link frames: ' + ('; '.join(differences) if differences else
-                             'config/panda.yaml and config/ur5.urdf match the makers\' URDFs (every link, q = 0)'))
+                             'our files match the makers\' URDFs (every link, q = 0)'))
     rows = []
     for arm, link, vertices in meshes:
         fit = fit_capsule(vertices)
         fit['hull_ratio'] = fit['volume'] / convex_hull_volume(vertices)
         rows.append((arm, link, fit))
-    panda = {link: fit for arm, link, fit in rows if arm == 'panda'}
-    ur5 = {link: fit for arm, link, fit in rows if arm == 'ur5'}
+    names = ['panda'] + [name for name, *_ in URDF_ARMS]
+    fits = {name: {link: fit for arm, link, fit in rows if arm == name} for name in names}
     print(fit_table(rows))
-    print('\n# config/panda.yaml\n' + panda_yaml_block(panda))
-    print('<!-- config/ur5.urdf -->\n' + '\n'.join(f'<!-- {link} -->\n' + urdf_collision(fit, '')
-                                                  for link, fit in ur5.items()))
+    print('\n# config/panda.yaml\n' + panda_yaml_block(fits['panda']))
+    for name, ours, _, _ in URDF_ARMS:
+        print(f'<!-- {ours.relative_to(ROOT)} -->\n' + '\n'.join(f'<!-- {link} -->\n' + urdf_collision(fit, '')
+                                                                for link, fit in fits[name].items()))
     if not args.write:
         return 0
-    write_panda_yaml(panda_yaml_block(panda))
-    write_ur5_urdf(ur5)
-    print(f'wrote {PANDA_YAML.relative_to(ROOT)} and {UR5_URDF.relative_to(ROOT)}')
+    write_panda_yaml(panda_yaml_block(fits['panda']))
+    for name, ours, _, _ in URDF_ARMS:
+        write_urdf(ours, fits[name])
+    print('wrote ' + ', '.join(str(path.relative_to(ROOT)) for path in [PANDA_YAML] + [a[1] for a in URDF_ARMS]))
     return 1 if check_written(meshes) else 0
 
 

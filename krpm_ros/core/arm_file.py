@@ -264,6 +264,9 @@ def load_arm(path: Union[str, Path]) -> Arm:
         text = path.read_text()
     except OSError as e:
         raise ArmFileError(f'{path}: cannot read the arm file: {e.strerror}') from None
+    if text.lstrip().startswith('<'):
+        raise ArmFileError(f'{path}: a URDF, not an arm file: name it in one (kind: urdf, urdf: {path.name}, '
+                           'base_link, tip_link; config/README.md)')
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as e:

@@ -26,6 +26,11 @@ def ur5():
     return arm_from_urdf((CONFIG / 'ur5.urdf').read_text(), 'base_link', 'tool0')
 
 
+@pytest.fixture(scope='module')
+def xarm7():
+    return arm_from_urdf((CONFIG / 'xarm7.urdf').read_text(), 'link_base', 'link7')
+
+
 def random_obstacles(arm, rng, count=10):
     """`count` primitives of every kind, posed at random in the base frame within the arm's reach."""
     primitives, poses = [], []
@@ -41,9 +46,9 @@ def random_obstacles(arm, rng, count=10):
     return obstacles
 
 
-@pytest.mark.parametrize('name', ['panda', 'ur5'])
-def test_distances_agree_with_coal_to_a_micrometre(name, panda, ur5):
-    arm = {'panda': panda, 'ur5': ur5}[name]
+@pytest.mark.parametrize('name', ['panda', 'ur5', 'xarm7'])
+def test_distances_agree_with_coal_to_a_micrometre(name, panda, ur5, xarm7):
+    arm = {'panda': panda, 'ur5': ur5, 'xarm7': xarm7}[name]
     rng = np.random.default_rng(7)
     model = CollisionModel(arm)
     model.scene(random_obstacles(arm, rng))
@@ -113,6 +118,18 @@ def test_the_ur5_urdf_has_capsules_and_disables_the_pairs_that_always_touch(ur5)
     assert len(ur5.capsules) == 7
     assert {(ur5.frames[a], ur5.frames[b]) for a, b in ur5.disabled_collisions} == {
         ('base_link', 'upper_arm_link'), ('forearm_link', 'wrist_2_link')}
+
+
+def test_the_xarm7_urdf_has_a_capsule_on_each_of_its_eight_links(xarm7):
+    # link7 is both the last link and the hand frame: one capsule, on the link
+    assert sorted({xarm7.frames[c.frame] for c in xarm7.capsules}) == ['link1', 'link2', 'link3', 'link4', 'link5',
+                                                                       'link6', 'link7', 'link_base']
+    assert len(xarm7.capsules) == 8 and all(0.04 <= c.radius <= 0.15 for c in xarm7.capsules)
+
+
+def test_a_urdf_given_as_an_arm_file_is_refused_with_what_to_write():
+    with pytest.raises(ArmFileError, match=r'xarm7.urdf: a URDF, not an arm file: name it in one \(kind: urdf'):
+        load_arm(CONFIG / 'xarm7.urdf')
 
 
 def test_a_collision_block_naming_an_unknown_link_is_refused(krpm4):
