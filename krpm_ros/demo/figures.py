@@ -25,9 +25,9 @@ def _save(fig, ax, path, xlabel, ylabel, title):
     plt.close(fig)
 
 
-def draw_arm(ax, arm, joints_deg, title, target=None, intermediate=6, limit_note=''):
+def draw_arm(ax, arm, joints_deg, title, target=None, intermediate=6, limit_note='', balls=()):
     """The arm as a stick figure in the X-Z plane: start (blue), end (red), a few positions
-    between (grey), the hand path (dashed) and the target (x)."""
+    between (grey), the hand path (dashed), the target (x) and obstacles `balls` ((x, z, radius), m)."""
     rows = np.radians(np.asarray(joints_deg))
     picks = np.unique(np.linspace(0, len(rows) - 1, intermediate + 2).round().astype(int))[1:-1]
     for i in picks:
@@ -40,6 +40,8 @@ def draw_arm(ax, arm, joints_deg, title, target=None, intermediate=6, limit_note
     ax.plot(hand[:, 0], hand[:, 2], '--', color='k', lw=1, label='hand path')
     if target is not None:
         ax.plot([target[0]], [target[1]], 'x', color='k', ms=10, mew=2, label='target')
+    for k, (x, z, radius) in enumerate(balls):
+        ax.add_patch(plt.Circle((x, z), radius, color='tab:orange', alpha=0.6, label='obstacle' if k == 0 else None))
     ax.plot([0], [0], 's', color='k', ms=6)
     ax.set_title(title + (f'\n{limit_note}' if limit_note else ''), fontsize=9)
     ax.set_aspect('equal')
@@ -48,11 +50,11 @@ def draw_arm(ax, arm, joints_deg, title, target=None, intermediate=6, limit_note
     ax.grid(alpha=0.3)
 
 
-def stick_figures(path, arm, panels, suptitle):
-    """A row of stick-figure panels [(joints_deg, title, target, note)] saved to `path`."""
+def stick_figures(path, arm, panels, suptitle, balls=()):
+    """A row of stick-figure panels [(joints_deg, title, target, note)] saved to `path`, each with `balls`."""
     fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 4.6), squeeze=False)
     for ax, (joints, title, target, note) in zip(axes[0], panels):
-        draw_arm(ax, arm, joints, title, target, limit_note=note)
+        draw_arm(ax, arm, joints, title, target, limit_note=note, balls=balls)
     axes[0][0].legend(fontsize=7, loc='best')
     fig.suptitle(suptitle)
     fig.tight_layout()

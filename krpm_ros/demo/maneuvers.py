@@ -1,4 +1,5 @@
-"""The paper's maneuvers (Figures 2 to 6 and the step-size study) and what the paper says of each.
+"""The paper's maneuvers (Figures 2 to 6 and the step-size study) and what the paper says of each, and the
+servo's twist past an obstacle (the redundancy against slowing down).
 
 Plain data and numpy: the demo drives the nodes through them, the plots and
 the table judge the recorded data with `claim` / `holds`.  Angles in degrees,
@@ -8,6 +9,8 @@ as the paper quotes them.
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from krpm_ros.core.parameters import RRL_NODE
 
 JERK_WINDOW = 0.1  # s: commanded_jerk's averaging window
 JERK_SLACK = 1.1  # the estimate's share over the limit that still holds: ticks 7-12 ms apart, each held that long
@@ -28,6 +31,9 @@ class Maneuver:
     arm_node: the arm node that runs it ('': the demo's --arm choice).
     settings: rrl_node parameters beside the defaults, (name, value) pairs (e.g. jerk limits).
     task_axes: the move_to request's task_axes ('': all of them).
+    twist: instead of a move_to, this twist streamed to ~/twist_cmd for `seconds`: of a planar arm
+        (X m/s, Z m/s, P deg/s).
+    obstacle: a ball on collision_object while it runs: ((x, y, z) m in the base frame, radius m).
     claim: the paper's statement; holds(trace, others) judges it on the data.
     """
 
@@ -45,6 +51,9 @@ class Maneuver:
     arm_node: str = ''
     settings: tuple = ()
     task_axes: str = ''
+    twist: tuple = ()
+    seconds: float = 0.0
+    obstacle: tuple = ()
     claim: str = ''
     holds: object = field(default=None, compare=False, repr=False)
 
@@ -62,6 +71,8 @@ class Trace:
         (empty when planned only).
     turn: the angle the hand turned from start to end, deg (spatial arms; 0 for planar ones).
     margin: the smallest limit margin of the plan, deg (negative: it passes a limit).
+    completed: of a twist, the share of the commanded hand path the hand went (nan for a move_to).
+    clearance: of a maneuver with an obstacle, the arm's smallest distance to it, m (nan without).
     """
 
     joints: np.ndarray
@@ -74,6 +85,8 @@ class Trace:
     commands: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     turn: float = 0.0
     margin: float = np.nan
+    completed: float = np.nan
+    clearance: float = np.nan
 
 
 def commanded_jerk(times, rates, window=JERK_WINDOW):
@@ -220,6 +233,28 @@ def _panda(task_axes):
                     holds=lambda t, o: _at_target(t) and t.margin > 10.0 and t.turn > 5.0)
 
 
+# The hand of Figure 4's start, (2, -2), driven 0.9 m toward the base: the elbow's link swings toward a ball
+COLLISION_TWIST, COLLISION_SECONDS = (-0.3, 0.0, 0.0), 3.0
+COLLISION_BALL = ((-0.45, 0.0, -1.1), 0.1)
+HALT_DISTANCE = RRL_NODE['collision_halt_distance'].default  # m
+
+
+def _collision(avoidance):
+    """The twist past the ball with collision_avoidance `avoidance`: redundancy steers the arm clear with the
+    hand on its line, slow_down (Servo's behaviour) halts before the ball."""
+    if avoidance == 'redundancy':
+        claim = 'the hand goes >= 90% of its path on its line (< 1 mm off), no nearer than the halt distance'
+        def holds(trace, others):
+            return trace.completed >= 0.9 and trace.path_deviation < 1e-3 and trace.clearance >= HALT_DISTANCE * 0.9
+    else:
+        claim = 'halts before the ball: < 70% of the path, no nearer than the halt distance'
+        def holds(trace, others):
+            return trace.completed < 0.7 and trace.clearance >= HALT_DISTANCE * 0.9
+    return Maneuver(f'collision_{avoidance}', 'Collisions', 'krpm4.yaml', (90, 0, -90, 0), (), algorithm='graded',
+                    settings=(('collision_avoidance', avoidance), ('command_timeout', 1.0)), twist=COLLISION_TWIST,
+                    seconds=COLLISION_SECONDS, obstacle=COLLISION_BALL, claim=claim, holds=holds)
+
+
 def _step_size(steps):
     def holds(trace, others):
         distance = np.hypot(*(trace.hand[-1, :2] - trace.hand[0, :2]))
@@ -238,6 +273,7 @@ MANEUVERS = ([_fig2(i) for i in range(4)] + [_fig3(i) for i in range(4)]
              + [_fig4(a) for a in ('none', 'tolerance', 'tolerance_release', 'graded')]
              + [_fig4_jerk(limited) for limited in (False, True)]
              + [_fig5(a) for a in ('none', 'graded')] + [_fig6(a) for a in ('none', 'graded')]
-             + [_step_size(s) for s in (1, 10, 80)] + [_panda(axes) for axes in ('', 'position')])
+             + [_step_size(s) for s in (1, 10, 80)] + [_panda(axes) for axes in ('', 'position')]
+             + [_collision(avoidance) for avoidance in ('redundancy', 'slow_down')])
 
 BY_NAME = {m.name: m for m in MANEUVERS}

@@ -5,7 +5,8 @@ rrl_node's ~/status) the weights A over time and (with its ~/markers) what
 RViz or Foxglove showed, drawn offscreen, for each arm it drives.  A bag of the demo
 (maneuvers labelled on /krpm_demo/maneuver) also gives the paper's Figures 2 to 6, the
 step-size study, Figure 4 with and without jerk limits (the commanded jerk from ~/joint_command),
-the Panda's full pose against its position only, and table.md, judged from the recorded data.
+the Panda's full pose against its position only, the twist past a ball with and without the redundancy's
+avoidance, and table.md, judged from the recorded data.
 """
 
 from dataclasses import dataclass, field
@@ -16,6 +17,7 @@ import numpy as np
 from krpm_ros.demo import figures
 from krpm_ros.core.arm import PLANAR, SPATIAL
 from krpm_ros.core.arm_file import DEFAULT_ARM, find_arm_file, load_arm, package_config
+from krpm_ros.core.collision import SPHERE, CollisionModel, obstacles_from
 from krpm_ros.bag.reader import Bag
 from krpm_ros.core.kinematics import forward_kinematics, task_vector
 from krpm_ros.core.rotations import rotation_vector
@@ -87,8 +89,8 @@ def load_run(path):
     for topic, msgtype, stamp, msg in bag.messages():
         t0 = stamp if t0 is None else t0
         t = (stamp - t0) * 1e-9
-        if topic == LABEL_TOPIC:
-            segment = run.segments.setdefault(msg.data, Segment(msg.data))
+        if topic == LABEL_TOPIC:  # a maneuver's name; '' ends a twist maneuver (a move_to ends with its answer)
+            segment = run.segments.setdefault(msg.data, Segment(msg.data)) if msg.data else None
         elif msgtype == 'sensor_msgs/msg/JointState' and topic.endswith('joint_states'):
             record, positions = _in_order(run, list(msg.name), msg.position)
             record.times.append(t)
@@ -139,30 +141,69 @@ def arm_for(joint_names):
 
 def trace_of(segment, arm):
     """The Trace of a maneuver: the arm's recorded motion when executed, else the planned trajectory."""
+    maneuver = BY_NAME[segment.name]
+    if maneuver.twist:
+        return twist_trace(segment, arm, maneuver)
     response = segment.response
     if response is None:
         return None
-    maneuver = BY_NAME[segment.name]
     if maneuver.execute and response.success and segment.joints:
-        names = segment.joints[0][0]
-        index = [names.index(j) for j in arm.joint_names]
-        rows = np.array([p[index] for _, p in segment.joints])
-        moving = np.flatnonzero(np.abs(rows - rows[0]).max(axis=1) > 1e-9)
-        rows = rows[: moving[-1] + 2] if len(moving) else rows[:1]
+        rows = _executed(segment, arm)
     else:
         rows = np.array([np.asarray(p.positions, dtype=float) for p in response.trajectory.points])
-    poses = [forward_kinematics(arm, q) for q in rows]
-    if arm.kind == PLANAR:
-        hand, turn = np.array([task_vector(arm, pose) for pose in poses]), 0.0
-        hand[:, 2] = np.degrees(hand[:, 2])
-    else:
-        hand = np.array([pose.position for pose in poses])
-        turn = float(np.degrees(np.linalg.norm(rotation_vector(poses[0].rotation.T @ poses[-1].rotation))))
+    hand, turn = _hand(arm, rows)
     commands = segment.commands if maneuver.execute else []
     return Trace(np.degrees(rows), hand, response.position_error, response.orientation_error,
                  response.max_path_deviation, bool(response.success),
                  np.array([t for t, _ in commands]), np.array([w for _, w in commands]).reshape(len(commands), arm.n),
                  turn, float(np.degrees(min(response.limit_margins, default=np.nan))))
+
+
+def _executed(segment, arm):
+    """(k, n) joint angles, rad, the arm went through in a segment, up to the row after it last moved."""
+    names = segment.joints[0][0]
+    index = [names.index(j) for j in arm.joint_names]
+    rows = np.array([p[index] for _, p in segment.joints])
+    moving = np.flatnonzero(np.abs(rows - rows[0]).max(axis=1) > 1e-9)
+    return rows[: moving[-1] + 2] if len(moving) else rows[:1]
+
+
+def _hand(arm, rows):
+    """The hand along joint angles `rows` (planar: X, Z, P deg; spatial: positions), and how far it turned, deg."""
+    poses = [forward_kinematics(arm, q) for q in rows]
+    if arm.kind == PLANAR:
+        hand = np.array([task_vector(arm, pose) for pose in poses])
+        hand[:, 2] = np.degrees(hand[:, 2])
+        return hand, 0.0
+    hand = np.array([pose.position for pose in poses])
+    return hand, float(np.degrees(np.linalg.norm(rotation_vector(poses[0].rotation.T @ poses[-1].rotation))))
+
+
+def twist_trace(segment, arm, maneuver):
+    """The Trace of a twist maneuver (None with no joint_states): the share of the commanded hand path done,
+    the hand's largest distance from the twist's line and the arm's smallest distance to the ball, by the
+    collision model rrl_node checks with (core/collision.py).  No move_to: no hand error or margin."""
+    if not segment.joints:
+        return None
+    rows = _executed(segment, arm)
+    hand, turn = _hand(arm, rows)
+    position = [0, 2] if arm.kind == PLANAR else [0, 1, 2]
+    line = np.asarray(maneuver.twist, dtype=float)[: len(position)] * maneuver.seconds
+    travelled = hand[:, position] - hand[0, position]
+    along = travelled @ line / (line @ line)
+    off_line = np.linalg.norm(travelled - along[:, None] * line, axis=1)
+    clearance = np.nan
+    if maneuver.obstacle:
+        centre, radius = maneuver.obstacle
+        model = CollisionModel(arm)
+        obstacles, problem = obstacles_from(arm, 'ball', '', [(SPHERE, (radius,))], [(centre, (0.0, 0.0, 0.0, 1.0))])
+        if problem:
+            raise PlotError(f'{maneuver.name}: {problem}')
+        model.scene(obstacles)
+        clearance = min(model.proximity(q).distances[len(model.pairs):].min() for q in rows)
+    margins = np.minimum(rows - arm.lower, arm.upper - rows).min()
+    return Trace(np.degrees(rows), hand, np.nan, np.nan, float(off_line.max()), True, turn=turn,
+                 margin=float(np.degrees(margins)), completed=float(along[-1]), clearance=float(clearance))
 
 
 def paper_figures(run, out):
@@ -217,6 +258,16 @@ def paper_figures(run, out):
         figures.spatial_moves(out / 'task_axes.png', arms[m.arm_file], runs, m.target,
                               f'{m.figure}: the Panda to {m.target} m, the full pose or the position only')
         files.append(out / 'task_axes.png')
+    passing = [n for n in traces if BY_NAME[n].twist and BY_NAME[n].obstacle]
+    if passing:
+        (x, _, z), radius = BY_NAME[passing[0]].obstacle
+        chosen = [(traces[n].joints, f'collision_avoidance {dict(BY_NAME[n].settings)["collision_avoidance"]}',
+                   None, f'{traces[n].completed:.0%} of the hand path, closest {1e3 * traces[n].clearance:.0f} mm')
+                  for n in passing]
+        twist = BY_NAME[passing[0]].twist
+        figures.stick_figures(out / 'collision.png', krpm4, chosen, f'A twist (X {twist[0]:g} m/s for '
+                              f'{BY_NAME[passing[0]].seconds:g} s) that brings the arm onto a ball', [(x, z, radius)])
+        files.append(out / 'collision.png')
     steps = [(f's = {BY_NAME[n].steps}', traces[n].hand) for n in traces if n.startswith('steps_')]
     if steps:
         figures.hand_paths(out / 'step_size.png', steps, [(steps[0][1][0], (3.0, 0.0))],
@@ -236,16 +287,22 @@ def _jerk_label(maneuver):
 def table(traces, run):
     """The markdown table of the maneuvers, with the paper's statement judged on the data."""
     lines = ['| maneuver | figure | algorithm | steps | executed | NR iterations | final hand error (m, rad) '
-             '| smallest limit margin (deg) | largest path deviation (m) | the paper says | holds |',
-             '| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |']
+             '| smallest limit margin (deg) | largest path deviation (m) | hand path done | closest to an obstacle (m) '
+             '| the paper says | holds |',
+             '| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |']
     for name, trace in traces.items():
         m = BY_NAME[name]
+        held = 'yes' if m.holds(trace, traces) else 'NO'
+        if m.twist:
+            lines.append(f'| {name} | {m.figure} | {m.algorithm} | - | twist | - | - | {trace.margin:.2f} '
+                         f'| {trace.path_deviation:.4f} | {trace.completed:.0%} | {trace.clearance:.4f} | {m.claim} '
+                         f'| {held} |')
+            continue
         response = run.segments[name].response
         margin = np.degrees(min(response.limit_margins)) if len(response.limit_margins) else float('nan')
-        held = m.holds(trace, traces)
         lines.append(f'| {name} | {m.figure} | {m.algorithm} | {m.steps} | {"yes" if m.execute else "plan"} '
                      f'| {response.nr_iterations} | {trace.position_error:.2e}, {trace.orientation_error:.2e} '
-                     f'| {margin:.2f} | {trace.path_deviation:.4f} | {m.claim} | {"yes" if held else "NO"} |')
+                     f'| {margin:.2f} | {trace.path_deviation:.4f} | - | - | {m.claim} | {held} |')
     return '\n'.join(lines) + '\n'
 
 

@@ -1,12 +1,13 @@
 """demo: the paper's maneuvers on the running nodes, recorded to a bag, then plotted.
 
-    demo [-o OUT] [--quick] [--only figure4] [--arm sim]
+    demo [-o OUT] [--quick] [--only figure4,collision] [--arm sim]
 
 Starts mock_arm_node (or with --arm sim the physics-simulated sim_arm_node) and rrl_node as separate
 processes (the paper's 4-joint arm of config/, then its Figure 4 variant), drives them through Figures 2 to 6
 and the step-size study with the ~/move_to service as a user's node would, then Figure 4 on sim_arm_node
-with and without jerk limits and the Panda to one point with the full pose and with the position only,
-records everything with bag_record, and makes the figures and table.md from
+with and without jerk limits, the Panda to one point with the full pose and with the position only, and
+a twist that brings the arm's elbow onto a ball (collision_avoidance redundancy and slow_down), records
+everything with bag_record, and makes the figures and table.md from
 that bag with krpm_ros.demo.report (what plot_bag runs).  Runs without avoidance that pass a reach limit are
 planned only: the arm's hard stops would not let them happen.
 """
@@ -43,8 +44,9 @@ def recorder_matched(recorder, topic):
 def run_maneuvers(client, recorder, maneuvers, log_dir, speed_scale, arm_node='mock_arm_node'):
     """Drive the nodes (rrl_node and an arm node: the maneuver's, else `arm_node`) through the maneuvers, one
     node pair per arm file, arm node and rrl_node settings; returns (name, response) pairs."""
-    from krpm_interfaces.msg import Status
+    from krpm_interfaces.msg import CollisionObject, Status
     from krpm_interfaces.srv import MoveTo, ResetJoints
+    from geometry_msgs.msg import TwistStamped
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
     from rcl_interfaces.srv import SetParameters
     from sensor_msgs.msg import JointState
@@ -55,6 +57,8 @@ def run_maneuvers(client, recorder, maneuvers, log_dir, speed_scale, arm_node='m
     from krpm_ros.core.status import Code
 
     label = client.node.create_publisher(String, '/krpm_demo/maneuver', 10)
+    scene = client.node.create_publisher(CollisionObject, '/collision_object', 100)
+    twists = client.node.create_publisher(TwistStamped, '/rrl_node/twist_cmd', 10)
     joint_states = client.record_sensor(JointState, '/joint_states')
     status = client.record(Status, '/rrl_node/status')
     results = []
@@ -66,7 +70,8 @@ def run_maneuvers(client, recorder, maneuvers, log_dir, speed_scale, arm_node='m
         mock = NodeProcess(node_name, log_dir, arm_file=arm_file)
         # fallback none: the paper's straight line, also where it passes a limit (planned only then)
         rrl = NodeProcess('rrl_node', log_dir, arm_file=arm_file, trajectory_speed_scale=speed_scale,
-                          fallback='none', **{name: list(value) for name, value in settings})
+                          fallback='none', **{name: list(value) if isinstance(value, tuple) else value
+                                              for name, value in settings})
         try:
             for topic in TOPICS:  # nothing moves before the recorder hears every topic...
                 wait_for(lambda: subscribed(client.node, topic, 'bag_record'), 30,
@@ -100,10 +105,13 @@ def run_maneuvers(client, recorder, maneuvers, log_dir, speed_scale, arm_node='m
                 time.sleep(0.2)  # the rrl_node must have this state too
                 label.publish(String(data=m.name))
                 time.sleep(0.05)
-                request = MoveTo.Request(target=_target(arm, m), steps=m.steps, algorithm=m.algorithm,
-                                         abig=m.abig, tolerance=float(np.radians(m.tolerance)), execute=m.execute,
-                                         task_axes=m.task_axes)
-                response = client.call(MoveTo, '/rrl_node/move_to', request, timeout=120)
+                if m.twist:
+                    response = _drive_twist(client, m, twists, scene, label, joint_states)
+                else:
+                    request = MoveTo.Request(target=_target(arm, m), steps=m.steps, algorithm=m.algorithm,
+                                             abig=m.abig, tolerance=float(np.radians(m.tolerance)),
+                                             execute=m.execute, task_axes=m.task_axes)
+                    response = client.call(MoveTo, '/rrl_node/move_to', request, timeout=120)
                 print(f'[demo]           -> {"ok" if response.success else "FAILED"}: {response.message}', flush=True)
                 results.append((m.name, response))
                 time.sleep(0.1)
@@ -115,6 +123,52 @@ def run_maneuvers(client, recorder, maneuvers, log_dir, speed_scale, arm_node='m
                 wait_for(lambda: recorder_matched(recorder, topic) == 0, 30,
                          f'bag_record is still matched with a stopped publisher of {topic}')
     return results
+
+
+class TwistRun:
+    """What the demo says of a twist maneuver (a move_to answers with a response; a twist has none)."""
+
+    def __init__(self, success, message):
+        self.success, self.message = success, message
+
+
+def _drive_twist(client, maneuver, twists, scene, label, joint_states):
+    """Put the maneuver's ball on collision_object, stream its twist for its seconds (at 50 Hz; the maneuver's
+    command_timeout lets a loaded machine pause this process longer than the default's 0.25 s), stop the arm
+    with ~/stop, wait for it to stand still, end the label ('') and take the ball away."""
+    from geometry_msgs.msg import Pose, TwistStamped
+    from krpm_interfaces.msg import CollisionObject
+    from rclpy.duration import Duration
+    from shape_msgs.msg import SolidPrimitive
+    from std_msgs.msg import String
+    from std_srvs.srv import Trigger
+
+    from krpm_ros.harness.processes import wait_for
+
+    (x, y, z), radius = maneuver.obstacle
+    ball = CollisionObject(id='demo_ball', operation=CollisionObject.ADD,
+                           primitives=[SolidPrimitive(type=SolidPrimitive.SPHERE, dimensions=[radius])],
+                           primitive_poses=[Pose()])
+    ball.primitive_poses[0].position.x, ball.primitive_poses[0].position.y, ball.primitive_poses[0].position.z = x, y, z
+    ball.primitive_poses[0].orientation.w = 1.0
+    wait_for(lambda: scene.get_subscription_count() > 0, 30, 'rrl_node does not subscribe to collision_object')
+    scene.publish(ball)
+    if not scene.wait_for_all_acked(Duration(seconds=10)):
+        return TwistRun(False, 'rrl_node did not take the ball on collision_object')
+    dx, dz, dp = maneuver.twist
+    msg = TwistStamped()
+    msg.header.frame_id = 'base_link'
+    msg.twist.linear.x, msg.twist.linear.z, msg.twist.angular.y = dx, dz, float(np.radians(dp))
+    end = time.monotonic() + maneuver.seconds
+    while time.monotonic() < end:
+        twists.publish(msg)
+        time.sleep(0.02)
+    client.call(Trigger, '/rrl_node/stop', Trigger.Request())
+    wait_for(lambda: _at_rest(joint_states), 10, f'{maneuver.name}: the arm did not stop')
+    label.publish(String(data=''))
+    scene.publish(CollisionObject(id='demo_ball', operation=CollisionObject.REMOVE))
+    scene.wait_for_all_acked(Duration(seconds=10))
+    return TwistRun(True, f'twist {maneuver.twist} for {maneuver.seconds:g} s past a ball of {radius:g} m')
 
 
 def _target(arm, maneuver):
@@ -131,6 +185,12 @@ def _target(arm, maneuver):
     return pose_to_msg(*Pose(np.asarray(maneuver.target, dtype=float), start.rotation))
 
 
+def _at_rest(joint_states, count=10):
+    """The last `count` joint_states (a MessageLog) all hold the same angles."""
+    last = joint_states.snapshot()[-count:]
+    return len(last) == count and all(np.array_equal(m.position, last[0].position) for m in last)
+
+
 def _at(msg, positions):
     return msg is not None and len(msg.position) == len(positions) and np.allclose(msg.position, positions, atol=1e-9)
 
@@ -141,7 +201,8 @@ def main(argv=None):
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('-o', '--output', default=None, help='output folder (default out/demo-DATE-TIME)')
     parser.add_argument('--quick', action='store_true', help='arm driven at full speed, for a short run')
-    parser.add_argument('--only', default='', help='run only maneuvers whose name contains this (e.g. figure4)')
+    parser.add_argument('--only', default='', help='run only maneuvers whose name contains this, or one of these '
+                        'separated by commas (e.g. figure4,collision)')
     parser.add_argument('--arm', choices=ARM_NODES, default='mock',
                         help='mock: the kinematic mock_arm_node (default); sim: the MuJoCo sim_arm_node')
     args = parser.parse_args(argv)
@@ -152,7 +213,7 @@ def main(argv=None):
 
     out = Path(args.output or Path('out') / datetime.now().strftime('demo-%Y%m%d-%H%M%S'))
     out.mkdir(parents=True, exist_ok=True)
-    maneuvers = [m for m in MANEUVERS if args.only in m.name]
+    maneuvers = [m for m in MANEUVERS if any(part in m.name for part in args.only.split(','))]
     if not maneuvers:
         parser.error(f'no maneuver name contains {args.only!r}')
     logs = out / 'logs'

@@ -50,16 +50,33 @@ def test_the_jerk_claims_come_from_the_commands():
     assert not limited.holds(trace([-90, -95, -80]), {})  # no commands recorded: nothing bears it out
 
 
+def test_the_collision_claims_come_from_the_path_done_and_the_clearance():
+    steered, halted = BY_NAME['collision_redundancy'], BY_NAME['collision_slow_down']
+
+    def twist_run(completed, clearance, off_line=0.0):
+        run = trace([-90, -95, -80])
+        run.completed, run.clearance, run.path_deviation = completed, clearance, off_line
+        return run
+    assert steered.holds(twist_run(0.96, 0.05), {}) and not halted.holds(twist_run(0.96, 0.05), {})
+    assert halted.holds(twist_run(0.62, 0.0104), {}) and not steered.holds(twist_run(0.62, 0.0104), {})
+    assert not steered.holds(twist_run(0.96, 0.005), {}) and not halted.holds(twist_run(0.62, 0.005), {})  # touched
+    assert not steered.holds(twist_run(0.96, 0.05, off_line=0.01), {})  # the hand left its line
+
+
 def test_every_maneuver_has_a_claim_and_a_judge():
     assert len({m.name for m in MANEUVERS}) == len(MANEUVERS)
     for m in MANEUVERS:
         assert m.claim and callable(m.holds)
 
 
+RUN = ('figure4', 'collision')  # the maneuvers the run takes (demo --only figure4,collision)
+
+
 @pytest.fixture(scope='module')
 def demo_run(tmp_path_factory):
+    """The demo's Figure 4 maneuvers and its twist past a ball, recorded and plotted."""
     out = tmp_path_factory.mktemp('demo')
-    run = subprocess.run([str(executable('demo')), '--quick', '--only', 'figure4', '-o', str(out)],
+    run = subprocess.run([str(executable('demo')), '--quick', '--only', ','.join(RUN), '-o', str(out)],
                          capture_output=True, text=True, timeout=300)
     return out, run
 
@@ -74,7 +91,7 @@ def test_demo_runs_and_says_where_the_outputs_are(demo_run):
 
 # figsize (inches) x the 110 dpi of krpm_ros/demo/figures.py: the pixel size each figure must have
 FIGURE_SIZES = {'figure4.png': (825, 495), 'joints.png': (880, 440), 'hand_path.png': (715, 605),
-                'weights.png': (880, 440), 'figure4_jerk.png': (825, 770)}
+                'weights.png': (880, 440), 'figure4_jerk.png': (825, 770), 'collision.png': (924, 506)}
 
 
 @pytest.mark.parametrize('name', sorted(FIGURE_SIZES))
@@ -92,7 +109,7 @@ def test_table_judges_each_maneuver(demo_run):
     lines = (demo_run[0] / 'table.md').read_text().splitlines()
     header = [cell.strip() for cell in lines[0].strip('|').split('|')]
     rows = [dict(zip(header, (cell.strip() for cell in line.strip('|').split('|')))) for line in lines[2:]]
-    ran = [m for m in MANEUVERS if 'figure4' in m.name]  # the run's --only figure4
+    ran = [m for m in MANEUVERS if any(part in m.name for part in RUN)]  # the run's --only
     assert [row['maneuver'] for row in rows] == [m.name for m in ran]
     for row, m in zip(rows, ran):
         assert row['the paper says'] == m.claim and row['algorithm'] == m.algorithm
