@@ -12,7 +12,8 @@ calls configure, plan, execute, stop and pause.
 """
 
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
+from functools import partial
 from enum import IntEnum
 from typing import Callable, Mapping, Sequence
 
@@ -513,7 +514,7 @@ class Controller:
             goal, problem = named_joint_values(self.arm.joint_names, names, np.asarray(joint_positions, dtype=float),
                                                q, 'joint_positions')
             try:
-                result = None if problem else joint_move(self.arm, q, goal, int(steps))
+                result = None if problem else joint_move(self.arm, q, goal, int(steps), self._contact())
             except ValueError as e:  # outside the reach limits
                 problem = str(e)
             if problem:
@@ -524,24 +525,17 @@ class Controller:
             except ValueError as e:
                 return None, Code.INVALID_REQUEST, str(e)
             result = goal_move(arm, q, target, int(steps), weighting, p['nr_tolerance'], p['nr_max_iterations'],
-                               p['hard_limits'], p['damping'], p['singular_condition'], p['fallback'])
-        if result.reached and p['check_collisions']:
-            result = self._collision_checked(result)
+                               p['hard_limits'], p['damping'], p['singular_condition'], p['fallback'], self._contact())
         return result, result.code, result.message
 
-    def _collision_checked(self, result: GoalMoveResult) -> GoalMoveResult:
-        """The plan, or IN_COLLISION when its path (rows and between them) comes nearer than
-        collision_halt_distance to an obstacle or to the arm itself (core.collision.path_contact)."""
+    def _contact(self) -> Callable[[np.ndarray], tuple | None] | None:
+        """The collision check of a plan's path (core.collision.path_contact: its rows and between them, nearer
+        than collision_halt_distance to an obstacle or to the arm itself), or None with check_collisions off
+        or nothing to collide with."""
         model = self.pipeline.collisions.model
-        if not len(model.pairs) and not model.scene_arrays.obstacles:
-            return result  # nothing to collide with
-        contact = path_contact(model, result.positions, self.parameters['collision_halt_distance'])
-        if contact is None:
-            return result
-        row, pair, distance = contact
-        return replace(result, code=Code.IN_COLLISION,
-                       message=f'the plan passes {pair} at {1e3 * distance:.1f} mm (< collision_halt_distance) by '
-                               f'row {row} of {len(result.positions) - 1}: not executed')
+        if not self.parameters['check_collisions'] or (not len(model.pairs) and not model.scene_arrays.obstacles):
+            return None
+        return partial(path_contact, model, clearance=self.parameters['collision_halt_distance'])
 
     def timed(self, result: GoalMoveResult) -> TimedPath:
         """A plan's joint path timed for execution: each segment at trajectory_speed_scale of the velocity

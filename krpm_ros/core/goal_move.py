@@ -2,7 +2,7 @@
 
 from dataclasses import dataclass, replace
 from functools import partial
-from typing import Optional, Sequence
+from typing import Callable, Optional, Sequence
 
 import numpy as np
 
@@ -18,6 +18,12 @@ from krpm_ros.core.weighting import (KERNEL_GRADIENT_PROJECTION, FixedWeights, W
 
 MAX_STEPS = 100000  # more steps than this is a mistake, not a finer path
 FALLBACKS = ('none', 'joint_space')
+# The joint-space fallback around obstacles: joint goals (IK solutions from other seeds) to try, and via
+# points (random joint angles about the middle of the line, within VIA_SPREAD of the joints' ranges) per goal
+CLEAR_GOALS, VIA_POINTS, VIA_SPREAD = 4, 40, 0.5
+# A contact check of a joint path (collision.path_contact bound to a scene): (rows) -> None, or (the row the
+# contact comes at, the pair in words, its distance m)
+Contact = Callable[[np.ndarray], Optional[tuple]]
 
 
 @dataclass
@@ -206,7 +212,7 @@ def _straight_line_and_trim(arm, weighting, q_start, target_position, target_rot
 def goal_move(arm: Arm, q_start: Sequence[float], target: Pose, steps: int = 80,
               weighting: Weighting = FixedWeights(), tolerance: float = 1e-9, max_nr_iterations: int = 50,
               hard_limits: bool = False, damping: float = 0.0, singular_condition: float = SINGULAR_CONDITION,
-              fallback: str = 'none') -> GoalMoveResult:
+              fallback: str = 'none', contact: Contact | None = None) -> GoalMoveResult:
     """Move the hand from its pose at q_start to `target` (eqs. 12-13).
 
     Eq. 12: Delta x = x_final - x_initial fixes one step length in distance
@@ -235,10 +241,13 @@ def goal_move(arm: Arm, q_start: Sequence[float], target: Pose, steps: int = 80,
         damping, singular_condition: as in krpm_ros.core.rrl.optimal_rrl, for the straight-line
             steps (the trim with damping takes the adaptive damping instead).
         fallback: 'none' (the paper), or 'joint_space': when the straight line
-            ends SINGULAR, NOT_CONVERGED or LIMIT_VIOLATED, search joint angles
-            inside the limits that reach the target (krpm_ros.core.ik) and move to
-            them along a straight line in joint space; `strategy` of the result
-            says which path it is, its message why.
+            ends SINGULAR, NOT_CONVERGED, LIMIT_VIOLATED or IN_COLLISION, search joint
+            angles inside the limits that reach the target (krpm_ros.core.ik) and move
+            to them along a straight line in joint space (with `contact`, a path that
+            makes none: see _joint_space); `strategy` of the result says which path it
+            is, its message why.
+        contact: the collision check of a joint path, or None for none: a path it finds a contact
+            on ends IN_COLLISION.
 
     Returns:
         GoalMoveResult: code, message, every row of joint angles and hand poses, errors.
@@ -265,12 +274,26 @@ def goal_move(arm: Arm, q_start: Sequence[float], target: Pose, steps: int = 80,
     else:
         moved = _straight_line(arm, q, target, steps, weighting, tolerance, max_nr_iterations, hard_limits,
                                damping, singular_condition, start_pose)
+        if moved.code == Code.OK:
+            moved = _collision_checked(moved, contact)
         if moved.code != Code.OK and fallback == 'joint_space':
-            moved = _joint_space(arm, q, target, steps, weighting, tolerance, moved)
+            moved = _joint_space(arm, q, target, steps, weighting, tolerance, moved, contact)
     return _measured(arm, moved, start_pose.position, target.position)
 
 
-def joint_move(arm: Arm, q_start: Sequence[float], q_goal: Sequence[float], steps: int = 80) -> GoalMoveResult:
+def _collision_checked(moved: GoalMoveResult, contact: Contact | None) -> GoalMoveResult:
+    """The move, or IN_COLLISION when `contact` finds one on its path."""
+    found = None if contact is None else contact(moved.positions)
+    if found is None:
+        return moved
+    row, pair, distance = found
+    return replace(moved, code=Code.IN_COLLISION,
+                   message=f'the plan passes {pair} at {1e3 * distance:.1f} mm (< collision_halt_distance) by row '
+                           f'{row} of {len(moved.positions) - 1}: not executed')
+
+
+def joint_move(arm: Arm, q_start: Sequence[float], q_goal: Sequence[float], steps: int = 80,
+               contact: Contact | None = None) -> GoalMoveResult:
     """Move the joints from q_start to q_goal along a straight line in joint space, in s even steps (a
     joint-space goal: the hand goes where the joints take it, not along a straight line).
 
@@ -278,6 +301,7 @@ def joint_move(arm: Arm, q_start: Sequence[float], q_goal: Sequence[float], step
         arm: the arm.
         q_start, q_goal: (n,) joint angles, rad; q_goal inside the reach limits (then the whole line is).
         steps: s, the steps (1..MAX_STEPS).
+        contact: the collision check of the path (None: none); a contact makes it IN_COLLISION.
     Returns:
         GoalMoveResult, strategy 'joint_space', its errors those of the hand to the goal's pose (0).
 
@@ -307,7 +331,7 @@ def joint_move(arm: Arm, q_start: Sequence[float], q_goal: Sequence[float], step
     moved = GoalMoveResult(Code.OK, f'moved to the joint goal in {steps} steps in joint space', rows,
                            np.ones((steps, arm.n)), hand, rotations, position_error=0.0, orientation_error=0.0,
                            strategy='joint_space')
-    return _measured(arm, moved, hand[0], hand[-1])
+    return _measured(arm, _collision_checked(moved, contact), hand[0], hand[-1])
 
 
 def _measured(arm, moved, start, end):
@@ -345,26 +369,77 @@ def _straight_line(arm, q, target, steps, weighting, tolerance, max_nr_iteration
     return done(Code.OK, f'reached in {steps} steps and {iteration} Newton-Raphson iterations')
 
 
-def _joint_space(arm, q, target, steps, weighting, tolerance, line):
-    """The fallback: a straight line in joint space to joint angles inside the limits, or `line`
-    with the reason when no such joint angles are found."""
-    q_goal, searches, iterations = limited_ik(arm, target, [line.positions[-1], q], weighting, tolerance)
+def _joint_space(arm, q, target, steps, weighting, tolerance, line, contact=None):
+    """The fallback: a straight line in joint space to joint angles inside the limits, or `line` with the
+    reason when no such joint angles are found.
+
+    With `contact`, the path must make none: the line to the first goal found; else, for each of up to
+    CLEAR_GOALS goals (IK solutions from other random seeds: a redundant arm reaches the target in many
+    postures), two lines through one of VIA_POINTS random joint angles about the middle of the line (a
+    one-via-point search of the joint space, as a sampling planner's first step).  The first free path is
+    taken; `line`, IN_COLLISION with the reason, when none is.
+    """
+    q_goal, searches, iterations = _limited_goal(arm, target, [line.positions[-1], q], weighting, tolerance, 0)
+    if q_goal is None:
+        return replace(line, message=f'{line.message}; joint-space fallback: no joint angles inside the '
+                                     f'limits found ({searches} searches)')
+    path, how = _lines(arm, [q, q_goal], [steps]), 'a straight line'
+    if contact is not None and contact(path[0]) is not None:
+        path, how = _around_obstacles(arm, q, q_goal, target, steps, weighting, tolerance, contact)
+        if path is None:
+            return replace(line, code=Code.IN_COLLISION, message=f'{line.message}; joint-space fallback: {how}')
+    rows, hand, rotations = path
+    position_error, orientation_error = hand_errors(arm, Pose(hand[-1], rotations[-1]), target)
+    return GoalMoveResult(
+        Code.OK, f'{line.message}; moved in joint space instead, to joint angles inside the limits (search '
+                 f'{searches}, {iterations} Levenberg-Marquardt iterations) along {how}: the hand path is not '
+                 'straight', rows, np.ones((len(rows) - 1, arm.n)), hand, rotations, position_error=position_error,
+        orientation_error=orientation_error, strategy='joint_space')
+
+
+def _limited_goal(arm, target, seeds, weighting, tolerance, seed):
+    """limited_ik with the request's weighting, then with A = I: (q or None, searches, iterations)."""
+    q_goal, searches, iterations = limited_ik(arm, target, seeds, weighting, tolerance, seed=seed)
     if q_goal is None and weighting != FixedWeights():
         # The weights grow toward the limits and hold the search off the solutions close to one, which are
         # what is left of a target that needs a joint near its limit (on Tiago and Baxter 6 of 1000 random
         # targets): A = I finds them, in 4-85 seeds there
-        q_goal, more, more_iterations = limited_ik(arm, target, [line.positions[-1], q], FixedWeights(), tolerance)
+        q_goal, more, more_iterations = limited_ik(arm, target, seeds, FixedWeights(), tolerance, seed=seed)
         searches, iterations = searches + more, iterations + more_iterations
-    if q_goal is None:
-        return replace(line, message=f'{line.message}; joint-space fallback: no joint angles inside the '
-                                     f'limits found ({searches} searches)')
-    rows, hand, rotations = _joint_line(arm.layout, q, q_goal, steps)
-    position_error, orientation_error = hand_errors(arm, Pose(hand[-1], rotations[-1]), target)
-    return GoalMoveResult(
-        Code.OK, f'{line.message}; moved in joint space instead, to joint angles inside the limits (search '
-                 f'{searches}, {iterations} Levenberg-Marquardt iterations): the hand path is not straight',
-        rows, np.ones((steps, arm.n)), hand, rotations, position_error=position_error,
-        orientation_error=orientation_error, strategy='joint_space')
+    return q_goal, searches, iterations
+
+
+def _around_obstacles(arm, q, q_goal, target, steps, weighting, tolerance, contact):
+    """A joint path from q to a goal at `target` that `contact` finds free: ((rows, hand, rotations), how), or
+    (None, why)."""
+    rng = np.random.default_rng(0)  # reproducible: the same request plans the same path
+    finite = np.isfinite(arm.lower) & np.isfinite(arm.upper)
+    low, high = np.where(finite, arm.lower, -np.pi), np.where(finite, arm.upper, np.pi)
+    first, second = max(1, steps // 2), max(1, steps - steps // 2)
+    for attempt in range(CLEAR_GOALS):
+        if attempt:
+            q_goal = _limited_goal(arm, target, [], weighting, tolerance, attempt)[0]
+            if q_goal is None:
+                continue
+            path = _lines(arm, [q, q_goal], [steps])
+            if contact(path[0]) is None:
+                return path, 'a straight line to another posture'
+        middle = 0.5 * (q + q_goal)
+        for _ in range(VIA_POINTS):
+            via = np.clip(middle + rng.uniform(-VIA_SPREAD, VIA_SPREAD, arm.n) * (high - low) / 2, low, high)
+            path = _lines(arm, [q, via, q_goal], [first, second])
+            if contact(path[0]) is None:
+                return path, 'two straight lines through a via point'
+    return None, (f'no collision-free path found ({CLEAR_GOALS} postures at the target, {VIA_POINTS} via points '
+                  'each)')
+
+
+def _lines(arm, points, steps):
+    """Straight lines in joint space through `points` (joint angles), steps[i] rows each after the first:
+    (rows, hand positions, hand rotations) of them all."""
+    pieces = [_joint_line(arm.layout, a, b, k) for a, b, k in zip(points[:-1], points[1:], steps)]
+    return tuple(np.concatenate([piece[i] if k == 0 else piece[i][1:] for k, piece in enumerate(pieces)])
+                 for i in range(3))
 
 
 @compiled

@@ -320,22 +320,44 @@ def test_an_obstacle_fixed_to_the_hand_is_drawn_where_the_hand_is(panda):
     assert shape.kind == 'cylinder' and shape.extent == (0.06, 0.06, 0.2)
 
 
-@pytest.mark.parametrize('steps', [80, 1])
-def test_a_move_to_plan_through_an_obstacle_is_refused_in_collision(krpm4, steps):
+def ball_on_the_plan(krpm4, steps, **parameters):
+    """A controller at Figure 4's start, the plan to Figure 4's target, and a ball put on that plan's path: with
+    s = 1 between the plan's first two rows, where only the check between them looks (the arm goes from row
+    to row in joint space).  (controller, target, the plan before the ball)."""
     from krpm_ros.core.kinematics import planar_pose
     clock = Clock()
-    controller = Controller(krpm4, defaults(RRL_NODE, krpm4), clock, clock)
+    controller = Controller(krpm4, {**defaults(RRL_NODE, krpm4), **parameters}, clock, clock)
     controller.joint_state(np.radians([90.0, 0.0, -90.0, 0.0]), None, 0.0)
     target = planar_pose(3.0, 0.0, 0.0)  # the hand from (2, -2) to (3, 0)
     free, code, _ = controller.plan(target, None, steps)
-    assert code == Code.OK
-    # A ball on the hand's path: with s = 1 between the plan's first two rows, where only the check between them
-    # looks (the arm goes from row to row in joint space)
+    assert code == Code.OK and free.strategy == 'straight_line'
     hand = (free.hand_path[len(free.hand_path) // 2] if steps > 1 else
             forward_kinematics(krpm4, 0.5 * (free.positions[0] + free.positions[1])).position)
     assert controller.collision_object('ball', ADD, '', [(SPHERE, (0.05,))], [(hand, (0, 0, 0, 1))]) is None
+    return controller, target, free
+
+
+@pytest.mark.parametrize('steps', [80, 1])
+def test_a_move_to_plan_through_an_obstacle_is_refused_in_collision(krpm4, steps):
+    controller, target, _ = ball_on_the_plan(krpm4, steps, fallback='none')
     result, code, message = controller.plan(target, None, steps)
     assert code == Code.IN_COLLISION and not result.reached and "obstacle 'ball'" in message, message
+
+
+@pytest.mark.parametrize('steps', [80, 1])
+def test_the_joint_space_fallback_goes_around_the_obstacle(krpm4, steps):
+    controller, target, straight = ball_on_the_plan(krpm4, steps)  # fallback: joint_space, the default
+    result, code, message = controller.plan(target, None, steps)
+    assert code == Code.OK and result.strategy == 'joint_space' and "obstacle 'ball'" in message, message
+    assert max(result.position_error, result.orientation_error) <= 1e-6  # the target, by another path
+    judge = CollisionModel(krpm4)
+    judge.scene(controller.pipeline.collisions.model.scene_arrays.obstacles)
+    rows = result.positions
+    dense = np.vstack([a + (b - a) * t for a, b in zip(rows[:-1], rows[1:]) for t in np.linspace(0, 1, 50)])
+    clearance = min(judge.proximity(q).distances.min() for q in dense)
+    print(f'{message.split("; ")[-1]}; closest to the ball {1e3 * clearance:.1f} mm', end=' ')
+    mujoco_judge = ContactJudge(judge)
+    assert clearance >= HALT and [c for q in dense for c in mujoco_judge.contacts(q)] == []  # nor does MuJoCo
 
 
 def test_collision_matrix_prints_the_disabled_list_of_an_arm_file(capsys, tmp_path):
