@@ -31,8 +31,8 @@ import numpy as np
 
 from krpm_ros.core.arm import Arm
 from krpm_ros.core.frames import frame_index
-from krpm_ros.core.kernels import compiled
-from krpm_ros.core.kinematics import chain_frames, mul3_kernel
+from krpm_ros.core.kernels import as_floats, compiled
+from krpm_ros.core.kinematics import chain_frames, chain_frames_kernel, mul3_kernel
 from krpm_ros.core.rotations import quaternion_matrix
 
 BOX, SPHERE, CYLINDER = 1, 2, 3  # shape_msgs/SolidPrimitive's types
@@ -40,7 +40,8 @@ ADD, REMOVE = 0, 1  # krpm_interfaces/CollisionObject's operations
 SHAPES = {BOX: ('BOX', 3), SPHERE: ('SPHERE', 1), CYLINDER: ('CYLINDER', 2)}  # name, number of dimensions
 REDUNDANCY, SLOW_DOWN = 'redundancy', 'slow_down'  # rrl_node's collision_avoidance
 COLLISION_AVOIDANCE = (REDUNDANCY, SLOW_DOWN)
-GOLDEN_STEPS = 48  # golden-section steps over a segment: the interval shrinks to 0.618^48 = 1e-10 of it
+GOLDEN_STEPS = 34  # golden-section steps over a segment: the interval shrinks to 0.618^34 = 8e-8 of it (0.04 um on a
+# 0.5 m link: coal agrees to 1e-6 m)
 _GOLDEN = 0.5 * (math.sqrt(5.0) - 1.0)
 
 
@@ -170,7 +171,7 @@ def segment_distance(a: np.ndarray, b: np.ndarray, shape: int, half: np.ndarray)
     """The point of segment a-b nearest a primitive centred at the origin, its signed distance and gradient.
 
     sd along the segment is convex (sd of a convex set is a convex function), so a golden-section search of
-    GOLDEN_STEPS finds its minimum to 1e-10 of the segment's length (at an end, the interval closes in on
+    GOLDEN_STEPS finds its minimum to 8e-8 of the segment's length (at an end, the interval closes in on
     it); a sphere's is the closest point to its centre.
 
     Args:
@@ -312,6 +313,40 @@ def distance_rates_kernel(axes, rotations, origins, rows, point_a, point_b, norm
                                      + m[2] * (z0 * p1 - z1 * p0))
             G[r, j] = value
     return G
+
+
+@compiled
+def near_pairs_kernel(joint_origins, axes, tip, q, capsule_frames, capsule_a, capsule_b, capsule_radii, self_pairs,
+                      obstacle_frames, obstacle_shapes, obstacle_halves, obstacle_rotations, obstacle_centres,
+                      self_threshold, scene_threshold):
+    """A tick's check in one call: the chain's frames at q, every pair's distance (proximity_kernel, pairs beyond
+    both thresholds by their bounding spheres not computed), the pairs inside their threshold and their
+    distance rates (distance_rates_kernel).
+
+    Args:
+        joint_origins, axes, tip: the arm's (Arm.origins, Arm.axes, Arm.tip).  q: (n,) rad.
+        capsule_frames .. obstacle_centres: proximity_kernel's.
+        self_threshold, scene_threshold: m, a self pair's and an obstacle pair's.
+    Returns:
+        (rotations, origins, proximity_kernel's six arrays, rows (k,) int of the pairs inside their threshold,
+        their distances (k,) and thresholds (k,), m, and their rates G (k, n)).
+    """
+    rotations, origins = chain_frames_kernel(joint_origins, axes, tip, q)
+    d, point_a, point_b, normal, frame_a, frame_b = proximity_kernel(
+        rotations, origins, capsule_frames, capsule_a, capsule_b, capsule_radii, self_pairs, obstacle_frames,
+        obstacle_shapes, obstacle_halves, obstacle_rotations, obstacle_centres, max(self_threshold, scene_threshold))
+    P, count = self_pairs.shape[0], 0
+    for k in range(d.shape[0]):
+        count += d[k] < (self_threshold if k < P else scene_threshold)
+    rows, distances, thresholds = np.empty(count, np.int64), np.empty(count), np.empty(count)
+    r = 0
+    for k in range(d.shape[0]):
+        threshold = self_threshold if k < P else scene_threshold
+        if d[k] < threshold:
+            rows[r], distances[r], thresholds[r] = k, d[k], threshold
+            r += 1
+    rates = distance_rates_kernel(axes, rotations, origins, rows, point_a, point_b, normal, frame_a, frame_b)
+    return rotations, origins, d, point_a, point_b, normal, frame_a, frame_b, rows, distances, thresholds, rates
 
 
 @dataclass(frozen=True)
@@ -487,6 +522,16 @@ class CollisionModel:
         return Proximity(*proximity_kernel(rotations, origins, self.capsule_frames, self.capsule_a, self.capsule_b,
                                            self.capsule_radii, self.pairs, *scene[1:], float(cutoff)),
                          rotations, origins, scene.obstacles)
+
+    def near_pairs(self, q: np.ndarray, self_threshold: float, scene_threshold: float,
+                   scene: 'SceneArrays') -> tuple:
+        """The pairs inside their thresholds at q (near_pairs_kernel): (Proximity, rows, their distances,
+        thresholds and rates G)."""
+        arm = self.arm
+        rotations, origins, *pairs, rows, distances, thresholds, rates = near_pairs_kernel(
+            arm.origins, arm.axes, arm.tip, *as_floats(q), self.capsule_frames, self.capsule_a, self.capsule_b,
+            self.capsule_radii, self.pairs, *scene[1:], float(self_threshold), float(scene_threshold))
+        return Proximity(*pairs, rotations, origins, scene.obstacles), rows, distances, thresholds, rates
 
     def distance_rates(self, proximity: Proximity, rows: np.ndarray) -> np.ndarray:
         """The rows g of some pairs (distance_rates_kernel): g w is the rate of their distances at rates w.

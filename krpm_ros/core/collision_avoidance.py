@@ -30,6 +30,7 @@ distance d, with g its row of the distance's Jacobian (d' = g w) and d_h the col
     slowed.
 """
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -93,16 +94,9 @@ class CollisionCheck:
         if not len(self.model.pairs) and not len(scene.obstacles):
             near = None
         else:
-            proximity = self.model.proximity(state.q, max(s.self_collision_proximity_threshold,
-                                                          s.scene_collision_proximity_threshold), scene)
-            thresholds = np.full(len(proximity.distances), s.scene_collision_proximity_threshold)
-            thresholds[:len(self.model.pairs)] = s.self_collision_proximity_threshold
-            rows = np.flatnonzero(proximity.distances < thresholds)
-            near = None
-            if rows.size:
-                distances = proximity.distances[rows]
-                near = Near(rows, distances, thresholds[rows], self.model.distance_rates(proximity, rows),
-                            int(np.argmin(distances)), proximity)
+            proximity, rows, distances, thresholds, rates = self.model.near_pairs(
+                state.q, s.self_collision_proximity_threshold, s.scene_collision_proximity_threshold, scene)
+            near = Near(rows, distances, thresholds, rates, int(np.argmin(distances)), proximity) if rows.size else None
         self._seen = (state.tick, state.q, near)
         return near
 
@@ -265,6 +259,35 @@ def null_space_correction_kernel(J, G, rates, floor, free):
     return change, found
 
 
+@compiled
+def collision_scale_kernel(G, rates, distances, thresholds, halt, period):
+    """The share of `rates` the near pairs allow (module docstring): over the pairs they close (G w < 0), the
+    smallest of sqrt((d - d_h) / (d_t - d_h)) (a constant deceleration onto the halt distance) and of the share
+    that ends the period at d_h; 0 within HALT_BAND of d_h.
+
+    Args:
+        G: (k, n) the near pairs' rows (d' = G w).  rates: (n,) w.
+        distances, thresholds: (k,) d and d_t, m.  halt: d_h, m.  period: s.
+    Returns:
+        (the share in [0, 1] (1: none closes, or all may go on), the index in the near pairs that sets it; -1
+        for none).
+    """
+    scale, worst = 1.0, -1
+    for a in range(G.shape[0]):
+        closing = 0.0
+        for j in range(rates.shape[0]):
+            closing += G[a, j] * rates[j]
+        if closing >= 0.0:
+            continue  # opening: never slowed
+        room = distances[a] - halt
+        share = 0.0
+        if room > HALT_BAND:
+            share = min(math.sqrt(room / (thresholds[a] - halt)), room / (-closing * period), 1.0)
+        if share < scale or worst < 0:
+            scale, worst = min(share, scale), a
+    return scale, worst
+
+
 class SlowForCollisions:
     """Rate stage: Servo's slow-down and halt before contact (module docstring)."""
 
@@ -277,19 +300,12 @@ class SlowForCollisions:
         near = self.check.near(state)
         if near is None:
             return Step(rates)
-        closing = near.rates @ rates
-        approaching = closing < 0.0
-        if not approaching.any():
-            return Step(rates)
         s = state.settings
-        room = near.distances[approaching] - s.collision_halt_distance
-        ramp = np.sqrt(np.maximum(room, 0.0) / (near.thresholds[approaching] - s.collision_halt_distance))
-        within = room / (-closing[approaching] * s.period)
-        shares = np.where(room > HALT_BAND, np.clip(np.minimum(ramp, within), 0.0, 1.0), 0.0)
-        scale = float(shares.min())
+        scale, worst = collision_scale_kernel(near.rates, rates, near.distances, near.thresholds,
+                                              s.collision_halt_distance, s.period)
         if scale >= 1.0:
             return Step(rates)
-        pair = self.check.describe(near, int(np.flatnonzero(approaching)[np.argmin(shares)]))
+        pair = self.check.describe(near, worst)
         if scale <= 0.0:
             return Step(np.zeros_like(rates), f'halted for collision: {pair}', code=Code.HALT_FOR_COLLISION)
         return Step(rates * scale, f'slowed to {scale:.0%} for collision: {pair}', code=Code.DECELERATE_FOR_COLLISION)

@@ -107,11 +107,12 @@ def chain_frames(arm: Arm, q: np.ndarray) -> tuple:
     Returns:
         (rotations (n + 2, 3, 3), origins (n + 2, 3) in m), in the order of arm.frames.
     """
-    return _chain_frames(arm.origins, arm.axes, arm.tip, *as_floats(q))
+    return chain_frames_kernel(arm.origins, arm.axes, arm.tip, *as_floats(q))
 
 
 @compiled
-def _chain_frames(origins, axes, tip, q):
+def chain_frames_kernel(origins, axes, tip, q):
+    """chain_frames, compiled (for kernels that start from the joint angles)."""
     n = len(q)
     rotations, origins_out = np.empty((n + 2, 3, 3)), np.zeros((n + 2, 3))
     rotations[0] = np.eye(3)

@@ -38,7 +38,7 @@ from numba.core.dispatcher import Dispatcher
 from krpm_ros.core.arm import Arm, Capsule
 from krpm_ros.core.arm_file import find_arm_file, load_arm
 from krpm_ros.core.collision import SHAPES, CollisionModel, Obstacle
-from krpm_ros.core.collision_avoidance import null_space_correction
+from krpm_ros.core.collision_avoidance import collision_scale_kernel, null_space_correction
 from krpm_ros.core.frames import pose_to_base
 from krpm_ros.core.goal_move import goal_move
 from krpm_ros.core.hard_limits import brake_to_reach
@@ -126,7 +126,9 @@ def _run_collision_kernels(arm):
     model.scene([Obstacle('warm-up', 0, shape, (0.1,) * SHAPES[shape][1], np.eye(3), np.full(3, 0.5))
                  for shape in SHAPES])
     model.distance_rates(model.proximity(arm.default_positions, 1.0), np.arange(3))
+    model.near_pairs(arm.default_positions, 1.0, 1.0, model.scene_arrays)
     null_space_correction(np.ones((1, 3)), np.eye(3)[:1], -np.eye(3)[0], np.zeros(1), np.ones(3, bool))
+    collision_scale_kernel(np.eye(3)[:1], -np.eye(3)[0], np.full(1, 0.05), np.full(1, 0.1), 0.01, 0.01)
 
 
 def kernel_modules_outside_the_core() -> list[str]:

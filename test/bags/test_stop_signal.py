@@ -53,6 +53,7 @@ def test_a_signal_handled_anywhere_inside_a_wait_ends_it_at_once():
 
 
 def test_a_real_sigint_sets_it_for_every_waiter_and_it_stays_set():
+    before = signal.getsignal(signal.SIGINT)  # Python's default, or SIG_IGN in a background job
     with StopSignal() as stop:
         assert not stop.wait(0.01)
         waiters = [threading.Thread(target=lambda: results.append(stop.wait(10))) for _ in range(3)]
@@ -65,7 +66,7 @@ def test_a_real_sigint_sets_it_for_every_waiter_and_it_stays_set():
         assert results == [True] * 3 and stop.wait(0) and stop.signal_name == 'SIGINT'
         for _ in range(100_000 // 512):
             stop.set()  # never blocks, however often it is set
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.getsignal(signal.SIGINT) is before  # put back as it was
 
 
 def test_sigterm_stops_it_too_and_is_named():
