@@ -1,7 +1,8 @@
 """rrl_node's control loop with mock_arm_node, both as processes: achieved rate, latency, CPU.
 
     source env.sh && python bench/node_latency.py [--rates 100 500 1000] [--seconds 30] [--repeat 1]
-        [--taskset CPUS] [--rt PRIORITY] [--idle] [--busy] [--json out/bench/node_latency.json]
+        [--taskset CPUS] [--rt PRIORITY] [--idle] [--busy] [--arm-file panda.yaml]
+        [--json out/bench/node_latency.json]
 
 For each rate R, mock_arm_node publishes joint_states at R Hz and rrl_node runs its loop at
 `rate` R while a twist stream (bench/node_rig.py) keeps it solving the RRL every tick.
@@ -26,6 +27,8 @@ With --repeat N every figure is the median over N runs with min and max beside i
 --idle: no twist, so rrl_node only sends zero rates (no RRL solve): the node's own cost.
 --busy: a process spins the whole time (one core busy, the nodes not pinned), for the
 target under load: 500 Hz held in >= 98% of the periods with a p99 latency <= 2 ms.
+--arm-file: both nodes on another arm (default: the paper's, which checks no self pairs); the Panda's 10
+self pairs are then checked every tick (check_collisions is on by default).
 Nothing else of the bench runs during the window except this process (taking messages every 2 ms).
 """
 
@@ -34,12 +37,13 @@ import re
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
 from node_rig import NodeRig, RosClient, wait_for  # noqa: E402  (sets the ROS environment first)
-from report import (add_json_option, over_runs, print_table, progress, spread, stolen_seconds, summary,  # noqa: E402
-                    write_json)
+from report import (OUT, add_json_option, over_runs, print_table, progress, spread, stolen_seconds,  # noqa: E402
+                    summary, write_json)
 
 from sensor_msgs.msg import JointState  # noqa: E402
 
@@ -73,10 +77,11 @@ def analyse(commands, joint_states, statuses, seconds, cpu):
     }
 
 
-def one_run(client, rate, seconds, prefix, twist=True):
+def one_run(client, rate, seconds, prefix, twist=True, arm_file=None):
     """Two windows of `seconds`: the CPU with nothing of the bench on the hot topics (as deployed: only the
     pair, the twist stream and ~/status), then the latency with this process tapping both topics."""
-    rig = NodeRig(client, rate, prefix=prefix, twist=twist)
+    arm = {'arm_file': arm_file} if arm_file else {}
+    rig = NodeRig(client, rate, prefix=prefix, twist=twist, mock_params=arm, **arm)
     taps = ()
     try:
         rig.wait_until_up()
@@ -136,6 +141,8 @@ TARGETS = [('rrl_us_per_command', None, 250.0, 'max'),  # 100 us per joint_state
            ('computed_share', '1000', 0.99, 'min'),
            ('latency_p99_ms', '1000', 1.0, 'max')]
 BUSY_TARGETS = [('computed_share', '500', 0.98, 'min'), ('latency_p99_ms', '500', 2.0, 'max')]
+# Another arm (--arm-file; the Panda: 7 joints and its self pairs checked every tick): every period computed
+ARM_TARGETS = [('computed_share', '500', 0.99, 'min')]
 
 
 def print_targets(figures, targets):
@@ -170,8 +177,11 @@ def main():
                              'would run; needs the right to)')
     parser.add_argument('--idle', action='store_true', help='no twist: zero rates, no RRL solve (node overhead)')
     parser.add_argument('--busy', action='store_true', help='a process keeps one core busy the whole time')
+    parser.add_argument('--arm-file', help='the arm file of both nodes (default: the paper\'s 4-joint arm)')
     add_json_option(parser, 'node_latency')
     args = parser.parse_args()
+    if args.arm_file and args.json == OUT / 'node_latency.json':  # a section of its own in docs/performance.md
+        args.json = OUT / f'node_latency_{Path(args.arm_file).stem}.json'
     prefix = (('taskset', '-c', args.taskset) if args.taskset else ()) + (('chrt', '-f', str(args.rt)) if args.rt else ())
     # One core kept busy the whole time, at the nodes' priority (not niced): they take their share from it.
     spinner = subprocess.Popen([sys.executable, '-c', 'while True: pass']) if args.busy else None
@@ -181,7 +191,7 @@ def main():
         for k in range(args.repeat):
             for rate in args.rates:
                 progress(f'run {k + 1}/{args.repeat}: {rate:g} Hz for {args.seconds:g} s')
-                runs[rate].append(one_run(client, rate, args.seconds, prefix, not args.idle))
+                runs[rate].append(one_run(client, rate, args.seconds, prefix, not args.idle, args.arm_file))
     finally:
         client.close()
         if spinner is not None:
@@ -232,10 +242,10 @@ def main():
           ' command published (its log, warm-up included); compute: the part after its loop woke up;'
           ' at bench: -> command received by this process; cores stolen: CPU the hypervisor gave other guests'
           ' meanwhile (steal in /proc/stat), which every figure grows with')
-    print_targets(figures, BUSY_TARGETS if args.busy else TARGETS)
+    print_targets(figures, BUSY_TARGETS if args.busy else ARM_TARGETS if args.arm_file else TARGETS)
     write_json(args.json, {'benchmark': 'node_latency', 'seconds': args.seconds, 'repeat': args.repeat,
-                           'taskset': args.taskset, 'rt_priority': args.rt, 'idle': args.idle, 'busy': args.busy, 'target': '1000 Hz held, p99 latency <= 1 ms',
-                           'rates': figures})
+                           'taskset': args.taskset, 'rt_priority': args.rt, 'idle': args.idle, 'busy': args.busy,
+                           'arm_file': args.arm_file, 'target': '1000 Hz held, p99 latency <= 1 ms', 'rates': figures})
 
 
 if __name__ == '__main__':

@@ -38,8 +38,7 @@ class TwistStream:
             client.twist_pub = client.node.create_publisher(TwistStamped, '/rrl_node/twist_cmd', 10)
         self.pub = client.twist_pub
         self.started, self.next_twist = time.monotonic(), 0.0
-        self.msg = TwistStamped()
-        self.msg.header.frame_id = 'base_link'
+        self.msg = TwistStamped()  # frame_id '': the arm's base frame, whichever arm
 
     def drive(self):
         now = time.monotonic()
