@@ -284,10 +284,10 @@ def main():
     print('5. a tick\'s collision stages, us per call: median [min, max]')
     collisions = [collision_bench(panda, 1000, args.repeat)]
     print_table(['arm', 'pairs', 'near', 'check every pair us', 'both stages, one near us',
-                 'coal: every pair\'s distance us', 'faster than coal'],
+                 'coal: every pair\'s distance us', 'check faster than coal'],
                 [[c['arm'], c['pairs'], c['near'], spread(c['check_us']), spread(c['stages_us']),
                   f"{spread(c['coal_us'])} (coal {c['coal_version']})",
-                  f"{c['coal_us']['median'] / c['stages_us']['median']:.1f}x"] for c in collisions])
+                  f"{c['coal_us']['median'] / c['check_us']['median']:.1f}x"] for c in collisions])
 
     write_json(args.json, {'benchmark': 'core', 'numpy': np.__version__, 'numba': numba.__version__,
                            'rrl_step': steps, 'goal_move': moves, 'reach': reach, 'jerk': jerks,
