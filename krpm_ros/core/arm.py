@@ -184,6 +184,12 @@ class Arm:
         """Where each link ends in its own frame: the next joint's origin (the last link's, the hand's), (3,) m."""
         return [T[:3, 3] for T in self.origins[1:]] + [self.tip[:3, 3]]
 
+    def search_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """(lower, upper), rad: where joint angles are searched or drawn at random, the reach limits, and
+        -pi..pi for a joint without both (a continuous joint)."""
+        finite = np.isfinite(self.lower) & np.isfinite(self.upper)
+        return np.where(finite, self.lower, -np.pi), np.where(finite, self.upper, np.pi)
+
     def reach(self) -> float:
         """An upper bound of the distance from the first joint to the hand: the sum of the link offsets, m."""
         offsets = [np.linalg.norm(T[:3, 3]) for T in self.origins[1:]]

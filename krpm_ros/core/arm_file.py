@@ -425,8 +425,7 @@ def non_singular_start(arm: Arm) -> np.ndarray:
     Returns:
         (n,) joint angles inside the limits, rad.
     """
-    finite = np.isfinite(arm.lower) & np.isfinite(arm.upper)
-    lower, upper = np.where(finite, arm.lower, -math.pi), np.where(finite, arm.upper, math.pi)
+    lower, upper = arm.search_limits()
     mid, half = (lower + upper) / 2.0, (upper - lower) / 2.0
     alternating = (-1.0) ** np.arange(arm.n)
     candidates = [mid] + [mid + sign * share * alternating * half

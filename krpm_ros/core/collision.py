@@ -507,6 +507,11 @@ class CollisionModel:
             np.array([o.rotation for o in ob], dtype=float).reshape(-1, 3, 3),
             np.array([o.centre for o in ob], dtype=float).reshape(-1, 3))
 
+    def checks_nothing(self, scene: 'SceneArrays' = None) -> bool:
+        """Whether there is no pair to check: no self pair and no obstacle in `scene` (None: the current one)."""
+        scene = self.scene_arrays if scene is None else scene
+        return not len(self.pairs) and not len(scene.obstacles)
+
     def proximity(self, q: np.ndarray, cutoff: float = np.inf, scene: 'SceneArrays' = None) -> Proximity:
         """Every pair's distance at joint angles q.
 

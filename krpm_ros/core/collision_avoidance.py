@@ -91,7 +91,7 @@ class CollisionCheck:
         if tick == state.tick and q is state.q:
             return near
         scene = self.model.scene_arrays  # read once: the executor thread may replace the scene
-        if not len(self.model.pairs) and not len(scene.obstacles):
+        if self.model.checks_nothing(scene):
             near = None
         else:
             proximity, rows, distances, thresholds, rates = self.model.near_pairs(

@@ -533,7 +533,7 @@ class Controller:
         than collision_halt_distance to an obstacle or to the arm itself), or None with check_collisions off
         or nothing to collide with."""
         model = self.pipeline.collisions.model
-        if not self.parameters['check_collisions'] or (not len(model.pairs) and not model.scene_arrays.obstacles):
+        if not self.parameters['check_collisions'] or model.checks_nothing():
             return None
         return partial(path_contact, model, clearance=self.parameters['collision_halt_distance'])
 

@@ -413,8 +413,7 @@ def _around_obstacles(arm, q, q_goal, target, steps, weighting, tolerance, conta
     """A joint path from q to a goal at `target` that `contact` finds free: ((rows, hand, rotations), how), or
     (None, why)."""
     rng = np.random.default_rng(0)  # reproducible: the same request plans the same path
-    finite = np.isfinite(arm.lower) & np.isfinite(arm.upper)
-    low, high = np.where(finite, arm.lower, -np.pi), np.where(finite, arm.upper, np.pi)
+    low, high = arm.search_limits()
     first, second = max(1, steps // 2), max(1, steps - steps // 2)
     for attempt in range(CLEAR_GOALS):
         if attempt:

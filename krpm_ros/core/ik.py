@@ -136,8 +136,7 @@ def limited_ik(arm: Arm, target: Pose, seeds: Sequence[np.ndarray], weighting: W
         (q, attempts, iterations): q (n,) or None when no seed converged, the seeds tried,
         the iterations of all of them.
     """
-    finite = np.isfinite(arm.lower) & np.isfinite(arm.upper)
-    low, high = np.where(finite, arm.lower, -np.pi), np.where(finite, arm.upper, np.pi)
+    low, high = arm.search_limits()
     candidates = np.concatenate([np.reshape(seeds, (-1, arm.n)),
                                  np.random.default_rng(seed).uniform(low, high, (restarts, arm.n))])
     max_step = np.array([0.25 * arm.reach(), 0.5])  # m, rad per iteration

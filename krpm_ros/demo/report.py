@@ -18,6 +18,7 @@ from krpm_ros.demo import figures
 from krpm_ros.core.arm import PLANAR, SPATIAL
 from krpm_ros.core.arm_file import DEFAULT_ARM, find_arm_file, load_arm, package_config
 from krpm_ros.core.collision import SPHERE, CollisionModel, obstacles_from
+from krpm_ros.core.goal_move import limit_margins
 from krpm_ros.bag.reader import Bag
 from krpm_ros.core.kinematics import forward_kinematics, task_vector
 from krpm_ros.core.rotations import rotation_vector
@@ -196,14 +197,15 @@ def twist_trace(segment, arm, maneuver):
     if maneuver.obstacle:
         centre, radius = maneuver.obstacle
         model = CollisionModel(arm)
-        obstacles, problem = obstacles_from(arm, 'ball', '', [(SPHERE, (radius,))], [(centre, (0.0, 0.0, 0.0, 1.0))])
+        obstacles, problem = obstacles_from(arm, 'ball', '', [(SPHERE, (radius,))],
+                                            [(centre, (0.0, 0.0, 0.0, 1.0))])
         if problem:
             raise PlotError(f'{maneuver.name}: {problem}')
         model.scene(obstacles)
         clearance = min(model.proximity(q).distances[len(model.pairs):].min() for q in rows)
-    margins = np.minimum(rows - arm.lower, arm.upper - rows).min()
     return Trace(np.degrees(rows), hand, np.nan, np.nan, float(off_line.max()), True, turn=turn,
-                 margin=float(np.degrees(margins)), completed=float(along[-1]), clearance=float(clearance))
+                 margin=float(np.degrees(limit_margins(arm, rows).min())), completed=float(along[-1]),
+                 clearance=float(clearance))
 
 
 def paper_figures(run, out):
