@@ -28,6 +28,7 @@
   <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <!-- ruckig (pip: ruckig) is imported only when jerk_limits are set -->
+  <!-- trimesh (pip: trimesh; pycollada for .dae) is imported only when a URDF names a collision mesh -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -145,7 +145,8 @@ def real_arms():
     if not robots.is_dir():
         progress('example-robot-data is not installed (bash scripts/bench.sh installs it): its arms are left out')
         return arms
-    return arms + [replace(arm_from_urdf((robots / path).read_text(), base, tip, name), name=name)
+    # The reach table needs no collision geometry: their meshes are not fitted
+    return arms + [replace(arm_from_urdf((robots / path).read_text(), base, tip, name, collision=False), name=name)
                    for name, (path, base, tip) in REAL_ARMS.items()]
 
 

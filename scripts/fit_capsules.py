@@ -4,14 +4,11 @@ geometry.
 For each link of an arm's chain that has a collision mesh (Panda: panda_link0 .. panda_link7; UR5: base_link,
 shoulder_link, upper_arm_link, forearm_link, wrist_1_link, wrist_2_link, wrist_3_link; xArm7: link_base, link1 ..
 link7) it reads the collision mesh that the makers' URDF names (franka_description, ur_description and
-xarm_description as example-robot-data 6.0.0 ships them), with coal's mesh loader (assimp), places the vertices in
-the link frame by the URDF's <collision><origin> and then in OUR arm file's link frame (config/panda.yaml,
-config/ur5.urdf, config/xarm7.urdf: the script compares the files' link frames with the makers' and applies any
-difference), and fits a
-capsule: its segment lies on the vertices' principal axis (largest PCA axis, through their centroid); for each trial
-radius (1 mm steps from the vertices' largest distance to that axis) the segment is the shortest one on the axis that
-puts every vertex inside, and the radius giving the smallest capsule volume is kept.  End points are rounded to 1 mm
-and the radius up to 1 mm, and the enclosure is checked again after rounding (largest vertex excess <= 0).
+xarm_description as example-robot-data 6.0.0 ships them) with krpm_ros.core.meshes.mesh_vertices, places the
+vertices in the link frame by the URDF's <collision><origin> and then in OUR arm file's link frame
+(config/panda.yaml, config/ur5.urdf, config/xarm7.urdf: the script compares the files' link frames with the makers'
+and applies any difference), and fits the capsule that krpm_ros fits to a URDF's mesh at run time
+(krpm_ros.core.meshes.enclosing_capsule: on the principal axis, 1 mm grid, every vertex inside).
 
 It prints the fit table (radius, length, largest vertex excess, capsule volume / convex hull volume, the hull by coal's
 qhull), the YAML block for config/panda.yaml and the <collision> elements for the URDFs.  With --write it writes them
@@ -36,6 +33,7 @@ import numpy as np
 from krpm_ros.core.arm import transform
 from krpm_ros.core.arm_file import arm_from_urdf, load_arm
 from krpm_ros.core.kinematics import chain_frames
+from krpm_ros.core.meshes import enclosing_capsule, largest_excess, mesh_vertices
 from krpm_ros.core.rotations import rpy_matrix
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -49,10 +47,7 @@ URDF_ARMS = [('ur5', ROOT / 'config' / 'ur5.urdf', ROBOTS / 'ur_description' / '
               ('base_link', 'tool0')),
              ('xarm7', ROOT / 'config' / 'xarm7.urdf', ROBOTS / 'xarm_description' / 'urdf' / 'xarm7.urdf',
               ('link_base', 'link7'))]
-STEP = 1e-3                 # rounding grid of radii and end points, m
-ENCLOSURE_TOLERANCE = 1e-6  # an accepted capsule clears every vertex by this much (m), so printing it cannot break it
 FRAME_TOLERANCE = 1e-9
-ROUNDING_SHRINKS = [0.0, 0.25e-3, 0.5e-3, 0.75e-3, math.sqrt(3) * STEP / 2]   # the last one always suffices
 YAML_HEADER = '# Collision geometry:'
 URDF_COMMENT = ('<!-- cylinders of length |b - a|: krpm_ros reads each as the capsule around that segment '
                 '(scripts/fit_capsules.py fitted them to ur_description\'s collision meshes) -->')
@@ -121,7 +116,6 @@ def collision_vertices(maker_urdf, link):
         (n, 3) array in m, every <collision> of the link with a mesh, each moved by its <origin> and scaled by its
         mesh's scale.
     """
-    import coal   # example-robot-data's own dependency (requirements/bench.txt)
     element = ET.parse(maker_urdf).getroot().find(f"link[@name='{link}']")
     parts = []
     for collision in element.findall('collision'):
@@ -130,7 +124,7 @@ def collision_vertices(maker_urdf, link):
             continue
         path = ROBOTS / mesh.get('filename').removeprefix(PACKAGE_PREFIX)
         scale = np.array([float(v) for v in mesh.get('scale', '1 1 1').split()])
-        vertices = np.asarray(coal.MeshLoader().load(str(path), scale).vertices())
+        vertices = mesh_vertices(path, scale)
         origin = collision.find('origin')
         xyz, rpy = ([float(v) for v in (origin.get(key, '0 0 0') if origin is not None else '0 0 0').split()]
                     for key in ('xyz', 'rpy'))
@@ -164,124 +158,6 @@ def apply(pose, vertices):
         (n, 3) array.
     """
     return vertices @ pose[:3, :3].T + pose[:3, 3]
-
-
-# ---------------------------------------------------------------------------------------------- capsule fit
-
-def capsule_volume(a, b, radius):
-    """Volume of a capsule.
-
-    Args:
-        a, b: segment end points.
-        radius: radius.
-    Returns:
-        volume (pi r^2 |b - a| + 4/3 pi r^3).
-    """
-    return math.pi * radius ** 2 * float(np.linalg.norm(np.subtract(b, a))) + 4 / 3 * math.pi * radius ** 3
-
-
-def largest_excess(vertices, a, b, radius):
-    """How far the vertex farthest outside the capsule lies outside it.
-
-    Args:
-        vertices: (n, 3) array.
-        a, b: segment end points.
-        radius: radius.
-    Returns:
-        max over vertices of distance(vertex, segment ab) - radius (<= 0: the capsule encloses them all).
-    """
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    segment = b - a
-    length_squared = float(segment @ segment)
-    share = np.clip((vertices - a) @ segment / length_squared, 0, 1) if length_squared > 0 else np.zeros(len(vertices))
-    closest = a + share[:, None] * segment
-    return float(np.max(np.linalg.norm(vertices - closest, axis=1)) - radius)
-
-
-def principal_axis(vertices):
-    """The vertices' centroid and largest principal direction.
-
-    Args:
-        vertices: (n, 3) array.
-    Returns:
-        (centroid, unit direction), the direction's largest component positive (a repeatable sign).
-    """
-    centroid = vertices.mean(axis=0)
-    _, _, right = np.linalg.svd(vertices - centroid, full_matrices=False)
-    direction = right[0]
-    return centroid, direction if direction[np.argmax(np.abs(direction))] > 0 else -direction
-
-
-def shortest_segment(along, off_axis, radius):
-    """The shortest segment on the axis whose capsule of the given radius holds every vertex.
-
-    A vertex at axial coordinate t and distance d from the axis lies inside if the segment reaches
-    t - sqrt(r^2 - d^2) (its far end) and t + sqrt(r^2 - d^2) (its near end); when the two bounds cross, one point
-    (a sphere) between them does.
-
-    Args:
-        along: (n,) vertices' coordinates along the axis.
-        off_axis: (n,) vertices' distances from the axis (all <= radius).
-        radius: the trial radius.
-    Returns:
-        (t_start, t_end) with t_start <= t_end.
-    """
-    reach = np.sqrt(np.maximum(radius ** 2 - off_axis ** 2, 0.0))
-    t_start, t_end = float(np.min(along + reach)), float(np.max(along - reach))
-    if t_start > t_end:
-        t_start = t_end = (t_start + t_end) / 2
-    return t_start, t_end
-
-
-def rounded_capsule(vertices, centroid, direction, radius):
-    """The capsule of a radius on the grid, its end points rounded to the grid, that encloses the vertices.
-
-    The segment is fitted for a slightly smaller radius when rounding the end points would push a vertex out; at a
-    shrink of half the grid's diagonal no vertex can be pushed out (an end point moves by at most that much).
-
-    Args:
-        vertices: (n, 3) array in the link frame.
-        centroid, direction: the axis.
-        radius: trial radius, a multiple of STEP.
-    Returns:
-        (a, b, excess) or None when no shrink keeps both the radius feasible and the vertices inside.
-    """
-    relative = vertices - centroid
-    along = relative @ direction
-    off_axis = np.linalg.norm(relative - np.outer(along, direction), axis=1)
-    for shrink in ROUNDING_SHRINKS:
-        if radius - shrink < off_axis.max():
-            return None
-        t_start, t_end = shortest_segment(along, off_axis, radius - shrink)
-        a = np.round((centroid + t_start * direction) / STEP) * STEP
-        b = np.round((centroid + t_end * direction) / STEP) * STEP
-        excess = largest_excess(vertices, a, b, radius)
-        if excess <= -ENCLOSURE_TOLERANCE:
-            return a, b, excess
-    return None
-
-
-def fit_capsule(vertices):
-    """The enclosing capsule of smallest volume on the vertices' principal axis, rounded to the grid.
-
-    Args:
-        vertices: (n, 3) array in the link frame.
-    Returns:
-        dict with a, b (m), radius (m), excess (m, <= 0).
-    """
-    centroid, direction = principal_axis(vertices)
-    relative = vertices - centroid
-    along = relative @ direction
-    smallest = float(np.max(np.linalg.norm(relative - np.outer(along, direction), axis=1)))
-    largest = float(np.max(np.linalg.norm(relative, axis=1))) + 2 * STEP   # at this radius a sphere does
-    best = None
-    for steps in range(math.ceil(smallest / STEP), math.ceil(largest / STEP) + 1):
-        radius = round(steps * STEP, 6)
-        fit = rounded_capsule(vertices, centroid, direction, radius)
-        if fit is not None and (best is None or capsule_volume(fit[0], fit[1], radius) < best['volume']):
-            best = {'a': fit[0], 'b': fit[1], 'radius': radius, 'excess': fit[2],
-                    'volume': capsule_volume(fit[0], fit[1], radius)}
-    return best
 
 
 # ---------------------------------------------------------------------------------------------- output
@@ -466,7 +342,7 @@ def main():
                              'our files match the makers\' URDFs (every link, q = 0)'))
     rows = []
     for arm, link, vertices in meshes:
-        fit = fit_capsule(vertices)
+        fit = enclosing_capsule(vertices)._asdict()
         fit['hull_ratio'] = fit['volume'] / convex_hull_volume(vertices)
         rows.append((arm, link, fit))
     names = ['panda'] + [name for name, *_ in URDF_ARMS]

@@ -33,6 +33,19 @@ class Mutation(NamedTuple):
 
 
 MUTATIONS = [
+    Mutation("a URDF's collision mesh becomes the capsule that holds it", 'krpm_ros/core/arm_file.py',
+             "        elif shape.tag == 'mesh':", "        elif shape.tag == 'no mesh':",
+             ('test/core/test_meshes.py::test_the_makers_panda_urdf_and_meshes_give_the_shipped_capsules',)),
+    Mutation("a mesh's capsule holds every vertex, not only those the fit's axis saw", 'krpm_ros/core/meshes.py',
+             '        if excess <= -ENCLOSURE_TOLERANCE:', '        if True:',
+             ('test/core/test_meshes.py::test_the_makers_panda_urdf_and_meshes_give_the_shipped_capsules',)),
+    Mutation('a link fixed along the chain keeps its pose in the frame it rides', 'krpm_ros/core/arm_file.py',
+             "            placed.append((joint.find('child').get('link'), len(names), pending))",
+             "            placed.append((joint.find('child').get('link'), len(names), np.eye(4)))",
+             ('test/core/test_meshes.py::test_links_fixed_along_the_chain_bring_their_geometry',)),
+    Mutation('the nodes name each mesh that gave no geometry', 'krpm_ros/nodes/support.py',
+             '        for reason in self.arm.unread_geometry:', '        for reason in ():',
+             ('test/nodes/test_node_config.py::test_arm_from_the_robot_description_topic',)),
     Mutation('a move_to plan is checked for collisions between its rows', 'krpm_ros/core/collision.py',
              '        count = max(1, int(np.ceil(np.abs(b - a).max(initial=0.0) / resolution)))', '        count = 1',
              ('test/core/test_collision.py::test_a_move_to_plan_through_an_obstacle_is_refused_in_collision',)),

@@ -1,4 +1,5 @@
-"""Shared fixtures: the shipped arms, degrees as the paper quotes them, and hypothesis's seeded profile."""
+"""Shared fixtures: the shipped arms, the makers' Panda URDF with its meshes, degrees as the paper quotes them, and
+hypothesis's seeded profile."""
 
 import os
 from pathlib import Path
@@ -10,6 +11,8 @@ from hypothesis import HealthCheck, settings
 from krpm_ros.core.arm_file import load_arm
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config'
+DATA = Path(__file__).resolve().parent / 'data'
+MAKER_PANDA = DATA / 'panda_description' / 'urdf' / 'panda.urdf'  # franka_description as example-robot-data ships it
 
 # Property tests draw the same examples on every run, so a failure replays as it was
 # ('replayable'); HYPOTHESIS_PROFILE=explore draws new ones, to look for failures.  No deadline: a time
@@ -36,3 +39,24 @@ def krpm4():
 def panda():
     """The 7-joint Franka Panda, from its arm file."""
     return load_arm(CONFIG / 'panda.yaml')
+
+
+def ament_prefix(root, package, share):
+    """An install prefix in which the ament index finds `package`, its share folder a link to `share`."""
+    index = root / 'share' / 'ament_index' / 'resource_index' / 'packages'
+    index.mkdir(parents=True)
+    (index / package).touch()
+    (root / 'share' / package).symlink_to(share)
+    return root
+
+
+@pytest.fixture
+def example_robot_data(tmp_path, monkeypatch):
+    """example-robot-data's Panda (test/data) installed as a ROS package would be: first on AMENT_PREFIX_PATH,
+    so the URDF's package://example-robot-data/robots/... meshes resolve.  Returns the environment."""
+    share = tmp_path / 'example_robot_data_share'
+    (share / 'robots').mkdir(parents=True)
+    (share / 'robots' / 'panda_description').symlink_to(DATA / 'panda_description')
+    prefix = ament_prefix(tmp_path / 'install', 'example-robot-data', share)
+    monkeypatch.setenv('AMENT_PREFIX_PATH', f"{prefix}:{os.environ.get('AMENT_PREFIX_PATH', '')}")
+    return dict(os.environ)

@@ -83,6 +83,8 @@ class Arm:
         disabled_collisions: pairs of frame indices (in Arm.frames) whose capsules are never checked against
             each other (MoveIt's disabled collisions: they can never collide or always touch), besides the
             pairs of one frame and of adjacent frames, which never are.
+        unread_geometry: why a URDF <collision> gave no capsule (a mesh not found or not readable), one text
+            each; the nodes log them at start, as MoveIt does for a mesh it cannot load.
     """
 
     name: str
@@ -102,6 +104,7 @@ class Arm:
     task_axes: tuple = ()
     capsules: tuple = ()
     disabled_collisions: tuple = ()
+    unread_geometry: tuple = ()
 
     @property
     def n(self) -> int:

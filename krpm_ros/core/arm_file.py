@@ -27,6 +27,7 @@ import yaml
 from krpm_ros.core.arm import PLANAR, PLANAR_JOINTS, SPATIAL, Arm, Capsule, planar_arm, transform
 from krpm_ros.core.collision import sampled_collision_matrix
 from krpm_ros.core.frames import frame_index
+from krpm_ros.core.meshes import MeshError, enclosing_capsule, mesh_path, mesh_vertices
 from krpm_ros.core.rotations import rpy_matrix
 from krpm_ros.core.rrl import SINGULAR_CONDITION
 from krpm_ros.core.singularity import condition
@@ -148,7 +149,8 @@ def arm_from_dict(data: dict, source: str = '<arm data>') -> Arm:
         defaults = data.get('default')
         unit = _unit(fields, data)
         arm = arm_from_urdf(xml, fields.text(fields.get(data, 'base_link', ''), 'base_link'),
-                            fields.text(fields.get(data, 'tip_link', ''), 'tip_link'), source=str(path))
+                            fields.text(fields.get(data, 'tip_link', ''), 'tip_link'), source=str(path),
+                            directory=path.parent, collision=not _replaces_geometry(data))
         if defaults is not None:
             q = fields.vector(defaults, 'default', arm.n) * unit
             if np.any(q < arm.lower) or np.any(q > arm.upper):
@@ -212,6 +214,12 @@ def _link_capsules(arm, radius):
     return tuple(Capsule(i + 1, np.zeros(3), end, radius) for i, end in enumerate(arm.link_ends))
 
 
+def _replaces_geometry(data):
+    """Whether the file's `collision` block gives the arm's geometry (capsules or link_radius), not the URDF's."""
+    block = data.get('collision')
+    return isinstance(block, dict) and bool({'capsules', 'link_radius'} & set(block))
+
+
 def _with_collision(fields, data, arm):
     """The arm with the collision geometry of the file's `collision` block (config/README.md), if any."""
     block = data.get('collision')
@@ -220,7 +228,7 @@ def _with_collision(fields, data, arm):
     field = 'collision'
     if not isinstance(block, dict):
         fields.fail(field, 'must be a mapping (capsules, link_radius, disabled)')
-    capsules = [] if {'capsules', 'link_radius'} & set(block) else list(arm.capsules)  # a URDF's, unless replaced
+    capsules = [] if _replaces_geometry(data) else list(arm.capsules)  # a URDF's, unless replaced
     if 'link_radius' in block:
         capsules.extend(_link_capsules(arm, _positive(fields, block['link_radius'], f'{field}.link_radius')))
     for i, c in enumerate(block.get('capsules', ())):
@@ -291,19 +299,24 @@ def _urdf_origin(fields, element, field):
                    f'{field} origin')
 
 
-def arm_from_urdf(xml: str, base_link: str, tip_link: str, source: str = 'robot_description') -> Arm:
+def arm_from_urdf(xml: str, base_link: str, tip_link: str, source: str = 'robot_description',
+                  directory: Path = None, collision: bool = True) -> Arm:
     """The revolute chain of a URDF (e.g. a robot_description string) from base_link to tip_link.
 
     Fixed joints are folded into the origins; revolute joints keep their URDF
     limits, continuous joints get infinite ones.  The planar task is not
     inferred: a URDF arm is spatial.  Default angles: see `non_singular_start`.
     Joints that mimic another (`<mimic>`) are refused: the chain would
-    treat them as independent joints.
+    treat them as independent joints.  The collision geometry is the <collision>
+    elements of the chain's links, also of links fixed to them along the chain
+    (see _urdf_capsules); a mesh that cannot be read is named in unread_geometry.
 
     Args:
         xml: the URDF text.
         base_link, tip_link: the links at the ends of the chain.
         source: the URDF's name, for the error messages.
+        directory: the URDF file's folder, for mesh paths relative to it; None for a string.
+        collision: False: read no collision geometry (an arm file that gives its own).
 
     Returns:
         The Arm (kind SPATIAL).
@@ -335,12 +348,14 @@ def arm_from_urdf(xml: str, base_link: str, tip_link: str, source: str = 'robot_
     chain.reverse()
 
     names, links, origins, axes, limits, pending = [], [], [], [], [], np.eye(4)
+    placed = [(base_link, 0, np.eye(4))]  # (link, frame, the link's pose in that frame) of every link on the chain
     for joint in chain:
         name, kind = joint.get('name'), joint.get('type')
         f = f"joint '{name}'"
         T = pending @ _urdf_origin(fields, joint, f)
         if kind == 'fixed':
             pending = T
+            placed.append((joint.find('child').get('link'), len(names), pending))
             continue
         if kind not in ('revolute', 'continuous'):
             fields.fail(f, f"joint type '{kind}' is not supported (revolute, continuous and fixed are)")
@@ -366,34 +381,48 @@ def arm_from_urdf(xml: str, base_link: str, tip_link: str, source: str = 'robot_
         axes.append(_unit_axis(fields, axis, f'{f} axis'))
         limits.append((lower, upper, velocity if velocity > 0 else math.inf))
         pending = np.eye(4)
+        placed.append((links[-1], len(names), pending))
     if not names:
         fields.fail('tip_link', f"no revolute joint between '{base_link}' and '{tip_link}'")
     lower, upper, velocity = np.array(limits).T
+    if tip_link != links[-1]:  # fixed joints lead to the tip: its link's geometry rides the hand frame
+        placed[-1] = (tip_link, len(names) + 1, np.eye(4))
     link_elements = {link.get('name'): link for link in robot.iter('link')}
-    # The tip link's own geometry when fixed joints lead to it (else it is the last joint's link)
-    chain_links = (base_link, *links, *((tip_link,) if tip_link != links[-1] else ()))
-    capsules = tuple(capsule for frame, link in enumerate(chain_links)
-                     for capsule in _urdf_capsules(fields, link_elements[link], frame))
+    capsules, unread = [], []
+    for link, frame, pose in placed if collision else ():
+        capsules.extend(_urdf_capsules(fields, link_elements[link], frame, pose, directory, unread))
     arm = Arm(name=robot.get('name', 'urdf'), kind=SPATIAL, joint_names=tuple(names),
               origins=np.array(origins), axes=np.array(axes), tip=pending, lower=lower, upper=upper,
               velocity_limits=velocity, default_positions=np.zeros(len(names)), base_frame=base_link,
-              tip_frame=tip_link, link_names=tuple(links), capsules=capsules)
+              tip_frame=tip_link, link_names=tuple(links), capsules=tuple(capsules), unread_geometry=tuple(unread))
     # A URDF has no collision matrix (MoveIt keeps it in the SRDF): the pairs that touch everywhere are disabled
     touching = [(a, b) for a, b, _ in sampled_collision_matrix(arm, URDF_SAMPLES, near=np.inf)] if capsules else []
     return dataclasses.replace(arm, default_positions=non_singular_start(arm), disabled_collisions=tuple(touching))
 
 
-def _urdf_capsules(fields, link, frame):
-    """The capsules of a URDF link's <collision> elements: a sphere as it is; a cylinder as the capsule of its
-    axis and radius (which holds it); a box as the capsule along its longest side that holds it.  A <mesh>
-    is not read: give such an arm capsules in an arm file's `collision` block."""
+def _urdf_capsules(fields, link, frame, pose, directory, unread):
+    """The capsules of a URDF link's <collision> elements, each holding its shape: a sphere as it is; a cylinder as
+    the capsule of its axis and radius; a box as the capsule along its longest side; a mesh as its enclosing
+    capsule (core/meshes.py, so also its convex hull).
+
+    Args:
+        fields: the URDF's _Fields (error messages).
+        link: the <link> element.
+        frame: the index of the chain frame the link is fixed in.
+        pose: (4, 4) the link's pose in that frame.
+        directory: the URDF's folder (relative mesh paths), or None.
+        unread: a list that gets why a mesh gave no capsule.
+
+    Yields:
+        Capsules in that frame.
+    """
     for element in link.iter('collision'):
         geometry = element.find('geometry')
         f = f"link '{link.get('name')}' collision"
-        T = _urdf_origin(fields, element, f)
+        T = pose @ _urdf_origin(fields, element, f)
         centre = T[:3, 3]
         shape = None if geometry is None else next(iter(geometry), None)
-        if shape is None or shape.tag == 'mesh':
+        if shape is None:
             continue
         if shape.tag == 'sphere':
             radius = _floats(fields, shape.get('radius', ''), f'{f} sphere radius')[0]
@@ -407,6 +436,17 @@ def _urdf_capsules(fields, link, frame):
             longest = int(np.argmax(size))
             half = 0.5 * size[longest] * T[:3, longest]
             yield Capsule(frame, centre - half, centre + half, 0.5 * np.linalg.norm(np.delete(size, longest)))
+        elif shape.tag == 'mesh':
+            scale = _floats(fields, shape.get('scale', '1 1 1'), f'{f} mesh scale')
+            if len(scale) != 3:
+                fields.fail(f'{f} mesh scale', f'must be 3 numbers (got {shape.get("scale")!r})')
+            try:
+                vertices = mesh_vertices(mesh_path(shape.get('filename', ''), directory), scale)
+            except MeshError as e:
+                unread.append(f"{fields.source}: link '{link.get('name')}' has no collision geometry from {e}")
+                continue
+            fit = enclosing_capsule(vertices @ T[:3, :3].T + centre)
+            yield Capsule(frame, fit.a, fit.b, fit.radius)
 
 
 def non_singular_start(arm: Arm) -> np.ndarray:

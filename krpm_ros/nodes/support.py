@@ -112,6 +112,7 @@ class LoopNode(Node):
         good one makes the arm for the node's life (the parameters of the arm are fixed at start).
         """
         if self.arm is not None:
+            self.warn_unread_geometry()
             start()
             return
         p = self.arm_parameters
@@ -125,6 +126,7 @@ class LoopNode(Node):
             except ValueError as e:
                 self.get_logger().error(f'robot_description topic: {e}; waiting for another')
                 return
+            self.warn_unread_geometry()
             try:
                 start()
             except (ValueError, ParameterException) as e:  # a bad parameter for this arm: as at start-up, exit 1
@@ -132,6 +134,12 @@ class LoopNode(Node):
                 self.get_logger().error(self.start_failure)
         self.create_subscription(String, 'robot_description', take, ROBOT_DESCRIPTION_QOS)
         self.get_logger().info('waiting for the URDF on the robot_description topic')
+
+    def warn_unread_geometry(self):
+        """Say which <collision> meshes of the URDF gave no geometry: those links are not checked."""
+        for reason in self.arm.unread_geometry:
+            self.get_logger().warn(f'{reason}; collisions of that link are not checked (install the package, or '
+                                   'give the arm capsules in an arm file: config/README.md)')
 
     def now(self):
         """The node's clock (ROS time), s; without making an rclpy Time (5x the cost, twice a tick)."""

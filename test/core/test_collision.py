@@ -105,7 +105,9 @@ def test_urdf_collision_elements_become_capsules():
         <axis xyz="0 1 0"/><limit lower="-1" upper="1" velocity="1"/></joint>
     </robot>"""
     arm = arm_from_urdf(urdf, 'base', 'l2')
-    sphere, cylinder, box = arm.capsules  # the mesh is not read
+    sphere, cylinder, box = arm.capsules  # the mesh names no package: it is named among the unread
+    assert arm.unread_geometry == ("robot_description: link 'l2' has no collision geometry from package://x.stl: "
+                                   "'x.stl' is not a valid package name",)
     assert sphere.frame == 0 and sphere.radius == 0.1 and np.array_equal(sphere.a, sphere.b)
     np.testing.assert_allclose([cylinder.a, cylinder.b], [[0, 0, 0], [0, 0, 0.4]])
     assert cylinder.frame == 1 and cylinder.radius == 0.05

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from conftest import CONFIG
+from conftest import CONFIG, MAKER_PANDA
 from ros_support import NodeProcess, RosClient, executable, stamps, wait_for
 
 from geometry_msgs.msg import PoseStamped  # noqa: E402 (ros_support sets the environment)
@@ -44,16 +44,17 @@ def test_params_file_is_loaded(client, tmp_path):
         assert node.stop() == 0
 
 
-def test_arm_from_robot_description(client, tmp_path):
+def test_arm_from_robot_description(client, tmp_path, example_robot_data):
+    # The makers' URDF, its collision meshes in an installed package (package://example-robot-data/...)
     params = {'rrl_node': {'ros__parameters': {
-        'robot_description': (CONFIG / 'panda.urdf').read_text(), 'base_link': 'panda_link0',
-        'tip_link': 'panda_link8'}}}
+        'robot_description': MAKER_PANDA.read_text(), 'base_link': 'panda_link0', 'tip_link': 'panda_link8'}}}
     path = tmp_path / 'panda.yaml'
     path.write_text(yaml.safe_dump(params))
-    node = NodeProcess('rrl_node', tmp_path, cli=['--ros-args', '--params-file', str(path)])
+    node = NodeProcess('rrl_node', tmp_path, cli=['--ros-args', '--params-file', str(path)], env=example_robot_data)
     try:
         wait_for(lambda: client.status.last() is not None, 30, 'rrl_node did not start')
         assert client.status.last().joint_names == [f'panda_joint{i}' for i in range(1, 8)]
+        assert 'collision geometry' not in node.output()  # every mesh found and read
         pub = client.node.create_publisher(PoseStamped, '/rrl_node/pose_cmd', 10)
         wait_for(lambda: pub.get_subscription_count() > 0, 10, 'pose_cmd not subscribed')
         before = client.status.last().bad_messages
@@ -98,14 +99,21 @@ def test_arm_from_the_robot_description_topic(client, tmp_path):
         assert client.status.last().message.startswith('waiting for robot_description')
         stop = client.call(Trigger, '/rrl_node/stop', Trigger.Request())
         assert not stop.success and stop.message.startswith('not ready: waiting for robot_description'), stop.message
-        # As robot_state_publisher: transient local, published before mock_arm_node starts
+        # As robot_state_publisher: transient local, published before mock_arm_node starts; the makers' URDF, whose
+        # mesh package is not installed here
         publisher = client.node.create_publisher(String, '/robot_description', ROBOT_DESCRIPTION_QOS)
-        publisher.publish(String(data=(CONFIG / 'panda.urdf').read_text()))
+        publisher.publish(String(data=MAKER_PANDA.read_text()))
         mock = NodeProcess('mock_arm_node', tmp_path, **panda)
         wait_for(lambda: client.status.last().joint_names == [f'panda_joint{i}' for i in range(1, 8)]
                  and client.status.last().code == Status.OK, 30,
                  lambda: f'no Panda driven from the topic: {client.status.last().message}\n{rrl.output()}')
         assert client.call(Trigger, '/rrl_node/stop', Trigger.Request()).success
+        # Each link whose mesh is missing is named, as MoveIt names a mesh it cannot load
+        for link in range(8):
+            assert (f"robot_description: link 'panda_link{link}' has no collision geometry from "
+                    f'package://example-robot-data/robots/panda_description/meshes/collision/link{link}.stl: package '
+                    "'example-robot-data' is not installed") in rrl.output()
+        assert 'collisions of that link are not checked' in rrl.output()
     finally:
         assert (rrl.stop(), mock.stop() if mock else 0) == (0, 0), rrl.output()
 
