@@ -39,7 +39,7 @@ from krpm_ros.core.arm import Arm
 from krpm_ros.core.collision import REDUNDANCY, CollisionModel, Proximity
 from krpm_ros.core.hard_limits import braking_bounds, largest_share
 from krpm_ros.core.kernels import as_floats, compiled
-from krpm_ros.core.kinematics import jacobian
+from krpm_ros.core.kinematics import pose_and_jacobian_arrays
 from krpm_ros.core.rrl import cholesky_solve_kernel, symmetric_eigen_kernel
 from krpm_ros.core.stage import Step, TickState
 from krpm_ros.core.status import Code
@@ -118,21 +118,13 @@ class AvoidCollisions:
         near = self.check.near(state)
         if near is None:
             return Step(rates)
-        halt = s.collision_halt_distance
-        floor = ESCAPE_SHARE * s.max_linear_speed * (near.thresholds - near.distances) / (near.thresholds - halt)
-        G = near.rates
-        if np.all(G @ rates >= floor):
+        arm, limits = self.arm, s.hard_limits
+        avoided, steered = avoid_collisions_kernel(
+            arm.origins, arm.axes, arm.tip, arm.rows, arm.lower, arm.upper, *as_floats(state.q, rates), near.rates,
+            near.distances, near.thresholds, s.collision_halt_distance, ESCAPE_SHARE * s.max_linear_speed,
+            limits.velocity_limits, limits.accelerations, s.period)
+        if not steered:
             return Step(rates)
-        lowest, highest = braking_bounds(state.q, self.arm.lower, self.arm.upper, s.hard_limits.accelerations,
-                                         s.period)
-        lowest, highest = np.maximum(lowest, -s.velocity_limits), np.minimum(highest, s.velocity_limits)
-        free = (rates > lowest + 1e-9) & (rates < highest - 1e-9)  # a joint on its braking bound is held
-        change = null_space_correction(jacobian(self.arm, state.q), G, rates, floor, free)
-        if change is None:
-            return Step(rates)
-        # As much of the change as the joints' bounds allow: the task's rates are not scaled for it (a pair the
-        # null space hardly moves, as the hand's own approach, is left to SlowForCollisions)
-        avoided = rates + largest_share(rates, change, lowest, highest) * change
         return Step(avoided, f'steering clear of {self.check.describe(near, near.closest)}')
 
     def reset(self) -> None:
@@ -164,6 +156,50 @@ def null_space_correction(J: np.ndarray, G: np.ndarray, rates: np.ndarray, floor
     """
     change, found = null_space_correction_kernel(*as_floats(J, G, rates, floor, free))
     return change if found else None
+
+
+@compiled
+def avoid_collisions_kernel(origins, axes, tip, rows, lower, upper, q, rates, G, distances, thresholds, halt,
+                            escape_speed, velocity_limits, accelerations, period):
+    """AvoidCollisions' tick, one compiled call: the velocity damper's floor b for each near pair, and when w
+    breaks it the null-space change (null_space_correction) that keeps it, as much of it as each joint's braking
+    and velocity bounds allow (the task's rates are not scaled for it: a pair the null space hardly moves, as
+    the hand's own approach, is left to SlowForCollisions).  A joint on its bound is held out of the change.
+
+    Args:
+        origins, axes, tip, rows, lower, upper: the arm (Arm fields).
+        q, rates: (n,) the joint angles, rad, and the rates w, rad/s.
+        G, distances, thresholds: the near pairs' rows (k, n), d and d_t (k,), m.
+        halt: d_h, m.  escape_speed: e v, m/s.
+        velocity_limits, accelerations: (n,) the joints' limits.  period: T, s.
+    Returns:
+        (the rates (n,), whether they were changed).
+    """
+    n, k = rates.shape[0], G.shape[0]
+    floor = np.empty(k)
+    kept = True
+    for a in range(k):
+        floor[a] = escape_speed * (thresholds[a] - distances[a]) / (thresholds[a] - halt)
+        closing = 0.0
+        for j in range(n):
+            closing += G[a, j] * rates[j]
+        kept = kept and closing >= floor[a]
+    if kept:
+        return rates, False
+    lowest, highest = braking_bounds(q, lower, upper, accelerations, period)
+    free = np.empty(n)
+    for j in range(n):
+        lowest[j], highest[j] = max(lowest[j], -velocity_limits[j]), min(highest[j], velocity_limits[j])
+        free[j] = 1.0 if lowest[j] + 1e-9 < rates[j] < highest[j] - 1e-9 else 0.0
+    J = pose_and_jacobian_arrays(origins, axes, tip, rows, q)[2]
+    change, found = null_space_correction_kernel(J, G, rates, floor, free)
+    if not found:
+        return rates, False
+    share = largest_share(rates, change, lowest, highest)
+    avoided = np.empty(n)
+    for j in range(n):
+        avoided[j] = rates[j] + share * change[j]
+    return avoided, True
 
 
 @compiled

@@ -58,13 +58,13 @@ def pose_and_jacobian_kernel(arm: tuple, q: np.ndarray) -> tuple:
     Returns:
         (position (3,), rotation (3, 3), J (m, n)).
     """
-    return _pose_and_jacobian(arm[ORIGINS], arm[AXES], arm[TIP], arm[ROWS], q)
+    return pose_and_jacobian_arrays(arm[ORIGINS], arm[AXES], arm[TIP], arm[ROWS], q)
 
 
 @compiled
-def _pose_and_jacobian(origins, axes, tip, rows, q):
-    # Positional, for Python's calls too (the servo's every period): numba's dispatcher types
-    # positional arrays faster than a tuple of them.
+def pose_and_jacobian_arrays(origins, axes, tip, rows, q):
+    """pose_and_jacobian_kernel of the arm's arrays, each an argument: for Python's calls too (the servo's every
+    period), as numba's dispatcher types positional arrays faster than a tuple of them."""
     rotations, points = _joint_frames(origins, axes, q)
     R = rotations[-1]
     position = points[-1] + R[:, 0] * tip[0, 3] + R[:, 1] * tip[1, 3] + R[:, 2] * tip[2, 3]
@@ -183,7 +183,7 @@ def pose_and_jacobian(arm: Arm, q: np.ndarray) -> tuple:
     Returns:
         (Pose, J): as forward_kinematics and jacobian.
     """
-    position, rotation, J = _pose_and_jacobian(arm.origins, arm.axes, arm.tip, arm.rows, *as_floats(q))
+    position, rotation, J = pose_and_jacobian_arrays(arm.origins, arm.axes, arm.tip, arm.rows, *as_floats(q))
     return Pose(position, rotation), J
 
 

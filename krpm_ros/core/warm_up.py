@@ -38,7 +38,7 @@ from numba.core.dispatcher import Dispatcher
 from krpm_ros.core.arm import Arm, Capsule
 from krpm_ros.core.arm_file import find_arm_file, load_arm
 from krpm_ros.core.collision import SHAPES, CollisionModel, Obstacle
-from krpm_ros.core.collision_avoidance import collision_scale_kernel, null_space_correction
+from krpm_ros.core.collision_avoidance import avoid_collisions_kernel, collision_scale_kernel, null_space_correction
 from krpm_ros.core.frames import pose_to_base
 from krpm_ros.core.goal_move import goal_move
 from krpm_ros.core.hard_limits import brake_to_reach
@@ -128,6 +128,10 @@ def _run_collision_kernels(arm):
     model.distance_rates(model.proximity(arm.default_positions, 1.0), np.arange(3))
     model.near_pairs(arm.default_positions, 1.0, 1.0, model.scene_arrays)
     null_space_correction(np.ones((1, 3)), np.eye(3)[:1], -np.eye(3)[0], np.zeros(1), np.ones(3, bool))
+    closing = -np.eye(arm.n)[0]  # joint 1 closes the pair: the damper steers
+    avoid_collisions_kernel(arm.origins, arm.axes, arm.tip, arm.rows, arm.lower, arm.upper, arm.default_positions,
+                            0.01 * closing, -closing[None], np.full(1, 0.05), np.full(1, 0.1), 0.01, 0.01,
+                            arm.velocity_limits, arm.acceleration_limits, 0.01)
     collision_scale_kernel(np.eye(3)[:1], -np.eye(3)[0], np.full(1, 0.05), np.full(1, 0.1), 0.01, 0.01)
 
 
