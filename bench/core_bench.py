@@ -44,7 +44,7 @@ import numba
 import numpy as np
 
 from krpm_ros.core.arm_file import arm_from_urdf, load_arm
-from krpm_ros.core.collision import BOX, CYLINDER, SPHERE, obstacles_from
+from krpm_ros.core.collision import obstacles_from
 from krpm_ros.core.collision_avoidance import AvoidCollisions, CollisionCheck, SlowForCollisions
 from krpm_ros.core.goal_move import goal_move
 from krpm_ros.core.jerk import JerkLimitedRates, JerkLimitedTracking
@@ -55,6 +55,7 @@ from krpm_ros.core.servo import ServoSettings
 from krpm_ros.core.stage import TickState
 from krpm_ros.core.weighting import make_weighting
 from report import ROOT, add_json_option, print_table, progress, spread, summary, write_json  # bench/report.py
+from scene import scatter  # bench/scene.py
 
 CONFIG = ROOT / 'config'
 GRADED = make_weighting('graded')
@@ -202,15 +203,8 @@ def collision_bench(arm, number, repeat, obstacles=10, seed=5):
     import coal  # requirements/dev.txt
     sys.path.insert(0, str(ROOT / 'test'))
     import coal_reference  # the same geometry in coal, as the tests judge with it
-    rng = np.random.default_rng(seed)
     rotations, origins = chain_frames(arm, arm.default_positions)
-    primitives, poses = [], []
-    for i in range(obstacles):  # each 0.3-0.6 m from a random link's frame origin
-        shape = (BOX, SPHERE, CYLINDER)[i % 3]
-        primitives.append((shape, {BOX: (0.1, 0.1, 0.1), SPHERE: (0.05,), CYLINDER: (0.2, 0.04)}[shape]))
-        direction = rng.normal(size=3)
-        place = origins[rng.integers(1, arm.n + 1)] + rng.uniform(0.3, 0.6) * direction / np.linalg.norm(direction)
-        poses.append((place, (0.0, 0.0, 0.0, 1.0)))
+    primitives, poses = scatter(arm, obstacles, seed)
     check = CollisionCheck(arm)
     check.scene(obstacles_from(arm, 'bench', '', primitives, poses)[0])
     settings = ServoSettings(arm.velocity_limits, acceleration_limits=arm.acceleration_limits)

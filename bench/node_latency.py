@@ -1,7 +1,7 @@
 """rrl_node's control loop with mock_arm_node, both as processes: achieved rate, latency, CPU.
 
     source env.sh && python bench/node_latency.py [--rates 100 500 1000] [--seconds 30] [--repeat 1]
-        [--taskset CPUS] [--rt PRIORITY] [--idle] [--busy] [--arm-file panda.yaml]
+        [--taskset CPUS] [--rt PRIORITY] [--idle] [--busy] [--arm-file panda.yaml] [--obstacles 10]
         [--json out/bench/node_latency.json]
 
 For each rate R, mock_arm_node publishes joint_states at R Hz and rrl_node runs its loop at
@@ -29,6 +29,8 @@ With --repeat N every figure is the median over N runs with min and max beside i
 target under load: 500 Hz held in >= 98% of the periods with a p99 latency <= 2 ms.
 --arm-file: both nodes on another arm (default: the paper's, which checks no self pairs); the Panda's 10
 self pairs are then checked every tick (check_collisions is on by default).
+--obstacles N: N primitives on collision_object, scattered about the arm's links as bench/core_bench.py times
+them (bench/scene.py), so each tick checks every link against them too.
 Nothing else of the bench runs during the window except this process (taking messages every 2 ms).
 """
 
@@ -45,7 +47,10 @@ from node_rig import NodeRig, RosClient, wait_for  # noqa: E402  (sets the ROS e
 from report import (OUT, add_json_option, over_runs, print_table, progress, spread, stolen_seconds,  # noqa: E402
                     summary, write_json)
 
+from scene import collision_object, scatter  # noqa: E402  (bench/scene.py)
 from sensor_msgs.msg import JointState  # noqa: E402
+
+from krpm_ros.core.arm_file import find_arm_file, load_arm  # noqa: E402
 
 WARMUP = 3.0  # s before the window: discovery settled, the loop-rate window of ~/status full
 
@@ -77,7 +82,7 @@ def analyse(commands, joint_states, statuses, seconds, cpu):
     }
 
 
-def one_run(client, rate, seconds, prefix, twist=True, arm_file=None):
+def one_run(client, rate, seconds, prefix, twist=True, arm_file=None, obstacles=0):
     """Two windows of `seconds`: the CPU with nothing of the bench on the hot topics (as deployed: only the
     pair, the twist stream and ~/status), then the latency with this process tapping both topics."""
     arm = {'arm_file': arm_file} if arm_file else {}
@@ -85,6 +90,8 @@ def one_run(client, rate, seconds, prefix, twist=True, arm_file=None):
     taps = ()
     try:
         rig.wait_until_up()
+        if obstacles:
+            publish_scene(client, load_arm(find_arm_file(arm_file or '')), obstacles)
         rig.run(WARMUP)
         rig.status.clear()
         cpu0, t0, stolen0 = rig.cpu(), time.monotonic(), stolen_seconds()
@@ -124,6 +131,17 @@ def one_run(client, rate, seconds, prefix, twist=True, arm_file=None):
     result['exit_codes'] = codes
     result['in_node_ms'] = in_node_latency(rig.rrl.output())
     return result
+
+
+def publish_scene(client, arm, count):
+    """`count` obstacles on collision_object (reliable, as MoveIt publishes the scene), taken by rrl_node."""
+    from rclpy.duration import Duration
+    from krpm_interfaces.msg import CollisionObject
+    scene = client.node.create_publisher(CollisionObject, '/collision_object', 100)
+    wait_for(lambda: scene.get_subscription_count() > 0, 10, 'rrl_node does not subscribe to collision_object')
+    scene.publish(collision_object(arm, *scatter(arm, count)))
+    if not scene.wait_for_all_acked(Duration(seconds=10)):
+        raise RuntimeError('rrl_node did not take the obstacles on collision_object')
 
 
 def in_node_latency(log):
@@ -178,6 +196,7 @@ def main():
     parser.add_argument('--idle', action='store_true', help='no twist: zero rates, no RRL solve (node overhead)')
     parser.add_argument('--busy', action='store_true', help='a process keeps one core busy the whole time')
     parser.add_argument('--arm-file', help='the arm file of both nodes (default: the paper\'s 4-joint arm)')
+    parser.add_argument('--obstacles', type=int, default=0, help='primitives on collision_object (default: none)')
     add_json_option(parser, 'node_latency')
     args = parser.parse_args()
     if args.arm_file and args.json == OUT / 'node_latency.json':  # a section of its own in docs/performance.md
@@ -191,7 +210,8 @@ def main():
         for k in range(args.repeat):
             for rate in args.rates:
                 progress(f'run {k + 1}/{args.repeat}: {rate:g} Hz for {args.seconds:g} s')
-                runs[rate].append(one_run(client, rate, args.seconds, prefix, not args.idle, args.arm_file))
+                runs[rate].append(one_run(client, rate, args.seconds, prefix, not args.idle, args.arm_file,
+                                          args.obstacles))
     finally:
         client.close()
         if spinner is not None:
@@ -245,7 +265,8 @@ def main():
     print_targets(figures, BUSY_TARGETS if args.busy else ARM_TARGETS if args.arm_file else TARGETS)
     write_json(args.json, {'benchmark': 'node_latency', 'seconds': args.seconds, 'repeat': args.repeat,
                            'taskset': args.taskset, 'rt_priority': args.rt, 'idle': args.idle, 'busy': args.busy,
-                           'arm_file': args.arm_file, 'target': '1000 Hz held, p99 latency <= 1 ms', 'rates': figures})
+                           'arm_file': args.arm_file, 'obstacles': args.obstacles,
+                           'target': '1000 Hz held, p99 latency <= 1 ms', 'rates': figures})
 
 
 if __name__ == '__main__':
