@@ -25,6 +25,17 @@ def finite_limits(limits: np.ndarray, unlimited: float) -> list:
     return np.where(np.isfinite(limits), limits, unlimited).tolist()
 
 
+def calculated(generator, inp, trajectory) -> bool:
+    """Whether ruckig computed a profile of the input into `trajectory` (it refuses inputs it cannot meet by
+    raising, or by an error result): the callers then take the acceleration-only step rather than a stale
+    profile."""
+    from ruckig import Result, RuckigError
+    try:
+        return generator.calculate(inp, trajectory) in (Result.Working, Result.Finished)
+    except RuckigError:
+        return False
+
+
 def set_limits(inp, acceleration: np.ndarray, acceleration_limits: np.ndarray, jerk_limits: np.ndarray) -> None:
     """Fill ruckig's input with the acceleration and jerk limits (finite) and the current acceleration,
     clipped to them (ruckig refuses a start outside its limits)."""
@@ -65,13 +76,15 @@ class JerkLimitedRates:
             acceleration_limits, jerk_limits: (n,) rad/s^2 and rad/s^3 (inf: none).
             dt: s, > 0.
         Returns:
-            ((n,) the rates to command, rad/s; (n,) their acceleration, rad/s^2).
+            ((n,) the rates to command, rad/s; (n,) their acceleration, rad/s^2), or None when ruckig finds no
+            profile (see calculated).
         """
         inp = self.input
         inp.current_velocity = rates.tolist()
         inp.target_velocity = wanted.tolist()
         set_limits(inp, acceleration, acceleration_limits, jerk_limits)
-        self.generator.calculate(inp, self.trajectory)
+        if not calculated(self.generator, inp, self.trajectory):
+            return None
         _, velocity, acceleration = self.trajectory.at_time(dt)
         return np.array(velocity), np.array(acceleration)
 
@@ -126,7 +139,7 @@ class JerkLimitedTracking:
             velocity_limits, acceleration_limits, jerk_limits: (n,) rad/s, rad/s^2, rad/s^3 (inf: none).
             elapsed: s since the last rates were commanded.  period: s until the next (expected), > 0.
         Returns:
-            (n,) the rates to command, rad/s.
+            (n,) the rates to command, rad/s; None when ruckig finds no profile (see calculated).
         """
         inp = self.input
         if self.last is not None and np.array_equal(self.last[0], rates):  # the profile goes on
@@ -142,7 +155,9 @@ class JerkLimitedTracking:
         inp.target_velocity = np.clip(w_ref, -velocities, velocities).tolist()
         inp.max_velocity = velocities.tolist()
         set_limits(inp, acceleration, acceleration_limits, jerk_limits)
-        self.generator.calculate(inp, self.trajectory)
+        if not calculated(self.generator, inp, self.trajectory):
+            self.last = None
+            return None
         mean = (np.array(self.trajectory.at_time(period)[0]) - at) / period
         self.last = (mean, at)
         return mean

@@ -45,7 +45,7 @@ class AccelerationLimit:
     (limit_rate_change: one factor, direction kept); with jerk_limits, along ruckig's jerk-limited profile
     from the last ticks' rates and their acceleration (core/jerk.py): to the servo's rates, or while a
     plan executes, onto the plan's angles and rates (JerkLimitedTracking).  A stop at once is taken as it
-    is."""
+    is.  Should ruckig find no profile, the tick takes the acceleration-only step."""
 
     def __init__(self):
         self.jerk_limited = None  # core.jerk.JerkLimitedRates, made when jerk limits are first set
@@ -60,31 +60,37 @@ class AccelerationLimit:
             self.before = self.made = None  # stopped at once: the next tick starts at rest, not decelerating
             return Step(rates)
         jerks = state.settings.jerk_limits
-        if jerks is None:
+        profile = None if jerks is None else self._jerk_limited(state, rates, before, before_dt)
+        if profile is None:
+            self.made = None
             limited, share = limit_rate_change(state.previous, rates, state.settings.acceleration_limits, state.dt)
             if share >= 1.0:
                 return Step(rates)  # the servo's own array: the output goes on unchanged, not copied
         else:
-            acceleration = self._acceleration(state.previous, before, before_dt)
-            if state.execution is not None and state.q is not None:  # a plan: onto its reference state
-                if self.tracking is None:
-                    self.tracking = JerkLimitedTracking(len(rates))
-                q_ref, w_ref, _ = state.execution.reference(state.now)
-                limited = self.tracking.next(state.q, state.previous, acceleration, q_ref, w_ref,
-                                             state.settings.velocity_limits, state.settings.acceleration_limits,
-                                             jerks, state.elapsed, state.period)
-                reached = self.tracking.acceleration(state.period)
-            else:
-                if self.jerk_limited is None:
-                    self.jerk_limited = JerkLimitedRates(len(rates))
-                limited, reached = self.jerk_limited.next(state.previous, acceleration, rates,
-                                                          state.settings.acceleration_limits, jerks, state.elapsed)
+            limited, reached = profile
             close = np.abs(limited - rates).max() <= 1e-12
             self.made = (rates if close else limited, reached)
             if close:
                 return Step(rates)
-        limits = 'acceleration_limits' if jerks is None else 'acceleration_limits and jerk_limits'
+        limits = 'acceleration_limits' if profile is None else 'acceleration_limits and jerk_limits'
         return Step(limited, f'ramping down by {limits}' if not rates.any() else f'rate change limited by {limits}')
+
+    def _jerk_limited(self, state, rates, before, before_dt):
+        """(the rates, their acceleration) of ruckig's profile for this tick, or None when it finds none."""
+        jerks = state.settings.jerk_limits
+        acceleration = self._acceleration(state.previous, before, before_dt)
+        if state.execution is not None and state.q is not None:  # a plan: onto its reference state
+            if self.tracking is None:
+                self.tracking = JerkLimitedTracking(len(rates))
+            q_ref, w_ref, _ = state.execution.reference(state.now)
+            limited = self.tracking.next(state.q, state.previous, acceleration, q_ref, w_ref,
+                                         state.settings.velocity_limits, state.settings.acceleration_limits,
+                                         jerks, state.elapsed, state.period)
+            return None if limited is None else (limited, self.tracking.acceleration(state.period))
+        if self.jerk_limited is None:
+            self.jerk_limited = JerkLimitedRates(len(rates))
+        return self.jerk_limited.next(state.previous, acceleration, rates, state.settings.acceleration_limits,
+                                      jerks, state.elapsed)
 
     def _acceleration(self, previous, before, before_dt):
         """The acceleration of the rates sent last: the profile's own when they are what it made (the

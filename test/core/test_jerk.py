@@ -7,8 +7,10 @@ import numpy as np
 import pytest
 from ruckig import InputParameter, Result, Ruckig, Synchronization, Trajectory
 
+from krpm_ros.core import jerk as jerk_module
 from krpm_ros.core.controller import Controller
 from krpm_ros.core.goal_move import joint_move
+from krpm_ros.core.jerk import JerkLimitedRates
 from krpm_ros.core.kinematics import forward_kinematics, planar_pose, task_vector
 from krpm_ros.core.parameters import RRL_NODE, defaults
 from krpm_ros.core.status import Code
@@ -81,6 +83,18 @@ def test_a_twist_and_its_stop_keep_the_jerk_limit_and_the_line(krpm4, lateness):
     print(f'{hand[-1, 0] - hand[0, 0]:.3f} m along x, {off * 1e3:.2f} mm off the line, '
           f'turned {np.degrees(turned):.3f} deg')
     assert off < 4e-3 and turned < np.radians(0.1)
+
+
+def test_a_profile_ruckig_refuses_falls_back_to_the_acceleration_limit(krpm4, monkeypatch):
+    # ruckig raises on what it cannot meet (a zero jerk limit here); the tick then takes the acceleration-only
+    # step from the last rates, never a stale profile's nor the rates wanted at once
+    assert JerkLimitedRates(1).next(np.zeros(1), np.zeros(1), np.ones(1), np.array([10.0]), np.zeros(1), 0.01) is None
+    monkeypatch.setattr(jerk_module, 'calculated', lambda *args: False)
+    q, v = np.radians([90.0, 0.0, -90.0, 0.0]), np.array([0.4, 0.0, 0.0])
+    refused, _, _ = twist_and_stop(krpm4, q, v, 1.0, jerk_limits=[JERK] * 4)
+    plain, _, _ = twist_and_stop(krpm4, q, v, 1.0)
+    np.testing.assert_allclose(refused, plain, atol=1e-12)  # ramped as without jerk limits
+    assert np.abs(plain).max() > 0.1
 
 
 def test_a_joint_goal_is_timed_within_one_percent_of_ruckigs_time_optimal_move(panda):
