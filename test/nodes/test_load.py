@@ -33,21 +33,13 @@ PAIRS = 10
 RATE = 100.0
 WINDOW = 10.0  # s of measurement
 SPEED = 0.04  # m/s along +X
-# The stated share: at most 10% of the periods missed on average, 25% for the worst pair, whenever
-# the machine has the CPU for 20 processes at 100 Hz: one pair takes about 0.13 of a core at 100 Hz
-# (rrl_node 0.085, mock 0.045, measured here), so 10 need about 1.3 of the 2 cores.  Where that is
-# more than the machine can spare, the test prints what it measured and checks only what must hold:
-# every hand follows the twist, never faster, slower only by the stalls that stop it (a process
-# paused past joint_state_timeout or the mock's command_timeout), no pair starves, and a slow
-# loop says SLOW_LOOP.
-# What the README promises is checked whatever the load: a loop below SLOW_SHARE (90%) of `rate`
-# says SLOW_LOOP (README's status table), required of every pair whose mean rate over the window is
-# below it (not of each ~/status: the node judges only windows over 0.5 s, which a status does not
-# show).  The README promises no rate for ten pairs (only a pair's CPU under Benchmarks, which CPU
-# contention inflates), so the missed-share target stays tied to the CPU estimate.
-MISSED_MEAN = 0.10
-MISSED_WORST = 0.25
-CPU_SHARE_FOR_US = 0.7  # the share of what other processes leave of the cores that the 20 processes may take
+# Checked whatever the machine's load (a robot computer is never idle): every hand follows the twist, never
+# faster, slower only by the stalls that stop it (a process paused past joint_state_timeout or the mock's
+# command_timeout), no pair starves, and a slow loop says SLOW_LOOP: a loop below SLOW_SHARE (90%) of `rate`
+# (README's status table), required of every pair whose mean rate over the window is below it (not of each
+# ~/status: the node judges only windows over 0.5 s, which a status does not show).  How many periods ten
+# pairs miss depends on what the machine has spare; the README promises no rate for them (a pair's CPU is a
+# benchmark's figure), so the test prints the share missed and the CPU, and asserts none of it.
 STARVED = 0.05  # no pair's loop may run below 5% of its rate
 
 
@@ -151,7 +143,6 @@ def test_ten_arms_at_100_hz(arms):
     need = used / (1.0 - missed.mean())  # cores the 20 processes would take at the full rate
     ncpu = os.cpu_count()
     others = busy / total * ncpu - used  # cores the rest of the machine took meanwhile (this test among them)
-    spare = CPU_SHARE_FOR_US * (ncpu * (1.0 - steal / total) - others)  # what the 20 processes could have had
     print(f'\n{PAIRS} pairs at {RATE:g} Hz for {WINDOW:g} s (rrl_node loop rate from ~/status):')
     print('arm  mean Hz  worst 1-s Hz  missed  hand m/s  mock cores  rrl cores  SLOW_LOOP said')
     for k, mean, worst, share, speed, mock_cores, rrl_cores, said in rows:
@@ -168,12 +159,6 @@ def test_ten_arms_at_100_hz(arms):
     for k, mean, worst, share, *_, said in rows:
         if mean < SLOW_SHARE * RATE:  # a loop this slow for seconds must have said so
             assert said, f'arm{k} ran at {mean:.1f} Hz without SLOW_LOOP in ~/status'
-    if need <= spare:
-        assert missed.mean() <= MISSED_MEAN and missed.max() <= MISSED_WORST
-    else:
-        print(f'rrl_node + mock at {RATE:g} Hz are too heavy for 10 pairs here: they need {need:.2f} cores, '
-              f'{CPU_SHARE_FOR_US:.0%} of what the others and the hypervisor left of the {ncpu} cores is '
-              f'{spare:.2f}: the missed share target is not checked')
 
 
 KILL_WINDOW = 8.0  # s of twists before the kills and after them

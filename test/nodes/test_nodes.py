@@ -50,13 +50,27 @@ def fresh(ros):
     """Stop rrl_node, put the mock arm back at the Figure 4 start, forget old messages."""
     ros.call(Trigger, '/rrl_node/stop', Trigger.Request())
     assert ros.call(ResetJoints, '/mock_arm_node/reset', ResetJoints.Request(positions=START.tolist())).success
-    time.sleep(0.1)
+    # joint_states come in order: once one is at the start, none from before the reset is still to come
+    wait_for(lambda: ros.joint_states.last() is not None and at_start(ros.joint_states.last()), 5,
+             'no joint_states at the start after reset')
     for recorder in (ros.joint_states, ros.commands, ros.status):
         recorder.clear()
     # no command to wait for: idle, rrl_node sends halt_messages zeros and then nothing
     wait_for(lambda: len(ros.joint_states.snapshot()) > 5 and ros.status.last() is not None, 5,
              'no joint_states or status after reset')
     return ros
+
+
+def at_start(msg):
+    """Whether a JointState of the mock arm holds the Figure 4 start."""
+    return np.abs(positions([msg], ARM.joint_names)[0] - START).max() < 1e-9
+
+
+def watch(ros, messages=100):
+    """Wait until `messages` more joint_states have come (0.2 s of the mock arm at its 500 Hz): what a test
+    sees of the arm after a refusal, however slow this machine is today."""
+    seen = len(ros.joint_states.snapshot())
+    wait_for(lambda: len(ros.joint_states.snapshot()) >= seen + messages, 10, f'{messages} joint_states did not come')
 
 
 def hand(msg):
@@ -220,7 +234,7 @@ def test_bad_move_to_is_refused_and_nothing_moves(fresh, fields, code, words):
     args.update(fields)
     response = move_to(fresh, **args)
     assert not response.success and response.code == code and words in response.message, response.message
-    time.sleep(0.2)
+    watch(fresh)
     q = positions(fresh.joint_states.snapshot(), ARM.joint_names)
     assert np.abs(q - START).max() < 1e-9
 
@@ -239,7 +253,7 @@ def test_plan_past_a_limit_falls_back_to_joint_space_or_is_refused(fresh):
         assert set_parameter(fresh, 'fallback', 'joint_space').successful
     assert not response.success and response.code == Code.LIMIT_VIOLATED
     assert 'joint3 passes its reach limit' in response.message
-    time.sleep(0.2)
+    watch(fresh)
     assert np.abs(positions(fresh.joint_states.snapshot(), ARM.joint_names) - START).max() < 1e-9
     assert 'fallback must be one of none, joint_space' in set_parameter(fresh, 'fallback', 'rrt').reason
 
@@ -271,8 +285,7 @@ def test_stop_aborts_an_executing_move(fresh):
     assert fresh.call(Trigger, '/rrl_node/stop', Trigger.Request()).success
     wait_for(future.done, 5, 'aborted move did not answer')
     assert not future.result().success and future.result().code == Code.ABORTED
-    time.sleep(0.1)
-    assert np.all(np.array(fresh.commands.last().data) == 0.0)
+    wait_for(lambda: np.all(np.array(fresh.commands.last().data) == 0.0), 5, 'the arm was not commanded to stop')
     fresh.node.destroy_client(client)
 
 
