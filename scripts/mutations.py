@@ -15,7 +15,9 @@ import os
 import shutil
 import subprocess
 import sys
+import tempfile
 import time
+import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import NamedTuple
 
@@ -33,6 +35,16 @@ class Mutation(NamedTuple):
 
 
 MUTATIONS = [
+    Mutation('command_interface is read-only', 'krpm_ros/core/parameters.py',
+             "choices=INTERFACES,\n         read_only=True),", "choices=INTERFACES,\n         read_only=False),",
+             ('test/nodes/test_nodes.py::test_the_arm_and_its_command_interface_are_read_only_at_run_time',)),
+    Mutation('joint_states are taken best effort (they hear every publisher)', 'krpm_ros/nodes/rrl_node.py',
+             'reliability=qos_profile_sensor_data.reliability,', 'reliability=qos_profile_services_default.reliability,',
+             ('test/nodes/test_nodes.py::test_the_subscriptions_have_the_qos_the_readme_gives',)),
+    Mutation('twist_cmd is reliable, depth 10', 'krpm_ros/nodes/rrl_node.py',
+             "self.loop.subscribe(TwistStamped, '~/twist_cmd', 10)",
+             "self.loop.subscribe(TwistStamped, '~/twist_cmd', qos_profile_sensor_data)",
+             ('test/nodes/test_nodes.py::test_the_subscriptions_have_the_qos_the_readme_gives',)),
     Mutation("a URDF's collision mesh becomes the capsule that holds it", 'krpm_ros/core/arm_file.py',
              "        elif shape.tag == 'mesh':", "        elif shape.tag == 'no mesh':",
              ('test/core/test_meshes.py::test_the_makers_panda_urdf_and_meshes_give_the_shipped_capsules',)),
@@ -271,18 +283,23 @@ def run(mutation):
         raise SystemExit(f'{mutation.name}: the text to replace is not once in {mutation.path} (the code changed: '
                          'update scripts/mutations.py)')
     start, original = time.monotonic(), sources_digest()
-    try:
-        path.write_text(text.replace(mutation.old, mutation.new))
-        mutant = sources_digest()
-        result = subprocess.run([sys.executable, '-m', 'pytest', '-q', '-x', '-p', 'no:cacheprovider',
-                                 *mutation.tests], cwd=ROOT, capture_output=True, text=True)
-    finally:
-        path.write_text(text)
-        os.utime(path, ns=(stat.st_atime_ns, stat.st_mtime_ns))
+    with tempfile.TemporaryDirectory() as folder:
+        report = Path(folder) / 'report.xml'
+        try:
+            path.write_text(text.replace(mutation.old, mutation.new))
+            mutant = sources_digest()
+            subprocess.run([sys.executable, '-m', 'pytest', '-q', '-x', '-p', 'no:cacheprovider',
+                            f'--junitxml={report}', *mutation.tests], cwd=ROOT, capture_output=True, text=True)
+        finally:
+            path.write_text(text)
+            os.utime(path, ns=(stat.st_atime_ns, stat.st_mtime_ns))
+        # Killed: a test failed.  An error (a fixture's set-up or teardown, e.g. a module fixture's check over the
+        # tests it served, which a single test does not fill) is not the test saying the rule broke.
+        killed = report.exists() and ET.parse(report).getroot().find('.//testcase/failure') is not None
     if mutant != original:  # a kernel source: the mutant's kernels went to a cache folder of their own
         for folder in {path.parent for path in kernel_sources()}:
             shutil.rmtree(folder / '__pycache__' / f'kernels-{mutant}', ignore_errors=True)
-    return result.returncode == 1, time.monotonic() - start
+    return killed, time.monotonic() - start
 
 
 def main():

@@ -242,6 +242,9 @@ def test_damaged_and_foreign_files_give_a_clear_error(recorded, tmp_path):
     middle = chunk.chunk_start_offset + chunk.chunk_length // 2
     data[middle:middle + 64] = bytes(64)  # zeros in the middle of a chunk: it no longer decompresses
     mcap_file.write_bytes(bytes(data))
+    # The index and the summary are intact: plain bag_info reads them and exits 0, as the README says; only
+    # --verify reads the chunk
+    assert run_tool('bag_info', damaged).returncode == 0
     result = run_tool('bag_info', '--verify', damaged)
     assert result.returncode == 2 and 'damaged' in result.stdout and 'Traceback' not in result.stderr
     with pytest.raises(BagError, match='damaged'):

@@ -63,6 +63,7 @@ def test_a_plan_executed_by_a_trajectory_controller_ends_with_its_answer_or_fail
     slot = ExecutionSlot()
     ex = slot.start(PATH, None, 100.0, 1.0, lambda: None, by_controller=True)
     assert ex.ending(102.5, (0.0, 0.0), TOLERANCES) is None  # there, but the controller decides
+    assert RESULT_GRACE == 1.0  # the README's "1 s past execution_timeout"
     assert ex.ending(103.0 + RESULT_GRACE, (0.0, 0.0), TOLERANCES) is None
     code, message = ex.ending(103.01 + RESULT_GRACE, (0.0, 0.0), TOLERANCES)
     assert (code, message) == (Code.EXECUTION_FAILED,

@@ -16,10 +16,12 @@ from krpm_interfaces.srv import MoveTo, ResetJoints
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from rcl_interfaces.srv import GetParameters
+from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 from std_srvs.srv import Trigger
 
 from krpm_ros.core.arm_file import load_arm
 from krpm_ros.nodes.conversions import pose_to_msg
+from krpm_ros.nodes.rrl_node import JOINT_STATES_QOS
 from krpm_ros.core.kinematics import forward_kinematics, planar_pose, task_vector
 from krpm_ros.core.status import Code
 
@@ -323,3 +325,30 @@ def test_stale_joint_states_stop_the_arm(fresh):
     finally:
         fresh.mock.process.send_signal(18)  # SIGCONT
     wait_for(lambda: fresh.status.last().code != Code.STALE_JOINT_STATE, 3, 'did not resume')
+
+
+def test_the_arm_and_its_command_interface_are_read_only_at_run_time(fresh):
+    # Fixed at start (README: "the read-only parameter command_interface"), as ros2 param set finds them
+    for name, value in (('command_interface', 'position'), ('arm_file', 'panda.yaml'), ('base_link', 'world')):
+        result = set_parameter(fresh, name, value)
+        assert not result.successful and result.reason == f'Trying to set a read-only parameter: {name}.', name
+    got = fresh.call(GetParameters, '/rrl_node/get_parameters', GetParameters.Request(names=['command_interface']))
+    assert got.values[0].string_value == 'velocity'
+
+
+@pytest.mark.parametrize('topic, reliability', [
+    ('/joint_states', ReliabilityPolicy.BEST_EFFORT),  # sensor data: hears reliable and best-effort publishers
+    ('/rrl_node/twist_cmd', ReliabilityPolicy.RELIABLE), ('/rrl_node/pose_cmd', ReliabilityPolicy.RELIABLE),
+    ('/rrl_node/joint_jog', ReliabilityPolicy.RELIABLE), ('/rrl_node/posture', ReliabilityPolicy.RELIABLE),
+    ('/collision_object', ReliabilityPolicy.RELIABLE)])
+def test_the_subscriptions_have_the_qos_the_readme_gives(ros, topic, reliability):
+    # As the graph shows them to another node (ros2 topic info -v): depth is not discovered, reliability and
+    # durability are
+    def rrl_node_subscription():
+        found = [i for i in ros.node.get_subscriptions_info_by_topic(topic) if i.node_name == 'rrl_node']
+        return found[0] if found else None
+    wait_for(rrl_node_subscription, 10, f'rrl_node on {topic} not discovered')
+    qos = rrl_node_subscription().qos_profile
+    assert (qos.reliability, qos.durability) == (reliability, DurabilityPolicy.VOLATILE)
+    if topic == '/joint_states':
+        assert JOINT_STATES_QOS.depth == 50  # deeper than sensor data's 5: a held-back loop reads each
