@@ -35,6 +35,20 @@ class Mutation(NamedTuple):
 
 
 MUTATIONS = [
+    Mutation("the singularity guard's time constant is the README's 0.2 s", 'krpm_ros/core/singularity.py',
+             'HORIZON = 0.2  # s:', 'HORIZON = 0.3  # s:',
+             ('test/nodes/test_singularity.py::'
+              'test_the_approach_has_a_time_constant_of_0_2_s_and_ends_at_a_quarter_of_singular_condition',)),
+    Mutation('the singularity guard stops at 1/4 of singular_condition', 'krpm_ros/core/singularity.py',
+             'STOP_AT = 0.25\n', 'STOP_AT = 0.5\n',
+             ('test/nodes/test_singularity.py::'
+              'test_the_approach_has_a_time_constant_of_0_2_s_and_ends_at_a_quarter_of_singular_condition',)),
+    Mutation("the mock arm's watchdog default is the README's 0.1 s", 'krpm_ros/core/parameters.py',
+             "    Spec('command_timeout', float, 0.1,", "    Spec('command_timeout', float, 0.2,",
+             ('test/core/test_parameters.py::test_every_default_the_readme_quotes_is_the_tables',)),
+    Mutation("the collision halt distance default is the README's 0.01 m", 'krpm_ros/core/parameters.py',
+             "    Spec('collision_halt_distance', float, 0.01,", "    Spec('collision_halt_distance', float, 0.005,",
+             ('test/core/test_parameters.py::test_every_default_the_readme_quotes_is_the_tables',)),
     Mutation('command_interface is read-only', 'krpm_ros/core/parameters.py',
              "choices=INTERFACES,\n         read_only=True),", "choices=INTERFACES,\n         read_only=False),",
              ('test/nodes/test_nodes.py::test_the_arm_and_its_command_interface_are_read_only_at_run_time',)),
@@ -171,7 +185,8 @@ MUTATIONS = [
               'test_with_jerk_limits_a_twist_starts_from_rest_and_stops_in_small_steps[mock_arm_node]',)),
     Mutation('a joint faster than its braking bound brakes onto it within its acceleration limit',
              'krpm_ros/core/hard_limits.py', '        step = accelerations[i] * dt', '        step = np.inf',
-             ('test/nodes/test_acceleration_action.py::test_a_twist_into_a_reach_limit_does_not_chatter',)),
+             ('test/core/test_hard_limits.py::'
+              'test_a_joint_faster_than_its_braking_bound_brakes_onto_it_within_its_acceleration_limit',)),
     Mutation('task_axes: the RRL solves only the rows of the axes controlled', 'krpm_ros/core/arm.py',
              "np.array(TASK_ROWS[self.kind])[self._task_index]", "np.array(TASK_ROWS[self.kind])",
              ('test/core/test_task_axes.py::test_task_axes_are_named_as_people_write_them',)),

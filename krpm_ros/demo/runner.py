@@ -87,8 +87,9 @@ def run_maneuvers(client, recorder, maneuvers, log_dir, speed_scale, arm_node='m
             wait_for(lambda: status.last() is not None and status.last().code != Code.NO_JOINT_STATE, 30,
                      f'rrl_node has no joint_states from {node_name}')
             for m in group:
-                print(f'[demo] {m.figure:9} {m.name:26} algorithm {m.algorithm:17} steps {m.steps:3} '
-                      f'{"execute" if m.execute else "plan only"} on {node_name}', flush=True)
+                what = (f'twist {m.twist} for {m.seconds:g} s' if m.twist else
+                        f'steps {m.steps:3} {"execute" if m.execute else "plan only"}')
+                print(f'[demo] {m.figure:9} {m.name:26} algorithm {m.algorithm:17} {what} on {node_name}', flush=True)
                 weights = list(m.fixed_weights) or [1.0] * len(m.start)
                 param = Parameter(name='fixed_weights', value=ParameterValue(
                     type=ParameterType.PARAMETER_DOUBLE_ARRAY, double_array_value=weights))

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from krpm_ros.core.controller import Controller
-from krpm_ros.core.hard_limits import braking_bounds
+from krpm_ros.core.hard_limits import brake_to_reach, braking_bounds
 from krpm_ros.core.joint_commands import POSITION, TRAJECTORY
 from krpm_ros.core.kinematics import forward_kinematics, task_error
 from krpm_ros.core.parameters import RRL_NODE, defaults
@@ -212,3 +212,21 @@ def test_braking_bounds_stop_a_joint_on_its_limit_within_its_acceleration():
         w, q = new, q + new * period
         assert q[0] <= upper[0] + 1e-12
     assert q[0] == pytest.approx(upper[0], abs=1e-6) and w == pytest.approx(0.0, abs=1e-6)
+
+
+def test_a_joint_faster_than_its_braking_bound_brakes_onto_it_within_its_acceleration_limit():
+    # A late tick or a lagging arm leaves a joint at 1 rad/s where its bound is about 0.5: it brakes by a dt a
+    # tick, not onto the bound at once (a step of 0.5 rad/s in one period); the one-period bound (2.5 rad/s
+    # here) does not bind
+    lower, upper, accelerations, period = -np.ones(1), np.ones(1), np.full(1, 5.0), 0.01
+    q, w = np.array([1.0 - 0.025]), np.array([1.0])
+    highest = braking_bounds(q, lower, upper, accelerations, period)[1][0]
+    assert 0.4 < highest < 0.6
+    steps = []
+    while w[0] > highest + 1e-12:
+        new, changed = brake_to_reach(w.copy(), w, q, lower, upper, accelerations, period, period)
+        assert changed
+        steps.append(w[0] - new[0])
+        w = new
+    assert w[0] == pytest.approx(highest) and len(steps) >= 9
+    assert max(steps) == pytest.approx(accelerations[0] * period)

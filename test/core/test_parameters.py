@@ -54,14 +54,25 @@ def test_readme_names_every_arm_node_parameter():
     assert not missing, missing
 
 
-def test_the_defaults_the_readme_quotes_in_its_parameter_list_are_the_tables():
-    text = README.read_text()
-    paragraph = text[text.index('Parameters (all documented in `config/rrl_node.yaml`'):]
-    paragraph = paragraph[:paragraph.index('A bad value is refused')]
-    quoted = re.findall(r'`(\w+)` \(([\d.]+) (?:Hz|s)\b', paragraph)  # e.g. `rate` (100 Hz)
-    assert {name for name, _ in quoted} >= {'rate', 'status_rate', 'joint_state_timeout'}, quoted
+def test_every_default_the_readme_quotes_is_the_tables():
+    # Wherever the README gives a parameter's default in its words -- `rate` (100 Hz), `collision_halt_distance`
+    # (0.01 m), `command_timeout`, 0.1 s by default -- the value is that parameter's default in one of the nodes'
+    # tables (a name two nodes share, as rate, is the default of one of them)
+    text = re.sub(r'```.*?```', '', README.read_text(), flags=re.DOTALL)
+    number = r'(-?\d+(?:\.\d+)?(?:e-?\d+)?)'
+    quoted = re.findall(rf'`(\w+)`\s+\({number}(?:\s+[\w/^]+)?[):,;]', text)
+    quoted += re.findall(rf'`(\w+)`,\s+{number}\s+[\w/^]+\s+by\s+default', text)
+    tables = (ARM, RRL_NODE, MOCK_ARM_NODE, SIM_ARM_NODE)
+    found = set()
     for name, value in quoted:
-        assert float(value) == RRL_NODE[name].default, f'README: {name} {value}, the table: {RRL_NODE[name].default}'
+        owners = [table[name].default for table in tables if name in table]
+        if owners:
+            found.add(name)
+            assert float(value) in owners, f'README: {name} {value}; the tables: {owners}'
+    assert found >= {'rate', 'status_rate', 'joint_state_timeout', 'halt_messages', 'trajectory_goal_tolerance',
+                     'stopped_velocity_tolerance', 'action_monitor_rate', 'physics_rate', 'command_timeout',
+                     'self_collision_proximity_threshold', 'scene_collision_proximity_threshold',
+                     'collision_halt_distance'}, found
 
 
 @pytest.mark.parametrize('name, spec', list((ARM | RRL_NODE | MOCK_ARM_NODE | SIM_ARM_NODE).items()))

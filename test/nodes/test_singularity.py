@@ -20,7 +20,7 @@ from geometry_msgs.msg import TwistStamped
 
 from krpm_ros.core.arm_file import load_arm
 from krpm_ros.core.kinematics import forward_kinematics, task_vector
-from krpm_ros.core.rrl import rrl_step
+from krpm_ros.core.rrl import SINGULAR_CONDITION, rrl_step
 from krpm_ros.core.hard_limits import scale_to_limits
 from krpm_ros.core.servo import Servo, ServoSettings
 from krpm_ros.core.status import Code
@@ -69,6 +69,23 @@ def test_the_guard_slows_to_a_stop_short_of_the_singularity():
     assert x[-1] > 3.9999  # ...but right up to it
     assert np.abs(rates[-50:]).max() < 1e-3  # stopped
     assert np.all(np.abs(rates) <= ARM.velocity_limits * (1 + 1e-9))
+
+
+def test_the_approach_has_a_time_constant_of_0_2_s_and_ends_at_a_quarter_of_singular_condition():
+    # The README's NEAR_SINGULAR row: g = condition^-1/2 (of J A^-1 J^T, A the weights) closes on its stop value,
+    # that of 1/4 of singular_condition, by dt / 0.2 s of the gap each period dt
+    servo, q, conditions, slowed = Servo(ARM, settings()), START.copy(), [], []
+    for _ in range(500):  # 5 s at 100 Hz
+        out = servo.twist(q, OUTWARD)
+        q = np.clip(q + out.rates * 0.01, ARM.lower, ARM.upper)
+        conditions.append(out.condition)
+        slowed.append(out.code == Code.NEAR_SINGULAR)
+    conditions, slowed = np.array(conditions), np.array(slowed)
+    stop = 0.25 * SINGULAR_CONDITION
+    assert conditions[-1] == pytest.approx(stop, rel=1e-3) and conditions.max() <= stop
+    gap = conditions ** -0.5 - stop ** -0.5
+    shrink = gap[1:][slowed[1:]] / gap[:-1][slowed[1:]]
+    assert slowed.sum() > 100 and np.median(shrink) == pytest.approx(1.0 - 0.01 / 0.2, abs=1e-3)
 
 
 @pytest.fixture(scope='module')
