@@ -447,6 +447,9 @@ def _urdf_capsules(fields, link, frame, pose, directory, unread):
                 continue
             fit = enclosing_capsule(vertices @ T[:3, :3].T + centre)
             yield Capsule(frame, fit.a, fit.b, fit.radius)
+        else:  # e.g. <capsule>, which some tools write and URDF does not define
+            unread.append(f"{fields.source}: link '{link.get('name')}' has no collision geometry from <{shape.tag}>: "
+                          'not a URDF shape (box, cylinder, sphere, mesh)')
 
 
 def non_singular_start(arm: Arm) -> np.ndarray:

@@ -162,6 +162,13 @@ def test_a_mesh_that_cannot_be_read_is_named_and_the_rest_is_kept(tmp_path):
                              'installed')
 
 
+def test_a_shape_urdf_does_not_define_is_named_not_dropped_silently():
+    arm = arm_from_urdf(one_joint_urdf('<geometry><capsule radius="0.05" length="0.2"/></geometry>'), 'base', 'l1')
+    assert arm.capsules == () and arm.unread_geometry == (
+        "robot_description: link 'l1' has no collision geometry from <capsule>: not a URDF shape (box, cylinder, "
+        'sphere, mesh)',)
+
+
 def test_an_arm_file_that_gives_capsules_reads_no_mesh(tmp_path):
     (tmp_path / 'r.urdf').write_text(one_joint_urdf('<geometry><mesh filename="package://absent/l1.stl"/></geometry>'))
     arm = arm_from_dict({'kind': 'urdf', 'urdf': 'r.urdf', 'base_link': 'base', 'tip_link': 'l1',
