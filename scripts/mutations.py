@@ -35,6 +35,15 @@ class Mutation(NamedTuple):
 
 
 MUTATIONS = [
+    Mutation('a move_to goal that fails is ABORTED', 'krpm_ros/nodes/move_to_action.py',
+             '        else:\n            goal_handle.abort()', '        else:\n            goal_handle.succeed()',
+             ('test/nodes/test_acceleration_action.py::test_a_goal_that_fails_is_aborted_with_the_code_and_words',)),
+    Mutation("SLOW_LOOP below the README's 90% of rate", 'krpm_ros/core/controller.py',
+             'SLOW_SHARE = 0.9  #', 'SLOW_SHARE = 0.88  #',
+             ('test/core/test_controller.py::test_status_says_slow_loop_below_slow_share_of_rate',)),
+    Mutation("BAD_INPUT for the README's last second", 'krpm_ros/core/controller.py',
+             'BAD_INPUT_TIME = 1.0  #', 'BAD_INPUT_TIME = 0.9  #',
+             ('test/core/test_controller.py::test_status_says_bad_input_for_a_second_after_a_refusal',)),
     Mutation("the singularity guard's time constant is the README's 0.2 s", 'krpm_ros/core/singularity.py',
              'HORIZON = 0.2  # s:', 'HORIZON = 0.3  # s:',
              ('test/nodes/test_singularity.py::'

@@ -5,7 +5,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from krpm_ros.core.controller import BAD_INPUT_TIME, SLOW_SHARE, Controller, Mode
+from krpm_ros.core.controller import Controller, Mode
 from krpm_ros.core.inputs import WARN_PERIOD, Reading
 from krpm_ros.core.joint_commands import POSITION, TRAJECTORY, JointCommand
 from krpm_ros.core.kinematics import forward_kinematics, planar_pose
@@ -192,20 +192,25 @@ def test_status_says_bad_input_for_a_second_after_a_refusal(controller, clock):
     report = controller.status()
     assert report.code == Code.BAD_INPUT and report.bad_messages == 1
     assert report.message == 'twist_cmd ignored: NaN or infinite twist component (1 since start)'
-    fed(controller, clock, BAD_INPUT_TIME + 0.01)
+    fed(controller, clock, 0.98)  # the README's "rejected in the last second"
+    controller.tick(clock())
+    assert controller.status().code == Code.BAD_INPUT
+    fed(controller, clock, 0.03)
     controller.tick(clock())
     assert controller.status().code == Code.OK
 
 
-@pytest.mark.parametrize('tick_rate, code', [(100.0, Code.OK), (80.0, Code.SLOW_LOOP)])
+@pytest.mark.parametrize('tick_rate, code', [(100.0, Code.OK), (91.0, Code.OK), (89.0, Code.SLOW_LOOP),
+                                             (80.0, Code.SLOW_LOOP)])
 def test_status_says_slow_loop_below_slow_share_of_rate(controller, clock, tick_rate, code):
+    # The README's "below 90% of rate over the last second"
     for _ in range(int(tick_rate)):  # a second of ticks at tick_rate; `rate` is 100 Hz
         fed(controller, clock, 1.0 / tick_rate)
         controller.tick(clock())
     report = controller.status()
     assert report.loop_rate == pytest.approx(tick_rate) and report.code == code
     if code == Code.SLOW_LOOP:
-        assert f'< {SLOW_SHARE:.0%} of rate 100 Hz' in report.message
+        assert '< 90% of rate 100 Hz' in report.message
 
 
 def test_an_execution_ends_ok_at_its_target(controller, clock):

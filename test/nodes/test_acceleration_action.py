@@ -240,6 +240,22 @@ def test_the_move_to_action_reaches_the_target_with_feedback(pair):
     assert feedback[0].position_error > 0.5 > 0.01 > feedback[-1].position_error
 
 
+@pytest.mark.parametrize('fields, code, words', [
+    (dict(steps_=0), Code.INVALID_REQUEST, 'steps must be 1..'),
+    (dict(target=planar_pose(5.0, 0.0, 0.0)), Code.OUT_OF_REACH, 'out of reach')])
+def test_a_goal_that_fails_is_aborted_with_the_code_and_words(pair, fields, code, words):
+    # README: "ABORTED otherwise (the code and message say why)"; nothing moves
+    reset(pair)
+    handle, _ = send(pair, **fields)
+    assert handle.accepted
+    status, result = result_of(handle)
+    assert status == GoalStatus.STATUS_ABORTED and not result.success, result.message
+    assert result.code == code and words in result.message, result.message
+    seen = len(pair.joint_states.snapshot())
+    wait_for(lambda: len(pair.joint_states.snapshot()) >= seen + 50, 10, 'no joint_states after the goal')
+    assert np.abs(positions(pair.joint_states.snapshot()[-50:], ARM.joint_names) - START).max() < 1e-6
+
+
 def test_a_joint_goal_through_the_action_ends_on_its_joint_angles(pair):
     reset(pair)
     goal = START + deg(20, -30, 25, 10)
