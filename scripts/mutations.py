@@ -35,6 +35,10 @@ class Mutation(NamedTuple):
 
 
 MUTATIONS = [
+    Mutation('a move_to plan into an obstacle is refused IN_COLLISION', 'krpm_ros/core/goal_move.py',
+             '    found = None if contact is None else contact(moved.positions)', '    found = None',
+             ('test/nodes/test_collision_object.py::'
+              'test_a_move_to_through_the_ball_is_refused_in_collision_naming_the_row_and_nothing_moves',)),
     Mutation('a move_to goal that fails is ABORTED', 'krpm_ros/nodes/move_to_action.py',
              '        else:\n            goal_handle.abort()', '        else:\n            goal_handle.succeed()',
              ('test/nodes/test_acceleration_action.py::test_a_goal_that_fails_is_aborted_with_the_code_and_words',)),

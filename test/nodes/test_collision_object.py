@@ -2,12 +2,15 @@
 `ros2 topic pub`), the arm (the mock and the MuJoCo-simulated one) halting before an obstacle, judged by
 MuJoCo's own collision detection, REMOVE, and a bad object refused."""
 
+import re
+
 import numpy as np
 import pytest
 
 from conftest import CONFIG, deg
 from mujoco_reference import ContactJudge
-from ros_support import arm_and_rrl_node, get_parameter, parameters, positions, set_parameter, stream, twist, wait_for
+from ros_support import (arm_and_rrl_node, get_parameter, move_to, parameters, positions, set_parameter, stream, twist,
+                         wait_for)
 
 from geometry_msgs.msg import Pose, TwistStamped  # noqa: E402 (ros_support sets the environment)
 from krpm_interfaces.msg import CollisionObject, Status
@@ -17,6 +20,7 @@ from std_srvs.srv import Trigger
 
 from krpm_ros.core.arm_file import load_arm
 from krpm_ros.core.collision import SPHERE, CollisionModel, obstacles_from
+from krpm_ros.core.kinematics import planar_pose
 from krpm_ros.core.parameters import RRL_NODE
 from krpm_ros.core.status import Code
 
@@ -99,6 +103,23 @@ def test_the_hand_driven_at_an_obstacle_halts_before_it_and_goes_on_once_it_is_r
     stream(fresh.twist_pub, twist(x=0.1), 10.0, until=lambda: clearance(fresh.joint_states.snapshot()) < 0.0
            if len(fresh.joint_states.snapshot()) > 10 else False)
     assert clearance(fresh.joint_states.snapshot()) < 0.0  # the hand passes where the ball was
+
+
+def test_a_move_to_through_the_ball_is_refused_in_collision_naming_the_row_and_nothing_moves(fresh):
+    # README's IN_COLLISION row: the hand's straight line from (2, -2) to (3, -2) runs through the ball
+    fresh.scene_pub.publish(ball())
+    target = planar_pose(3.0, -2.0, 0.0)
+    with parameters(fresh, fallback='none'):
+        # plan-only until rrl_node has the ball (the topic and the service are not ordered), then executed
+        wait_for(lambda: move_to(fresh, target, execute=False).code == Code.IN_COLLISION, 10, 'the ball not taken')
+        response = move_to(fresh, target)
+    fresh.scene_pub.publish(ball(CollisionObject.REMOVE))
+    assert not response.success and response.code == Code.IN_COLLISION, response.message
+    assert re.search(r"the plan passes link4 and obstacle 'ball' at -?[\d.]+ mm \(< collision_halt_distance\) "
+                     r'by row \d+ of \d+: not executed', response.message), response.message
+    seen = len(fresh.joint_states.snapshot())
+    wait_for(lambda: len(fresh.joint_states.snapshot()) >= seen + 50, 10, 'no joint_states after the refusal')
+    assert np.abs(positions(fresh.joint_states.snapshot(), ARM.joint_names) - START).max() < 1e-6
 
 
 def test_a_bad_object_is_refused_naming_it(fresh):
