@@ -66,7 +66,8 @@ MUTATIONS = [
              "choices=INTERFACES,\n         read_only=True),", "choices=INTERFACES,\n         read_only=False),",
              ('test/nodes/test_nodes.py::test_the_arm_and_its_command_interface_are_read_only_at_run_time',)),
     Mutation('joint_states are taken best effort (they hear every publisher)', 'krpm_ros/nodes/rrl_node.py',
-             'reliability=qos_profile_sensor_data.reliability,', 'reliability=qos_profile_services_default.reliability,',
+             'reliability=qos_profile_sensor_data.reliability,',
+             'reliability=qos_profile_services_default.reliability,',
              ('test/nodes/test_nodes.py::test_the_subscriptions_have_the_qos_the_readme_gives',)),
     Mutation('twist_cmd is reliable, depth 10', 'krpm_ros/nodes/rrl_node.py',
              "self.loop.subscribe(TwistStamped, '~/twist_cmd', 10)",
@@ -316,6 +317,9 @@ def run(mutation):
         try:
             path.write_text(text.replace(mutation.old, mutation.new))
             mutant = sources_digest()
+            if mutant != original and any(test.startswith(('test/nodes/', 'test/demo/')) for test in mutation.tests):
+                # Nodes would compile the mutant core at start, past the tests' wait for them: compile it first
+                subprocess.run([sys.executable, '-m', 'krpm_ros.core.warm_up'], cwd=ROOT, capture_output=True)
             subprocess.run([sys.executable, '-m', 'pytest', '-q', '-x', '-p', 'no:cacheprovider',
                             f'--junitxml={report}', *mutation.tests], cwd=ROOT, capture_output=True, text=True)
         finally:
