@@ -35,6 +35,10 @@ class Mutation(NamedTuple):
 
 
 MUTATIONS = [
+    Mutation('a velocity command preempts a running follow_joint_trajectory goal', 'krpm_ros/nodes/arm_node.py',
+             "            self._preempt('a velocity command')", '            pass',
+             ('test/nodes/test_follow_joint_trajectory.py::'
+              'test_a_velocity_or_position_command_or_a_reset_preempts_the_running_goal',)),
     Mutation('a move_to plan into an obstacle is refused IN_COLLISION', 'krpm_ros/core/goal_move.py',
              '    found = None if contact is None else contact(moved.positions)', '    found = None',
              ('test/nodes/test_collision_object.py::'

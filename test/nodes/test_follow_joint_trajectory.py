@@ -20,7 +20,9 @@ from action_msgs.msg import GoalStatus  # noqa: E402 (ros_support sets the envir
 from builtin_interfaces.msg import Duration
 from control_msgs.action import FollowJointTrajectory
 from control_msgs.msg import JointTolerance
+from krpm_interfaces.srv import ResetJoints
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from krpm_ros.core.arm_file import load_arm
@@ -204,6 +206,24 @@ def test_a_newer_goal_or_a_topic_trajectory_preempts_the_running_goal(arm):
                               'Current goal preempted by a trajectory on the topic.')
     wait_for(lambda: np.abs(now_at(arm) - START).max() <= SETTLED[arm.arm_node] + 0.01, 10,
              'the topic trajectory did not take the arm back')
+
+
+@pytest.mark.parametrize('by', ['a velocity command', 'a position command', '~/reset'])
+def test_a_velocity_or_position_command_or_a_reset_preempts_the_running_goal(arm, by):
+    # README: "a velocity or position command or `~/reset` preempts the running goal: ABORTED, INVALID_GOAL"
+    back_to_start(arm)
+    run = Execution(arm, goal([(3.0, END)]))
+    wait_for(lambda: run.feedback, 10, 'no feedback')
+    if by == '~/reset':
+        request = ResetJoints.Request(positions=START.tolist())
+        assert arm.call(ResetJoints, f'/{arm.arm_node}/reset', request).success
+    else:
+        interface = 'velocity' if by == 'a velocity command' else 'position'
+        commands = arm.node.create_publisher(Float64MultiArray, f'/{interface}_controller/commands', 10)
+        wait_for(lambda: commands.get_subscription_count() > 0, 10, f'{interface} commands not subscribed')
+        commands.publish(Float64MultiArray(data=[0.0] * len(NAMES) if interface == 'velocity' else
+                                           now_at(arm).tolist()))
+    assert run.result() == (GoalStatus.STATUS_ABORTED, Result.INVALID_GOAL, f'Current goal preempted by {by}.')
 
 
 def test_a_goals_tolerances_for_an_unknown_joint_leave_the_defaults(arm):
