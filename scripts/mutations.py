@@ -26,6 +26,10 @@ sys.path.insert(0, str(ROOT))
 from krpm_ros.core.kernels import kernel_sources, sources_digest  # noqa: E402 (this checkout's, not installed)
 
 
+WARM_UP = ('from krpm_ros.core.arm_file import find_arm_file, load_arm; from krpm_ros.core.warm_up import warm_up; '
+           "warm_up(load_arm(find_arm_file('')))")
+
+
 class Mutation(NamedTuple):
     name: str  # the rule broken
     path: str  # the source, relative to the repo
@@ -35,6 +39,10 @@ class Mutation(NamedTuple):
 
 
 MUTATIONS = [
+    Mutation('~/pause aborts an executing move_to (on the trajectory interface: cancels the goal)',
+             'krpm_ros/core/controller.py', "            self._finish(Code.ABORTED, 'paused')", '            pass',
+             ('test/nodes/test_trajectory_execution.py::'
+              'test_a_stop_or_a_pause_cancels_the_goal_and_the_arm_holds_where_it_is',)),
     Mutation('a velocity command preempts a running follow_joint_trajectory goal', 'krpm_ros/nodes/arm_node.py',
              "            self._preempt('a velocity command')", '            pass',
              ('test/nodes/test_follow_joint_trajectory.py::'
@@ -323,7 +331,8 @@ def run(mutation):
             mutant = sources_digest()
             if mutant != original and any(test.startswith(('test/nodes/', 'test/demo/')) for test in mutation.tests):
                 # Nodes would compile the mutant core at start, past the tests' wait for them: compile it first
-                subprocess.run([sys.executable, '-m', 'krpm_ros.core.warm_up'], cwd=ROOT, capture_output=True)
+                # (warm_up itself, not its command, which removes the other versions' caches: the original's too)
+                subprocess.run([sys.executable, '-c', WARM_UP], cwd=ROOT, capture_output=True)
             subprocess.run([sys.executable, '-m', 'pytest', '-q', '-x', '-p', 'no:cacheprovider',
                             f'--junitxml={report}', *mutation.tests], cwd=ROOT, capture_output=True, text=True)
         finally:

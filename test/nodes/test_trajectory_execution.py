@@ -9,7 +9,7 @@ import pytest
 from conftest import CONFIG, deg
 from ros_support import NodeProcess, arm_and_rrl_node, move_to, parameters, positions, start_move_to, wait_for
 
-from std_srvs.srv import Trigger  # noqa: E402 (ros_support sets the environment)
+from std_srvs.srv import SetBool, Trigger  # noqa: E402 (ros_support sets the environment)
 from krpm_interfaces.msg import Status
 from krpm_interfaces.srv import ResetJoints
 
@@ -62,12 +62,17 @@ def test_figure4_through_the_action_reaches_its_target_with_the_controllers_succ
              lambda: f'the hand did not settle: {hand_errors(ARM, forward_kinematics(ARM, now_at(pair)), TARGET)}')
 
 
-def test_a_stop_cancels_the_goal_and_the_arm_holds_where_it_is(pair):
+@pytest.mark.parametrize('by', ['~/stop', '~/pause'])
+def test_a_stop_or_a_pause_cancels_the_goal_and_the_arm_holds_where_it_is(pair, by):
     reset(pair)
     client, future = start_move_to(pair, TARGET, steps=FIGURE4.steps, algorithm=FIGURE4.algorithm)
     try:
         wait_for(lambda: np.abs(now_at(pair) - START).max() > 0.05, 10, 'the arm did not move')
-        assert pair.call(Trigger, '/rrl_node/stop', Trigger.Request()).message == 'stopped (move_to aborted)'
+        if by == '~/stop':
+            assert pair.call(Trigger, '/rrl_node/stop', Trigger.Request()).message == 'stopped (move_to aborted)'
+        else:
+            assert pair.call(SetBool, '/rrl_node/pause', SetBool.Request(data=True)).message == \
+                'paused: publishing nothing'
         wait_for(future.done, 10, 'the move_to did not answer')
         assert future.result().code == Code.ABORTED
         wait_for(lambda: 'follow_joint_trajectory: goal canceled, holding position' in pair.mock.output(), 10,
@@ -81,6 +86,7 @@ def test_a_stop_cancels_the_goal_and_the_arm_holds_where_it_is(pair):
         assert hand_errors(ARM, forward_kinematics(ARM, later[-1]), TARGET)[0] > 0.1, 'it went on to the target'
     finally:
         pair.node.destroy_client(client)
+        pair.call(SetBool, '/rrl_node/pause', SetBool.Request(data=False))
 
 
 def test_the_controllers_failure_is_the_move_tos_answer(pair):
