@@ -39,6 +39,9 @@ class Mutation(NamedTuple):
 
 
 MUTATIONS = [
+    Mutation("the controller's goal tolerance is trajectory_goal_tolerance", 'krpm_ros/nodes/plan_goals.py',
+             "position=p['trajectory_goal_tolerance'],", "position=p['goal_stopped_velocity'],",
+             ('test/nodes/test_trajectory_execution.py::test_the_goal_sent_to_the_controller_carries_the_readmes_tolerances',)),
     Mutation('~/pause aborts an executing move_to (on the trajectory interface: cancels the goal)',
              'krpm_ros/core/controller.py', "            self._finish(Code.ABORTED, 'paused')", '            pass',
              ('test/nodes/test_trajectory_execution.py::'

@@ -3,6 +3,8 @@ action (sim_arm_node serving it as joint_trajectory_controller does): the paper'
 target with the controller's SUCCESSFUL result, a ~/stop cancels the goal and the arm holds, and a failure
 of the controller (its path tolerance) is the move_to's answer, in its words."""
 
+import threading
+
 import numpy as np
 import pytest
 
@@ -115,3 +117,58 @@ def test_without_the_action_server_a_move_to_fails_naming_the_action(pair, tmp_p
                                     'joint_trajectory_controller running (or remap the action)?')
     finally:
         assert lost.stop() == 0, lost.output()
+
+
+def test_the_goal_sent_to_the_controller_carries_the_readmes_tolerances(pair, tmp_path):
+    """The FollowJointTrajectory goal as a controller gets it (a stand-in server here, remapped to): the plan
+    stamped 0, every joint's goal tolerance trajectory_goal_tolerance (position) and goal_stopped_velocity
+    (velocity), goal_time_tolerance execution_timeout, no path tolerance."""
+    import rclpy
+    from rclpy.action import ActionServer
+    from rclpy.executors import SingleThreadedExecutor
+    from control_msgs.action import FollowJointTrajectory
+
+    goals = []
+
+    def execute(handle):
+        goals.append(handle.request)
+        handle.succeed()
+        return FollowJointTrajectory.Result(error_code=FollowJointTrajectory.Result.SUCCESSFUL)
+
+    node = rclpy.create_node('stand_in_controller')
+    server = ActionServer(node, FollowJointTrajectory, '/stand_in/follow_joint_trajectory', execute)
+    executor, stop = SingleThreadedExecutor(), threading.Event()
+    executor.add_node(node)
+
+    def spin():
+        while not stop.is_set():
+            executor.spin_once(timeout_sec=0.05)
+    thread = threading.Thread(target=spin, daemon=True)
+    thread.start()
+    rrl = NodeProcess('rrl_node', tmp_path, cli=['--ros-args', '-r', '__node:=rrl_stand_in', '-r',
+                                                 'joint_trajectory_controller/follow_joint_trajectory:='
+                                                 '/stand_in/follow_joint_trajectory'],
+                      arm_file=str(CONFIG / FIGURE4.arm_file), command_interface='trajectory',
+                      trajectory_goal_tolerance=2e-4, goal_stopped_velocity=0.02, execution_timeout=7.5)
+    try:
+        status = pair.record(Status, '/rrl_stand_in/status')
+        wait_for(lambda: status.last() is not None and status.last().code != Code.NO_JOINT_STATE, 30,
+                 lambda: f'rrl_stand_in did not come up: {rrl.output()}')
+        reset(pair)
+        move_to(pair, TARGET, steps=FIGURE4.steps, node='/rrl_stand_in')
+        wait_for(lambda: goals, 10, 'the stand-in controller got no goal')
+    finally:
+        assert rrl.stop() == 0, rrl.output()
+        stop.set()
+        thread.join(5)
+        server.destroy()
+        node.destroy_node()
+    goal = goals[0]
+    trajectory = goal.trajectory
+    assert (trajectory.header.stamp.sec, trajectory.header.stamp.nanosec) == (0, 0)  # start now
+    assert list(trajectory.joint_names) == list(ARM.joint_names)
+    assert len(trajectory.points) >= FIGURE4.steps + 1  # the plan's rows (and its NR trim's)
+    assert [(t.name, t.position, t.velocity) for t in goal.goal_tolerance] == [
+        (name, 2e-4, 0.02) for name in ARM.joint_names]
+    assert (goal.goal_time_tolerance.sec, goal.goal_time_tolerance.nanosec) == (7, 500_000_000)
+    assert list(goal.path_tolerance) == []
