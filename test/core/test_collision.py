@@ -10,7 +10,7 @@ from krpm_ros.core.arm_file import ArmFileError, arm_from_dict, arm_from_urdf, l
 from krpm_ros.core.collision import (ADD, BOX, CYLINDER, REMOVE, SPHERE, CollisionModel, obstacles_from,
                                      sampled_collision_matrix)
 from krpm_ros.core.controller import Controller
-from krpm_ros.core.kinematics import chain_frames, forward_kinematics
+from krpm_ros.core.kinematics import Pose, chain_frames, forward_kinematics
 from krpm_ros.core.parameters import RRL_NODE, defaults
 from krpm_ros.core.rotations import quaternion_matrix
 from krpm_ros.core.status import Code
@@ -157,9 +157,10 @@ class Clock:
 
 
 class Drive:
-    """A controller driving an arm that goes where it is commanded, with a scene, for `seconds`."""
+    """A controller driving an arm that goes where it is commanded, with a scene, for `seconds`: the twist, or
+    what `feed(controller)` commands each period."""
 
-    def __init__(self, arm, twist, seconds, scene=(), q=None, **parameters):
+    def __init__(self, arm, twist, seconds, scene=(), q=None, feed=None, **parameters):
         self.arm, self.clock = arm, Clock()
         self.controller = Controller(arm, {**defaults(RRL_NODE, arm), **parameters}, self.clock, self.clock)
         for object_id, primitives, poses in scene:
@@ -173,7 +174,10 @@ class Drive:
         self.path = []
         for _ in range(round(seconds / period)):
             self.controller.joint_state(q.copy(), None, 0.0)
-            self.controller.twist(np.asarray(twist, dtype=float), None, '')
+            if feed is None:
+                self.controller.twist(np.asarray(twist, dtype=float), None, '')
+            else:
+                feed(self.controller)
             tick = self.controller.next_command(self.clock.t)
             self.codes.append(self.controller.last.code)
             self.messages.append(self.controller.last.message)
@@ -207,6 +211,21 @@ def test_the_hand_driven_into_a_table_halts_before_it(panda, avoidance):
     assert run.mujoco_contacts() == []  # nor does MuJoCo's collision detection find one
     assert run.codes[-1] == Code.HALT_FOR_COLLISION and "obstacle 'table'" in run.messages[-1]
     assert Code.DECELERATE_FOR_COLLISION in run.codes  # it slowed down before halting
+
+
+@pytest.mark.parametrize('path', ['pose', 'jog', 'position', 'trajectory'])
+def test_every_path_and_command_interface_halts_before_the_table(panda, path):
+    # README: checked "on every path (twist, pose, jog, move_to execution) and every command interface": a
+    # pose target 0.4 m under the ready hand, a jog of the shoulder forward, the twist down on the position
+    # and trajectory interfaces (a move_to's plan is checked before it runs: the plan tests below)
+    ready = forward_kinematics(panda, panda.default_positions)
+    below = Pose(ready.position - [0.0, 0.0, 0.4], ready.rotation)
+    feed = {'pose': lambda controller: controller.pose(below, None, ''),
+            'jog': lambda controller: controller.joint_jog(['panda_joint2'], [0.2])}.get(path)
+    interface = path if path in ('position', 'trajectory') else 'velocity'
+    run = Drive(panda, [0, 0, -0.1, 0, 0, 0], 8.0, [TABLE], feed=feed, command_interface=interface)
+    assert min(run.scene_clearance) >= 0.9 * HALT and run.codes[-1] == Code.HALT_FOR_COLLISION
+    assert Code.DECELERATE_FOR_COLLISION in run.codes and run.mujoco_contacts() == []
 
 
 def test_motion_that_opens_the_gap_is_not_slowed(panda):
