@@ -39,14 +39,16 @@ class Mutation(NamedTuple):
 
 
 MUTATIONS = [
-    Mutation('the collision floor halts the arm on every path and command interface', 'krpm_ros/core/collision_avoidance.py',
+    Mutation('the collision floor halts the arm on every path and command interface',
+             'krpm_ros/core/collision_avoidance.py',
              '        if not rates.any():\n            return Step(rates)\n        near = self.check.near(state)',
              "        if state.settings.collision_avoidance != 'none':\n            return Step(rates)\n"
              '        near = self.check.near(state)',
              ('test/core/test_collision.py::test_every_path_and_command_interface_halts_before_the_table',)),
     Mutation("the controller's goal tolerance is trajectory_goal_tolerance", 'krpm_ros/nodes/plan_goals.py',
              "position=p['trajectory_goal_tolerance'],", "position=p['goal_stopped_velocity'],",
-             ('test/nodes/test_trajectory_execution.py::test_the_goal_sent_to_the_controller_carries_the_readmes_tolerances',)),
+             ('test/nodes/test_trajectory_execution.py::'
+              'test_the_goal_sent_to_the_controller_carries_the_readmes_tolerances',)),
     Mutation('~/pause aborts an executing move_to (on the trajectory interface: cancels the goal)',
              'krpm_ros/core/controller.py', "            self._finish(Code.ABORTED, 'paused')", '            pass',
              ('test/nodes/test_trajectory_execution.py::'
