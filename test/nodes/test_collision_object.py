@@ -58,11 +58,17 @@ def test_collision_object_is_subscribed_reliable_and_volatile_as_moveit_publishe
                                                                           DurabilityPolicy.VOLATILE)
 
 
+def at_start(msg):
+    return msg is not None and np.abs(positions([msg], ARM.joint_names)[0] - START).max() < 1e-6
+
+
 @pytest.fixture
 def fresh(ros):
     ros.call(Trigger, '/rrl_node/stop', Trigger.Request())
     assert ros.call(ResetJoints, f'/{ros.arm_node}/reset', ResetJoints.Request(positions=START.tolist())).success
     wait_for(lambda: ros.status.last().mode == Status.MODE_IDLE, 5, 'rrl_node not idle')
+    # joint_states come in order: once one is at the start, none from before the reset is still to come
+    wait_for(lambda: at_start(ros.joint_states.last()), 5, 'no joint_states at the start after the reset')
     ros.joint_states.clear()
     ros.status.clear()
     return ros
@@ -119,7 +125,7 @@ def test_a_move_to_through_the_ball_is_refused_in_collision_naming_the_row_and_n
                      r'by row \d+ of \d+: not executed', response.message), response.message
     seen = len(fresh.joint_states.snapshot())
     wait_for(lambda: len(fresh.joint_states.snapshot()) >= seen + 50, 10, 'no joint_states after the refusal')
-    assert np.abs(positions(fresh.joint_states.snapshot(), ARM.joint_names) - START).max() < 1e-6
+    assert all(at_start(msg) for msg in fresh.joint_states.snapshot()[seen:])
 
 
 def test_a_bad_object_is_refused_naming_it(fresh):
