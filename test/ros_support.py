@@ -76,6 +76,19 @@ def positions(joint_states, names):
     return np.array(rows)
 
 
+def more_joint_states(ros, count, timeout=10.0):
+    """Wait until `count` more joint_states have come to ros.joint_states (what a test sees of the arm after a
+    command or a refusal, however slow the machine is today); the index of the first of them."""
+    seen = len(ros.joint_states.snapshot())
+    wait_for(lambda: len(ros.joint_states.snapshot()) >= seen + count, timeout, f'{count} joint_states did not come')
+    return seen
+
+
+def holds(msg, names, q, tolerance=1e-9):
+    """Whether a JointState (None: not yet) holds the joint angles q (in the order of `names`)."""
+    return msg is not None and np.abs(positions([msg], names)[0] - q).max() < tolerance
+
+
 def stamps(msgs):
     """Header stamps of messages, s."""
     return np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in msgs])

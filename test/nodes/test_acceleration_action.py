@@ -11,8 +11,8 @@ import threading
 import numpy as np
 import pytest
 from conftest import CONFIG, deg
-from ros_support import (arm_and_rrl_node, move_to, parameters, positions, stamp_key, stamps, start_move_to, stream,
-                         twist, wait_for)
+from ros_support import (arm_and_rrl_node, more_joint_states, move_to, parameters, positions, stamp_key, stamps,
+                         start_move_to, stream, twist, wait_for)
 
 from action_msgs.msg import GoalStatus  # noqa: E402 (ros_support sets the environment)
 from krpm_interfaces.action import MoveTo as MoveToAction
@@ -251,8 +251,7 @@ def test_a_goal_that_fails_is_aborted_with_the_code_and_words(pair, fields, code
     status, result = result_of(handle)
     assert status == GoalStatus.STATUS_ABORTED and not result.success, result.message
     assert result.code == code and words in result.message, result.message
-    seen = len(pair.joint_states.snapshot())
-    wait_for(lambda: len(pair.joint_states.snapshot()) >= seen + 50, 10, 'no joint_states after the goal')
+    more_joint_states(pair, 50)
     assert np.abs(positions(pair.joint_states.snapshot()[-50:], ARM.joint_names) - START).max() < 1e-6
 
 

@@ -9,8 +9,8 @@ import pytest
 
 from conftest import CONFIG, deg
 from mujoco_reference import ContactJudge
-from ros_support import (arm_and_rrl_node, get_parameter, move_to, parameters, positions, set_parameter, stream, twist,
-                         wait_for)
+from ros_support import (arm_and_rrl_node, get_parameter, holds, more_joint_states, move_to, parameters, positions,
+                         set_parameter, stream, twist, wait_for)
 
 from geometry_msgs.msg import Pose, TwistStamped  # noqa: E402 (ros_support sets the environment)
 from krpm_interfaces.msg import CollisionObject, Status
@@ -58,17 +58,14 @@ def test_collision_object_is_subscribed_reliable_and_volatile_as_moveit_publishe
                                                                           DurabilityPolicy.VOLATILE)
 
 
-def at_start(msg):
-    return msg is not None and np.abs(positions([msg], ARM.joint_names)[0] - START).max() < 1e-6
-
-
 @pytest.fixture
 def fresh(ros):
     ros.call(Trigger, '/rrl_node/stop', Trigger.Request())
     assert ros.call(ResetJoints, f'/{ros.arm_node}/reset', ResetJoints.Request(positions=START.tolist())).success
     wait_for(lambda: ros.status.last().mode == Status.MODE_IDLE, 5, 'rrl_node not idle')
     # joint_states come in order: once one is at the start, none from before the reset is still to come
-    wait_for(lambda: at_start(ros.joint_states.last()), 5, 'no joint_states at the start after the reset')
+    wait_for(lambda: holds(ros.joint_states.last(), ARM.joint_names, START, 1e-6), 5,
+             'no joint_states at the start after the reset')
     ros.joint_states.clear()
     ros.status.clear()
     return ros
@@ -123,9 +120,8 @@ def test_a_move_to_through_the_ball_is_refused_in_collision_naming_the_row_and_n
     assert not response.success and response.code == Code.IN_COLLISION, response.message
     assert re.search(r"the plan passes link4 and obstacle 'ball' at -?[\d.]+ mm \(< collision_halt_distance\) "
                      r'by row \d+ of \d+: not executed', response.message), response.message
-    seen = len(fresh.joint_states.snapshot())
-    wait_for(lambda: len(fresh.joint_states.snapshot()) >= seen + 50, 10, 'no joint_states after the refusal')
-    assert all(at_start(msg) for msg in fresh.joint_states.snapshot()[seen:])
+    seen = more_joint_states(fresh, 50)
+    assert all(holds(msg, ARM.joint_names, START, 1e-6) for msg in fresh.joint_states.snapshot()[seen:])
 
 
 def test_a_bad_object_is_refused_naming_it(fresh):

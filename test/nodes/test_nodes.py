@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from conftest import CONFIG, deg
-from ros_support import (arm_and_rrl_node, move_to, positions, set_parameter, stamps, start_move_to, stream,
-                          twist, wait_for)
+from ros_support import (arm_and_rrl_node, holds, more_joint_states, move_to, positions, set_parameter, stamps,
+                          start_move_to, stream, twist, wait_for)
 
 from geometry_msgs.msg import PoseStamped, TwistStamped  # noqa: E402 (ros_support sets the environment)
 from krpm_interfaces.msg import Status
@@ -53,7 +53,7 @@ def fresh(ros):
     ros.call(Trigger, '/rrl_node/stop', Trigger.Request())
     assert ros.call(ResetJoints, '/mock_arm_node/reset', ResetJoints.Request(positions=START.tolist())).success
     # joint_states come in order: once one is at the start, none from before the reset is still to come
-    wait_for(lambda: ros.joint_states.last() is not None and at_start(ros.joint_states.last()), 5,
+    wait_for(lambda: holds(ros.joint_states.last(), ARM.joint_names, START), 5,
              'no joint_states at the start after reset')
     for recorder in (ros.joint_states, ros.commands, ros.status):
         recorder.clear()
@@ -61,18 +61,6 @@ def fresh(ros):
     wait_for(lambda: len(ros.joint_states.snapshot()) > 5 and ros.status.last() is not None, 5,
              'no joint_states or status after reset')
     return ros
-
-
-def at_start(msg):
-    """Whether a JointState of the mock arm holds the Figure 4 start."""
-    return np.abs(positions([msg], ARM.joint_names)[0] - START).max() < 1e-9
-
-
-def watch(ros, messages=100):
-    """Wait until `messages` more joint_states have come (0.2 s of the mock arm at its 500 Hz): what a test
-    sees of the arm after a refusal, however slow this machine is today."""
-    seen = len(ros.joint_states.snapshot())
-    wait_for(lambda: len(ros.joint_states.snapshot()) >= seen + messages, 10, f'{messages} joint_states did not come')
 
 
 def hand(msg):
@@ -236,7 +224,7 @@ def test_bad_move_to_is_refused_and_nothing_moves(fresh, fields, code, words):
     args.update(fields)
     response = move_to(fresh, **args)
     assert not response.success and response.code == code and words in response.message, response.message
-    watch(fresh)
+    more_joint_states(fresh, 100)  # 0.2 s of the mock arm at its 500 Hz
     q = positions(fresh.joint_states.snapshot(), ARM.joint_names)
     assert np.abs(q - START).max() < 1e-9
 
@@ -255,7 +243,7 @@ def test_plan_past_a_limit_falls_back_to_joint_space_or_is_refused(fresh):
         assert set_parameter(fresh, 'fallback', 'joint_space').successful
     assert not response.success and response.code == Code.LIMIT_VIOLATED
     assert 'joint3 passes its reach limit' in response.message
-    watch(fresh)
+    more_joint_states(fresh, 100)  # 0.2 s of the mock arm at its 500 Hz
     assert np.abs(positions(fresh.joint_states.snapshot(), ARM.joint_names) - START).max() < 1e-9
     assert 'fallback must be one of none, joint_space' in set_parameter(fresh, 'fallback', 'rrt').reason
 
