@@ -20,6 +20,7 @@ from std_msgs.msg import Float64MultiArray
 
 from krpm_ros.core.arm_file import load_arm
 from krpm_ros.core.kinematics import forward_kinematics, planar_pose, task_vector
+from krpm_ros.core.parameters import RRL_NODE
 from krpm_ros.core.status import Code
 
 ARM_FILE = str(CONFIG / 'krpm4_fig4.yaml')
@@ -101,23 +102,30 @@ def assert_hand_arrives(ros, timeout=10.0):
              f'({len(joint_states.snapshot())} joint_states heard)')
 
 
+def wait_until_moving(ros):
+    """Until rrl_node commands a rate over 0.05 rad/s: well into the move_to (about 2 s long)."""
+    wait_for(lambda: ros.commands.last() is not None and np.abs(ros.commands.last().data).max() > 0.05, 10,
+             'the move_to did not start moving the arm')
+
+
 def test_mock_arm_killed_mid_move_then_restarted(pair):
     ros = pair['ros']
     client, future = start_move_to(ros, TARGET)
-    time.sleep(0.5)  # well into the move (about 2 s long)
-    assert np.abs(ros.commands.last().data).max() > 0.05  # it is moving
+    wait_until_moving(ros)
     pair['mock'].process.send_signal(signal.SIGKILL)
     killed = time.monotonic()
     wait_for(future.done, JOINT_STATE_TIMEOUT + 5, 'the running move_to did not answer when the arm was lost')
     answered = time.monotonic() - killed
     response = future.result()
     ros.node.destroy_client(client)
-    # the zero commands and the stale status (this process, loaded, may hear them later than rrl_node sent them)
-    wait_for(lambda: any(t > killed and not np.any(m.data) for m, t in zip(*ros.commands.timed()))
-             and any(s.code == Code.STALE_JOINT_STATE for s in ros.status.snapshot()), 5,
-             'no zero command or no STALE_JOINT_STATE status after the arm was lost')
+
+    # rrl_node sends its halt_messages zeros and says why (this process, loaded, may hear them later than sent)
+    def zeros_after_kill():
+        return sum(t > killed and not np.any(m.data) for m, t in zip(*ros.commands.timed()))
+    wait_for(lambda: zeros_after_kill() >= RRL_NODE['halt_messages'].default and any(s.code == Code.STALE_JOINT_STATE for s in ros.status.snapshot()),
+             10, lambda: f'{zeros_after_kill()} zero commands heard after the arm was lost, and '
+                         f'{describe(ros.status.last())}')
     commands, times = ros.commands.timed()
-    after = [np.asarray(m.data) for m, t in zip(commands, times) if t > killed]
     first_zero = next(t for m, t in zip(commands, times) if t > killed and not np.any(m.data)) - killed
     stale = [s for s in ros.status.snapshot() if s.code == Code.STALE_JOINT_STATE]
     print(f'\nmock killed: zero commands after {first_zero:.3f} s, move_to answered after {answered:.3f} s '
@@ -126,7 +134,7 @@ def test_mock_arm_killed_mid_move_then_restarted(pair):
     assert first_zero <= JOINT_STATE_TIMEOUT + LOAD_PAUSE
     nonzero = [t - killed for m, t in zip(commands, times) if t > killed and np.any(m.data)]
     assert not nonzero or max(nonzero) < first_zero  # ...and nothing but zero after that
-    assert len(after) > 10 and stale and 'stale' in stale[-1].message
+    assert 'stale' in stale[-1].message
     # The arm comes back (at its initial joints): rrl_node, never restarted, controls it again.
     rrl_pid = pair['rrl'].process.pid
     pair['mock'].stop()
@@ -143,17 +151,19 @@ def test_mock_arm_killed_mid_move_then_restarted(pair):
 def test_rrl_node_killed_mid_move_the_arm_holds_and_a_new_one_takes_over(pair):
     ros = pair['ros']
     client, future = start_move_to(ros, TARGET)
-    time.sleep(0.5)
+    wait_until_moving(ros)
     pair['rrl'].process.send_signal(signal.SIGKILL)  # no zero command on the way out
     killed = time.monotonic()
-    time.sleep(COMMAND_TIMEOUT + LOAD_PAUSE + 1.0)
+    settled = killed + COMMAND_TIMEOUT + LOAD_PAUSE
+    wait_for(lambda: sum(t > settled for t in ros.joint_states.timed()[1]) > 100, 30,
+             'the mock arm published too few joint_states after rrl_node was killed')
     ros.node.destroy_client(client)
     msgs, times = ros.joint_states.timed()
     q = positions(msgs, ARM.joint_names)
     times = np.array(times)
     moving = np.flatnonzero(np.abs(np.diff(q, axis=0)).max(axis=1) > 1e-12)
     held_after = times[moving[-1] + 1] - killed
-    late = times > killed + COMMAND_TIMEOUT + LOAD_PAUSE
+    late = times > settled
     drift = np.abs(q[moving[-1] + 1] - q[np.searchsorted(times, killed)]).max()
     print(f'\nrrl_node killed: the arm held still {held_after:.3f} s later (command_timeout {COMMAND_TIMEOUT} s), '
           f'having moved {np.degrees(drift):.2f} deg on the last command')
