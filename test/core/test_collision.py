@@ -228,6 +228,27 @@ def test_every_path_and_command_interface_halts_before_the_table(panda, path):
     assert Code.DECELERATE_FOR_COLLISION in run.codes and run.mujoco_contacts() == []
 
 
+def test_the_rates_are_scaled_by_the_square_root_of_the_distance_left(panda):
+    # README: closing on the table inside scene_collision_proximity_threshold d_t, every rate is scaled by
+    # sqrt((d - d_h) / (d_t - d_h)), d the clearance at the tick, d_h the halt distance, until the
+    # acceleration limits take over the braking (the status says which): the hand's speed is that share of
+    # the 0.1 m/s commanded, as with a constant deceleration (speed squared proportional to the distance left)
+    run = Drive(panda, [0, 0, -0.1, 0, 0, 0], 8.0, [TABLE], collision_avoidance='slow_down')
+    threshold = RRL_NODE['scene_collision_proximity_threshold'].default
+    heights = [forward_kinematics(panda, q).position[2] for q in (run.start, *run.path)]
+    period = 1.0 / RRL_NODE['rate'].default
+    braking = [i for i, (code, message) in enumerate(zip(run.codes, run.messages))
+               if code == Code.DECELERATE_FOR_COLLISION and 'acceleration_limits' not in message]
+    share = np.array([(heights[i] - heights[i + 1]) / period / 0.1 for i in braking])
+    clearance = np.array([run.scene_clearance[i - 1] for i in braking])  # where the tick was computed
+    expected = np.sqrt((clearance - HALT) / (threshold - HALT))
+    print(f'{len(braking)} ticks slowed from {clearance.max() * 1e3:.1f} to {clearance.min() * 1e3:.1f} mm; '
+          f'share off the square root by at most {np.abs(share - expected).max():.1e}')
+    assert len(braking) > 50 and expected.min() < 0.6  # a good part of the braking, down to under 60%
+    np.testing.assert_allclose(share, expected, atol=1e-3)
+    assert all(run.messages[i].startswith(f'slowed to {e:.0%}') for i, e in zip(braking, expected))
+
+
 def test_motion_that_opens_the_gap_is_not_slowed(panda):
     down = Drive(panda, [0, 0, -0.1, 0, 0, 0], 8.0, [TABLE])
     assert down.codes[-1] == Code.HALT_FOR_COLLISION
