@@ -80,7 +80,9 @@ MUTATIONS = [
               'test_the_approach_has_a_time_constant_of_0_2_s_and_ends_at_a_quarter_of_singular_condition',)),
     Mutation("the mock arm's watchdog default is the README's 0.1 s", 'krpm_ros/core/parameters.py',
              "    Spec('command_timeout', float, 0.1,", "    Spec('command_timeout', float, 0.2,",
-             ('test/core/test_parameters.py::test_every_default_the_readme_quotes_is_the_tables',)),
+             ('test/core/test_parameters.py::test_every_default_the_readme_quotes_is_the_tables',
+              'test/nodes/test_faults.py::'
+              'test_the_mock_arms_default_watchdog_stops_it_a_tenth_of_a_second_after_the_last_command')),
     Mutation("the collision halt distance default is the README's 0.01 m", 'krpm_ros/core/parameters.py',
              "    Spec('collision_halt_distance', float, 0.01,", "    Spec('collision_halt_distance', float, 0.005,",
              ('test/core/test_parameters.py::test_every_default_the_readme_quotes_is_the_tables',)),
@@ -127,6 +129,13 @@ MUTATIONS = [
              'krpm_ros/core/collision_avoidance.py', 'min(math.sqrt(room / (thresholds[a] - halt)),',
              'min(room / (thresholds[a] - halt),',
              ('test/core/test_collision.py::test_the_rates_are_scaled_by_the_square_root_of_the_distance_left',)),
+    Mutation("mock_arm_node holds still once the last velocity command is command_timeout old",
+             'krpm_ros/sim/kinematic.py', '(self.w if now - self.w_stamp <= timeout else self.still)', 'self.w',
+             ('test/nodes/test_faults.py::'
+              'test_the_mock_arms_default_watchdog_stops_it_a_tenth_of_a_second_after_the_last_command',)),
+    Mutation('rrl_node sends halt_messages zero commands when it stops', 'krpm_ros/core/joint_commands.py',
+             'return None if 0 < halt_messages < self.zeros else', 'return None if 0 < halt_messages else',
+             ('test/nodes/test_faults.py::test_mock_arm_killed_mid_move_then_restarted',)),
     Mutation('motion that opens every near gap is not slowed', 'krpm_ros/core/collision_avoidance.py',
              '        if closing >= 0.0:\n            continue  # opening',
              '        if False:\n            continue  # opening',
@@ -330,6 +339,13 @@ MUTATIONS = [
 ]
 
 
+def named(test, classname, name):
+    """Whether a JUnit test case (its classname, name) is the pytest node id `test` or one of its parameter sets."""
+    path, _, function = test.partition('::')
+    return (classname == path.removesuffix('.py').replace('/', '.')
+            and (name == function or '[' not in function and name.startswith(function + '[')))
+
+
 def run(mutation):
     """Apply the mutation, run its tests, restore the file and remove the mutant's kernel cache; (killed, seconds)."""
     path = ROOT / mutation.path
@@ -347,14 +363,17 @@ def run(mutation):
                 # Nodes would compile the mutant core at start, past the tests' wait for them: compile it first
                 # (warm_up itself, not its command, which removes the other versions' caches: the original's too)
                 subprocess.run([sys.executable, '-c', WARM_UP], cwd=ROOT, capture_output=True)
-            subprocess.run([sys.executable, '-m', 'pytest', '-q', '-x', '-p', 'no:cacheprovider',
+            subprocess.run([sys.executable, '-m', 'pytest', '-q', '-p', 'no:cacheprovider',
                             f'--junitxml={report}', *mutation.tests], cwd=ROOT, capture_output=True, text=True)
         finally:
             path.write_text(text)
             os.utime(path, ns=(stat.st_atime_ns, stat.st_mtime_ns))
-        # Killed: a test failed.  An error (a fixture's set-up or teardown, e.g. a module fixture's check over the
-        # tests it served, which a single test does not fill) is not the test saying the rule broke.
-        killed = report.exists() and ET.parse(report).getroot().find('.//testcase/failure') is not None
+        # Killed: each test named failed (one case of it, if parametrized).  An error (a fixture's set-up or
+        # teardown, e.g. a module fixture's check over the tests it served) is not the test saying the rule broke.
+        failed = set() if not report.exists() else {
+            (case.get('classname'), case.get('name')) for case in ET.parse(report).getroot().iter('testcase')
+            if case.find('failure') is not None}
+        killed = all(any(named(test, *case) for case in failed) for test in mutation.tests)
     if mutant != original:  # a kernel source: the mutant's kernels went to a cache folder of their own
         for folder in {path.parent for path in kernel_sources()}:
             shutil.rmtree(folder / '__pycache__' / f'kernels-{mutant}', ignore_errors=True)

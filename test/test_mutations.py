@@ -13,3 +13,13 @@ def test_every_mutation_replaces_text_that_is_in_its_source_once():
     stale = [m.name for m in mutations.MUTATIONS if (ROOT / m.path).read_text().count(m.old) != 1]
     assert stale == []
     assert all((ROOT / test.split('::')[0]).exists() for m in mutations.MUTATIONS for test in m.tests)
+
+
+def test_a_mutation_is_killed_by_a_failure_of_the_test_named_or_of_one_of_its_parameter_sets():
+    test = 'test/core/test_collision.py::test_the_hand_driven_into_a_table_halts_before_it'
+    assert mutations.named(test, 'test.core.test_collision', 'test_the_hand_driven_into_a_table_halts_before_it')
+    assert mutations.named(test, 'test.core.test_collision', 'test_the_hand_driven_into_a_table_halts_before_it[none]')
+    assert not mutations.named(test, 'test.core.test_collision', 'test_the_hand_driven_into_a_table_halts_before_itx')
+    assert not mutations.named(test, 'test.core.test_hard_limits', 'test_the_hand_driven_into_a_table_halts_before_it')
+    assert not mutations.named(test + '[pose]', 'test.core.test_collision',
+                               'test_the_hand_driven_into_a_table_halts_before_it[jog]')

@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from conftest import CONFIG, deg
-from ros_support import KILLABLE, NodeProcess, RosClient, move_to, positions, start_move_to, wait_for
+from ros_support import (KILLABLE, NodeProcess, RosClient, more_joint_states, move_to, positions, start_move_to,
+                         wait_for)
 
 from krpm_interfaces.msg import Status  # noqa: E402 (ros_support sets the environment)
 from sensor_msgs.msg import JointState
@@ -120,11 +121,12 @@ def test_mock_arm_killed_mid_move_then_restarted(pair):
     ros.node.destroy_client(client)
 
     # rrl_node sends its halt_messages zeros and says why (this process, loaded, may hear them later than sent)
-    def zeros_after_kill():
-        return sum(t > killed and not np.any(m.data) for m, t in zip(*ros.commands.timed()))
-    wait_for(lambda: zeros_after_kill() >= RRL_NODE['halt_messages'].default and any(s.code == Code.STALE_JOINT_STATE for s in ros.status.snapshot()),
-             10, lambda: f'{zeros_after_kill()} zero commands heard after the arm was lost, and '
-                         f'{describe(ros.status.last())}')
+    def heard():
+        zeros = sum(t > killed and not np.any(m.data) for m, t in zip(*ros.commands.timed()))
+        return zeros, any(s.code == Code.STALE_JOINT_STATE for s in ros.status.snapshot())
+    wait_for(lambda: heard() == (RRL_NODE['halt_messages'].default, True), 10,
+             lambda: f'(zero commands, a stale status) heard after the arm was lost: {heard()}; '
+                     f'{describe(ros.status.last())}')
     commands, times = ros.commands.timed()
     first_zero = next(t for m, t in zip(commands, times) if t > killed and not np.any(m.data)) - killed
     stale = [s for s in ros.status.snapshot() if s.code == Code.STALE_JOINT_STATE]
@@ -182,3 +184,47 @@ def test_rrl_node_killed_mid_move_the_arm_holds_and_a_new_one_takes_over(pair):
     done = move_to(ros, TARGET)
     assert done.success, done.message
     assert_hand_arrives(ros)
+
+
+def test_the_mock_arms_default_watchdog_stops_it_a_tenth_of_a_second_after_the_last_command(tmp_path):
+    # README: mock_arm_node's command_timeout is 0.1 s by default: if rrl_node dies, the arm coasts on its
+    # last velocity command that long.  The joint_states stamps (the mock's clock, one per step) bracket it:
+    # the command is taken at the first moving step, integrated while it is at most command_timeout old,
+    # so command_timeout is in [last moving - first moving, first still - the step before the first moving].
+    timeout = 0.1  # s, the README's
+    mock = NodeProcess('mock_arm_node', tmp_path)  # every parameter its default
+    ros = RosClient()
+    try:
+        ros.joint_states = joint_states = ros.record(JointState, '/joint_states')
+        command = ros.node.create_publisher(Float64MultiArray, '/velocity_controller/commands', 10)
+        wait_for(lambda: command.get_subscription_count() > 0 and joint_states.last() is not None, 30,
+                 lambda: f'the mock arm did not come up:\n{mock.output()}')
+        for attempt in range(5):  # a loaded machine may pause a step: measure again, until two steps bracket it
+            joint_states.clear()
+            more_joint_states(ros, 5)  # still, before it
+            command.publish(Float64MultiArray(data=[0.1, 0.0, 0.0, 0.0]))
+            wait_for(lambda: moving_then_still(joint_states.snapshot()) is not None, 10,
+                     'the mock arm did not move on the command, then stop')
+            before, first, last, still = moving_then_still(joint_states.snapshot())
+            low, high = last - first, still - before
+            print(f'\nwatchdog: command_timeout in [{low:.4f}, {high:.4f}] s')
+            if high - low < 0.02:
+                break
+        assert low <= timeout + 1e-9 and timeout <= high + 1e-9 and high - low < 0.02
+    finally:
+        ros.close()
+        mock.stop()
+
+
+def moving_then_still(msgs):
+    """The stamps, s, of the step before the first moving one, the first and last moving ones, and the first
+    still one after them; None until the arm has moved and stopped."""
+    moving = [bool(np.any(m.velocity)) for m in msgs]
+    if True not in moving:
+        return None
+    first = moving.index(True)
+    last = next((i for i in range(first, len(moving)) if not moving[i]), None)
+    if first == 0 or last is None:
+        return None
+    t = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in msgs]
+    return t[first - 1], t[first], t[last - 1], t[last]
