@@ -113,6 +113,18 @@ def test_hand_pose_is_the_forward_kinematics_of_the_joint_states(ros, krpm4):
     np.testing.assert_allclose(got.rotation, expected.rotation, rtol=0, atol=1e-9)
 
 
+def test_hand_pose_comes_each_status_period(ros):
+    # One ~/hand_pose per ~/status: both reliable, depth 10, published together, so this client hears as many
+    # of each over 30 status periods (give or take the few on their way at either end)
+    def heard():
+        return len(ros.status.snapshot()), len(ros.hand_pose.snapshot())
+    wait_for(lambda: min(heard()) > 0, 10, 'no ~/status or ~/hand_pose')
+    statuses, poses = heard()
+    wait_for(lambda: heard()[0] >= statuses + 30, 15, 'no ~/status')
+    more_statuses, more_poses = (now - before for now, before in zip(heard(), (statuses, poses)))
+    assert abs(more_poses - more_statuses) <= 4, (more_statuses, more_poses)
+
+
 def test_a_command_from_a_publisher_that_is_gone_still_moves_the_arm(ros):
     # As `ros2 topic pub --once` does (ros2topic's pub verb): wait for a matched subscription, publish one
     # message, keep the node alive for --keep-alive (0.1 s by default) and exit.  The arm node takes only

@@ -282,3 +282,13 @@ def test_markers_draw_the_arm_its_joints_by_limit_margin_and_the_move_to_plan_at
     plan = marker(last, 'plan').points
     np.testing.assert_allclose([plan[-1].x, plan[-1].y, plan[-1].z], target, atol=1e-6)
     assert marker(last, 'limit_zones').action == Marker.DELETE  # a spatial arm: none drawn
+
+
+def test_marker_rate_0_publishes_no_markers_and_setting_it_back_resumes_them(ros):
+    wait_for(lambda: ros.markers.last() is not None, 10, 'no markers at the default marker_rate')
+    with parameters(ros, marker_rate=0):
+        ros.markers.clear()
+        ros.status.clear()
+        wait_for(lambda: len(ros.status.snapshot()) >= 20, 10, 'no ~/status')  # 2 s: 20 marker periods
+        assert ros.markers.snapshot() == []
+    wait_for(lambda: ros.markers.last() is not None, 10, 'no markers once marker_rate is back at 10')
