@@ -1,5 +1,6 @@
 """The MuJoCo arm without processes: its model from the arm files and URDF, its drives, its hard stops."""
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -100,3 +101,22 @@ def test_reach_limits_are_hard_stops(krpm4):
     run(sim, 0.0, 1.0, lambda t: (sim.command_velocity(np.array([1.5, 0.0, 0.0, 0.0]), t), q.append(sim.state()[0][0])))
     assert max(q) - krpm4.upper[0] < 0.01
     assert sim.state()[0][0] == pytest.approx(krpm4.upper[0], abs=0.005)
+
+
+def test_an_arm_files_drives_saturate_at_1000_n_m_on_rotors_of_0_01_kg_m2(krpm4):
+    # README: links without URDF dynamics get an effort limit of 1000 N m and every joint a rotor inertia of
+    # 0.01 kg m^2.  A 20 rad/s step asks the velocity servos (gain 100/s times the joint's inertia) of the
+    # first three joints for far more: each gives 1000 N m, no more.  The last joint turns only the last rod (1 kg, 1 m, radius
+    # 0.05 m, about its end): MuJoCo's inertia matrix has that rod's m (3 r^2 + L^2) / 12 + m (L / 2)^2 plus
+    # the rotor's on its diagonal
+    sim = krpm_sim(krpm4, np.zeros(krpm4.n))
+    efforts = []
+    def step(t):
+        sim.command_velocity(np.full(krpm4.n, 20.0), t)
+        efforts.append(sim.state()[2])
+    run(sim, 0.0, 0.01, step)
+    np.testing.assert_allclose(np.abs(efforts).max(axis=0)[:3], 1000.0, rtol=1e-9)
+    assert np.abs(efforts).max() <= 1000.0 * (1 + 1e-9)
+    inertia = np.zeros((krpm4.n, krpm4.n))
+    mujoco.mj_fullM(sim.model, sim.data, inertia)
+    assert inertia[-1, -1] == pytest.approx((3 * 0.05 ** 2 + 1.0) / 12 + 0.25 + 0.01, rel=1e-12)
