@@ -151,6 +151,16 @@ MUTATIONS = [
     Mutation("every simulated joint has the README's rotor inertia 0.01 kg m^2", 'krpm_ros/sim/model.py',
              'ARMATURE = 0.01', 'ARMATURE = 0.02',
              ('test/sim/test_simulator.py::test_an_arm_files_drives_saturate_at_1000_n_m_on_rotors_of_0_01_kg_m2',)),
+    Mutation('trajectory servoing points are stamped 0 (start on receipt)', 'krpm_ros/nodes/rrl_node.py',
+             '            if command.values is not None:  # a servoing point: its rates\n',
+             '            msg.header.stamp = self.get_clock().now().to_msg()\n'
+             '            if command.values is not None:  # a servoing point: its rates\n',
+             ('test/nodes/test_sim_arm.py::'
+              'test_trajectory_servoing_sends_one_point_a_period_ahead_with_its_rates_stamped_0',)),
+    Mutation('trajectory servoing points carry their rates', 'krpm_ros/nodes/rrl_node.py',
+             'msg.points[-1].velocities = command.values.tolist()', 'pass',
+             ('test/nodes/test_sim_arm.py::'
+              'test_trajectory_servoing_sends_one_point_a_period_ahead_with_its_rates_stamped_0',)),
     Mutation('motion that opens every near gap is not slowed', 'krpm_ros/core/collision_avoidance.py',
              '        if closing >= 0.0:\n            continue  # opening',
              '        if False:\n            continue  # opening',
@@ -320,7 +330,10 @@ MUTATIONS = [
               'test_while_the_service_executes_a_plan_only_goal_is_served_and_an_executing_one_rejected',)),
     Mutation("sim_arm_node's joint_states carry the drive torques", 'krpm_ros/sim/simulator.py',
              'self.data.qfrc_actuator.copy()', '0.0 * self.data.qfrc_actuator',
-             ('test/nodes/test_sim_arm.py::test_joint_states_carry_efforts_with_the_mock_arms_qos',)),
+             ('test/nodes/test_sim_arm.py::test_joint_states_carry_efforts_at_500_hz_with_the_mock_arms_qos',)),
+    Mutation("sim_arm_node publishes joint_states at 500 Hz by default", 'krpm_ros/core/parameters.py',
+             "Spec('rate', float, 500.0, 'joint_states rate, Hz.'", "Spec('rate', float, 250.0, 'joint_states rate, Hz.'",
+             ('test/nodes/test_sim_arm.py::test_joint_states_carry_efforts_at_500_hz_with_the_mock_arms_qos',)),
     Mutation('the loop schedule moves to joint_states a period or more apart', 'krpm_ros/core/schedule.py',
              'spaced = self.pending and not slept_through and', 'spaced = False and',
              ('test/core/test_schedule.py::'

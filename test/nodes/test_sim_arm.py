@@ -15,12 +15,13 @@ import numpy as np
 import pytest
 
 from conftest import CONFIG
-from ros_support import arm_and_rrl_node, move_to, positions, stamps, twist, wait_for
+from ros_support import arm_and_rrl_node, move_to, positions, stamps, stream, twist, wait_for
 
 from geometry_msgs.msg import PoseStamped, TwistStamped  # noqa: E402 (ros_support sets the environment)
 from krpm_interfaces.srv import ResetJoints
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory
 
 from krpm_ros.core.arm_file import load_arm
 from krpm_ros.core.goal_move import path_deviation
@@ -54,7 +55,7 @@ def session(request, tmp_path_factory):
                           # servoing streams one moving point at a time: a trajectory controller must take them
                           mock_params={'allow_nonzero_velocity_at_trajectory_end': interface == 'trajectory'},
                           arm_node='sim_arm_node') as client:
-        client.arm, client.maneuver = load_arm(str(CONFIG / maneuver.arm_file)), maneuver
+        client.arm, client.maneuver, client.interface = load_arm(str(CONFIG / maneuver.arm_file)), maneuver, interface
         client.twist_pub = client.node.create_publisher(TwistStamped, '/rrl_node/twist_cmd', 10)
         client.hand_pose = client.record(PoseStamped, '/rrl_node/hand_pose')
         yield client
@@ -80,7 +81,7 @@ def hand(arm, q):
     return np.array([task_vector(arm, forward_kinematics(arm, row)) for row in q])
 
 
-def test_joint_states_carry_efforts_with_the_mock_arms_qos(session):
+def test_joint_states_carry_efforts_at_500_hz_with_the_mock_arms_qos(session):
     if session.maneuver is not MANEUVERS[0]:
         pytest.skip('once per interface: in the Figure 4 session')
     wait_for(lambda: [i for i in session.node.get_publishers_info_by_topic('/joint_states')
@@ -98,6 +99,9 @@ def test_joint_states_carry_efforts_with_the_mock_arms_qos(session):
     assert len(msg.position) == len(msg.velocity) == len(msg.effort) == session.arm.n
     index = [list(msg.name).index(name) for name in session.arm.joint_names]
     np.testing.assert_allclose(np.array(msg.effort)[index], -9.81 * np.array([2.0, 2.0, 2.0, 0.5]), rtol=1e-3)
+    wait_for(lambda: len(session.joint_states.snapshot()) > 100, 10, 'too few joint_states')
+    period = np.median(np.diff(stamps(session.joint_states.snapshot())))
+    assert period == pytest.approx(1 / 500, rel=1e-3)  # at `rate`, 500 Hz by default
 
 
 def test_maneuver_reaches_the_target_within_the_limits_near_the_line(session):
@@ -138,3 +142,26 @@ def test_constant_twist_holds_its_speed(session):
     print(f'{session.maneuver.arm_file}: hand speed {vx:.5f} m/s for 0.1 (z {vz:.2g}, pitch {vp:.2g})')
     assert vx == pytest.approx(0.1, rel=0.02)
     assert abs(vz) < 0.002 and abs(vp) < 0.002
+
+
+def test_trajectory_servoing_sends_one_point_a_period_ahead_with_its_rates_stamped_0(session):
+    # README: on the trajectory interface a twist is sent as MoveIt Servo sends it: one point a period
+    # (1 / rate: 10 ms) ahead, with its rates, header stamp 0 (start on receipt).  Its rates move the hand
+    # at the commanded 0.1 m/s along X (a finite difference of the forward kinematics).
+    if session.interface != 'trajectory' or session.maneuver is not MANEUVERS[0]:
+        pytest.skip('the trajectory interface, in the Figure 4 session')
+    arm = session.arm
+    sent = session.record(JointTrajectory, '/joint_trajectory_controller/joint_trajectory')
+    start_at(session, np.radians(session.maneuver.start))
+    stream(session.twist_pub, twist(x=0.1), 10.0, until=lambda: len(sent.snapshot()) > 50)
+    moving = [m for m in sent.snapshot() if np.any(m.points[-1].velocities)]
+    assert len(moving) > 20
+    for msg in moving:
+        assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (0, 0)
+        assert tuple(msg.joint_names) == tuple(arm.joint_names) and len(msg.points) == 1
+        point = msg.points[0]
+        assert (point.time_from_start.sec, point.time_from_start.nanosec) == (0, 10_000_000)
+    h = 1e-6
+    q, w = (np.array([getattr(m.points[0], f) for m in moving[len(moving) // 2:]]) for f in ('positions', 'velocities'))
+    hand_velocity = (hand(arm, q + h * w) - hand(arm, q)) / h
+    np.testing.assert_allclose(hand_velocity, np.tile([0.1, 0.0, 0.0], (len(q), 1)), atol=2e-3)
