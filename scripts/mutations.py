@@ -161,6 +161,17 @@ MUTATIONS = [
              'msg.points[-1].velocities = command.values.tolist()', 'pass',
              ('test/nodes/test_sim_arm.py::'
               'test_trajectory_servoing_sends_one_point_a_period_ahead_with_its_rates_stamped_0',)),
+    Mutation("move_to's feedback gives the hand's rotation from the target", 'krpm_ros/nodes/move_to_action.py',
+             'orientation_error=angular, code=int(code)', 'orientation_error=linear, code=int(code)',
+             ('test/nodes/test_acceleration_action.py::'
+              'test_the_feedback_gives_the_hands_distance_and_rotation_from_the_target_and_the_loops_code',)),
+    Mutation("move_to's feedback gives the control loop's code", 'krpm_ros/nodes/move_to_action.py',
+             'orientation_error=angular, code=int(code)', 'orientation_error=angular, code=int(code) + 1',
+             ('test/nodes/test_acceleration_action.py::'
+              'test_the_feedback_gives_the_hands_distance_and_rotation_from_the_target_and_the_loops_code',)),
+    Mutation('follow_joint_trajectory feedback comes at 20 Hz by default', 'krpm_ros/core/parameters.py',
+             "Spec('action_monitor_rate', float, 20.0,", "Spec('action_monitor_rate', float, 10.0,",
+             ('test/nodes/test_follow_joint_trajectory.py::test_a_goal_is_followed_to_its_end_with_feedback_and_succeeds',)),
     Mutation('motion that opens every near gap is not slowed', 'krpm_ros/core/collision_avoidance.py',
              '        if closing >= 0.0:\n            continue  # opening',
              '        if False:\n            continue  # opening',

@@ -23,7 +23,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from krpm_ros.core.arm_file import load_arm
-from krpm_ros.core.kinematics import planar_pose
+from krpm_ros.core.kinematics import forward_kinematics, planar_pose, task_vector
 from krpm_ros.core.parameters import SIM_ARM_NODE
 from krpm_ros.core.status import Code
 from krpm_ros.nodes.conversions import pose_to_msg
@@ -238,6 +238,27 @@ def test_the_move_to_action_reaches_the_target_with_feedback(pair):
           f'{feedback[0].position_error:.3f} .. {feedback[-1].position_error:.2g} m')
     assert len(feedback) >= 10 and np.all(np.diff(progress) >= 0) and progress[-1] == 1.0
     assert feedback[0].position_error > 0.5 > 0.01 > feedback[-1].position_error
+
+
+def test_the_feedback_gives_the_hands_distance_and_rotation_from_the_target_and_the_loops_code(pair):
+    # Figure 4's move with the hand also to turn 20 deg: the plan is a straight line in (X, Z, pitch), so
+    # while the arm follows it the rotation left is the distance left times 20 deg over the distance at the
+    # start; the code is the loop's (the move starts within the limits: OK or a limit it keeps)
+    reset(pair)
+    turn = np.radians(20.0)
+    start = task_vector(ARM, forward_kinematics(ARM, START))
+    distance = np.linalg.norm(start[:2] - [3.0, 0.0])
+    handle, feedback = send(pair, target=planar_pose(3.0, 0.0, turn))
+    status, result = result_of(handle)
+    assert status == GoalStatus.STATUS_SUCCEEDED, result.message
+    under_way = [f for f in feedback if f.position_error > 0.1 * distance]
+    ratio = np.array([f.orientation_error / f.position_error for f in under_way])
+    print(f'rotation over distance left {ratio.min():.4f} .. {ratio.max():.4f} rad/m (the line: '
+          f'{turn / distance:.4f}); codes {sorted({Code(f.code).name for f in feedback})}')
+    assert len(under_way) >= 5
+    np.testing.assert_allclose(ratio, turn / distance, rtol=0.1)  # the simulated arm lags the plan by up to 6%
+    assert {f.code for f in feedback} <= {Code.OK, Code.VELOCITY_LIMITED, Code.JOINT_BOUND}
+    assert feedback[-1].orientation_error < 1e-3 and feedback[-1].code == Code.OK
 
 
 @pytest.mark.parametrize('fields, code, words', [
