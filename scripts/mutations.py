@@ -171,7 +171,12 @@ MUTATIONS = [
               'test_the_feedback_gives_the_hands_distance_and_rotation_from_the_target_and_the_loops_code',)),
     Mutation('follow_joint_trajectory feedback comes at 20 Hz by default', 'krpm_ros/core/parameters.py',
              "Spec('action_monitor_rate', float, 20.0,", "Spec('action_monitor_rate', float, 10.0,",
-             ('test/nodes/test_follow_joint_trajectory.py::test_a_goal_is_followed_to_its_end_with_feedback_and_succeeds',)),
+             ('test/nodes/test_follow_joint_trajectory.py::'
+              'test_a_goal_is_followed_to_its_end_with_feedback_and_succeeds',)),
+    Mutation('a move_to waits 2 s for the action server', 'krpm_ros/nodes/plan_goals.py',
+             'SERVER_WAIT = 2.0', 'SERVER_WAIT = 6.0',
+             ('test/nodes/test_trajectory_execution.py::'
+              'test_without_the_action_server_a_move_to_fails_naming_the_action',)),
     Mutation('motion that opens every near gap is not slowed', 'krpm_ros/core/collision_avoidance.py',
              '        if closing >= 0.0:\n            continue  # opening',
              '        if False:\n            continue  # opening',
@@ -343,7 +348,8 @@ MUTATIONS = [
              'self.data.qfrc_actuator.copy()', '0.0 * self.data.qfrc_actuator',
              ('test/nodes/test_sim_arm.py::test_joint_states_carry_efforts_at_500_hz_with_the_mock_arms_qos',)),
     Mutation("sim_arm_node publishes joint_states at 500 Hz by default", 'krpm_ros/core/parameters.py',
-             "Spec('rate', float, 500.0, 'joint_states rate, Hz.'", "Spec('rate', float, 250.0, 'joint_states rate, Hz.'",
+             "Spec('rate', float, 500.0, 'joint_states rate, Hz.'",
+             "Spec('rate', float, 250.0, 'joint_states rate, Hz.'",
              ('test/nodes/test_sim_arm.py::test_joint_states_carry_efforts_at_500_hz_with_the_mock_arms_qos',)),
     Mutation('the loop schedule moves to joint_states a period or more apart', 'krpm_ros/core/schedule.py',
              'spaced = self.pending and not slept_through and', 'spaced = False and',

@@ -4,6 +4,7 @@ target with the controller's SUCCESSFUL result, a ~/stop cancels the goal and th
 of the controller (its path tolerance) is the move_to's answer, in its words."""
 
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -24,6 +25,7 @@ FIGURE4 = BY_NAME['figure4_graded']
 ARM = load_arm(str(CONFIG / FIGURE4.arm_file))
 START = deg(*FIGURE4.start)
 TARGET = planar_pose(FIGURE4.target[0], FIGURE4.target[1], np.radians(FIGURE4.target[2]))
+LOAD_SLACK = 3.0  # s: the plan and a loaded machine's pauses, beside the 2 s wait for the action server
 JOINT3_LIMIT = -100.0  # deg: Figure 4's joint 3 limit, which the graded weighting keeps
 
 
@@ -111,7 +113,11 @@ def test_without_the_action_server_a_move_to_fails_naming_the_action(pair, tmp_p
         wait_for(lambda: status.last() is not None and status.last().code != Code.NO_JOINT_STATE, 30,
                  lambda: f'rrl_remapped did not come up: {lost.output()}')
         reset(pair)
+        asked = time.monotonic()
         response = move_to(pair, TARGET, steps=FIGURE4.steps, node='/rrl_remapped')
+        answered = time.monotonic() - asked
+        print(f'\nanswered {answered:.2f} s after the request (the plan, then 2 s waiting for the action server)')
+        assert 2.0 <= answered < 2.0 + LOAD_SLACK
         assert (response.success, response.code) == (False, Code.EXECUTION_FAILED)
         assert response.message == ('no action server /nowhere/follow_joint_trajectory to execute the plan: is the '
                                     'joint_trajectory_controller running (or remap the action)?')
