@@ -50,4 +50,5 @@ else
   python bench/start_time.py
   python bench/concurrent_start.py
 fi
-echo "[bench] figures in out/bench/*.json"
+python -m krpm_ros.tools.study -o docs/study  # the study's table for the README's seed: docs/study/table.md
+echo "[bench] figures in out/bench/*.json, docs/performance.md and docs/study/"

@@ -315,20 +315,22 @@ def figure4_text(found: dict) -> str:
     return '\n'.join(lines)
 
 
-def write_study(rows: list, out: Path, found: dict) -> Path:
+def write_study(rows: list, out: Path, found: dict, command: str) -> Path:
     """table.md (the tables and the findings) and reached.png in `out`.
 
     Args:
         rows: [Row].
         out: the directory (created).
         found: figure4_findings.
+        command: the command line that ran the study (the table says how it was made, and when).
 
     Returns:
         The path of table.md.
     """
     out.mkdir(parents=True, exist_ok=True)
     table = out / 'table.md'
-    table.write_text('# Reach-avoidance study\n\n' + (__doc__ or '') + '\n' + markdown_table(rows) +
+    made = f'`{command}`, {time.strftime("%Y-%m-%d")}.\n\n'
+    table.write_text('# Reach-avoidance study\n\n' + made + (__doc__ or '') + '\n' + markdown_table(rows) +
                      '\n\n## What the numbers say\n\n' + findings(rows) +
                      '\n\n## The paper\'s Figure 4 finding on each arm\n\n' + figure4_text(found) + '\n')
     plot(rows, out / 'reached.png')

@@ -21,7 +21,8 @@ def main(argv=None):
     rows = run_study(default_config(), args.targets, args.seed, progress=lambda line: print(line, flush=True))
     print('[study] the paper\'s Figure 4 finding on each arm...', flush=True)
     found = figure4_findings(study_arms(default_config()), range(args.seed, args.seed + 10))
-    print(f'[study] {write_study(rows, args.out, found)} and reached.png')
+    command = f'study --targets {args.targets} --seed {args.seed}'
+    print(f'[study] {write_study(rows, args.out, found, command)} and reached.png')
     return 0
 
 

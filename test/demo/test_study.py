@@ -24,8 +24,9 @@ def test_the_study_covers_every_arm_and_weighting(tmp_path):
         assert r.moves == (8 if r.arm == 'krpm4' else 6)  # 2 uniform, near a limit, near a singular (+ Figs 5, 6)
         assert 0.0 <= r.reached_inside <= 1.0 and r.violations + r.stopped <= r.moves and r.time_ms > 0.0
     found = figure4_findings({'krpm4': study_arms(CONFIG)['krpm4']}, range(1))
-    table = write_study(rows, tmp_path, found).read_text()
+    table = write_study(rows, tmp_path, found, 'study --targets 2 --seed 7').read_text()
     assert table.count('\n| ') >= len(rows) + 2 and 'What the numbers say' in table
+    assert '`study --targets 2 --seed 7`' in table  # how it was made
     assert (tmp_path / 'reached.png').stat().st_size > 10_000
 
 
@@ -54,3 +55,21 @@ def test_the_near_singular_targets_are_near_singular_configurations():
             return np.median([np.linalg.cond(jacobian(arm, r.final_positions) @ jacobian(arm, r.final_positions).T)
                               for r in results])
         assert condition('near_singular') > 10 * condition('uniform'), name
+
+
+def test_the_readmes_findings_hold_for_seed_2026():
+    # README (Task axes, The study), for the README's seed and counts: controlling the position alone reaches
+    # more targets inside the limits than the full pose on every spatial arm under every weighting; no
+    # weighting keeps every full-pose line inside them; the UR5 gains little from any; and the paper's
+    # Figure 4 finding is not general: on some arm algorithm 2 or 3 also ends in the zone, or 1 does not
+    rows = run_study(CONFIG, count=50, seed=2026)
+    reached = {(r.arm, r.algorithm): r.reached_inside for r in rows}
+    for arm in ('panda', 'ur5', 'xarm7'):
+        gains = {a: reached[f'{arm} position', a] - reached[arm, a] for a in ALGORITHMS}
+        print(f'{arm}: position only reaches {min(gains.values()):.0%} to {max(gains.values()):.0%} more')
+        assert min(gains.values()) > 0.0, gains
+    assert max(share for (arm, _), share in reached.items() if 'position' not in arm) < 1.0
+    assert max(reached['ur5', a] for a in ALGORITHMS) - reached['ur5', 'none'] <= 0.02
+    found = figure4_findings(study_arms(CONFIG), range(2026, 2036))
+    assert any(inside['tolerance_release'] or inside['graded'] or inside['tolerance'] < count
+               for count, inside in found.values()), found
