@@ -268,7 +268,7 @@ MUTATIONS = [
     Mutation('move_to plans are timed with the jerk limits', 'krpm_ros/core/trajectory.py',
              'if jerk_limits is not None and np.isfinite(jerk_limits).any() and length > 0.0:',
              'if False:',
-             ('test/core/test_jerk.py::test_a_joint_goal_is_timed_within_one_percent_of_ruckigs_time_optimal_move',)),
+             ('test/core/test_jerk.py::test_a_joint_goal_is_timed_as_ruckigs_time_optimal_move',)),
     Mutation('servo commands are jerk-limited when jerk_limits are set', 'krpm_ros/core/pipeline.py',
              'profile = None if jerks is None else', 'profile = None if True else',
              ('test/nodes/test_acceleration_action.py::'

@@ -76,8 +76,8 @@ def test_a_twist_and_its_stop_keep_the_jerk_limit_and_the_line(krpm4, lateness):
     assert np.abs(plain_jerk).max() > 10 * JERK  # the test tests something: without the limit the jerk is far above
     assert np.abs(jerked[-1]).max() == 0.0 and np.abs(jerked).max() > 0.1  # it moved, and it stopped
     # The hand stays near its line while the rates ramp up and down (phase-synchronized where the joints'
-    # accelerations allow, else time-synchronized): 0.5 mm off it without jerk limits, 0.9 mm with (3.1 mm
-    # with late ticks); the profile restarted from each period's average acceleration would leave it by 19 mm
+    # accelerations allow, else time-synchronized); the profile restarted from each period's average
+    # acceleration would leave it by about 19 mm
     hand = np.array([task_vector(krpm4, forward_kinematics(krpm4, a)) for a in angles])
     off, turned = np.abs(hand[:, 1] - hand[0, 1]).max(), np.abs(hand[:, 2] - hand[0, 2]).max()
     print(f'{hand[-1, 0] - hand[0, 0]:.3f} m along x, {off * 1e3:.2f} mm off the line, '
@@ -97,7 +97,7 @@ def test_a_profile_ruckig_refuses_falls_back_to_the_acceleration_limit(krpm4, mo
     assert np.abs(plain).max() > 0.1
 
 
-def test_a_joint_goal_is_timed_within_one_percent_of_ruckigs_time_optimal_move(panda):
+def test_a_joint_goal_is_timed_as_ruckigs_time_optimal_move(panda):
     jerks = np.full(panda.n, 50.0)
     q0 = panda.default_positions
     goal = q0 + np.array([0.5, -0.3, 0.4, 0.6, -0.5, 0.3, 0.8])
@@ -111,7 +111,7 @@ def test_a_joint_goal_is_timed_within_one_percent_of_ruckigs_time_optimal_move(p
     inp.synchronization = Synchronization.Phase  # a straight line in joint space, as ours
     assert Ruckig(panda.n).calculate(inp, optimal) == Result.Working
     print(f'timed {path.duration:.4f} s, ruckig time-optimal {optimal.duration:.4f} s')
-    assert path.duration == pytest.approx(optimal.duration, rel=0.01)
+    assert path.duration == pytest.approx(optimal.duration, rel=1e-4)  # README: within 0.01%
     # ...and the plan's own samples keep the limits: at most the jerk between its (linear) waypoints
     rates = np.diff(path.positions, axis=0) / np.diff(path.times)[:, None]
     assert np.all(np.abs(rates) <= scale * panda.velocity_limits * (1 + 1e-6))
