@@ -177,6 +177,10 @@ MUTATIONS = [
              'SERVER_WAIT = 2.0', 'SERVER_WAIT = 6.0',
              ('test/nodes/test_trajectory_execution.py::'
               'test_without_the_action_server_a_move_to_fails_naming_the_action',)),
+    Mutation("rrl_node's jog topic is its own ~/joint_jog (the README's remap finds it)", 'krpm_ros/nodes/rrl_node.py',
+             "self.loop.subscribe(JointJog, '~/joint_jog', 10)", "self.loop.subscribe(JointJog, 'joint_jog', 10)",
+             ('test/nodes/test_node_config.py::'
+              'test_a_moveit_servo_jog_client_drives_rrl_node_through_the_readmes_remap',)),
     Mutation('motion that opens every near gap is not slowed', 'krpm_ros/core/collision_avoidance.py',
              '        if closing >= 0.0:\n            continue  # opening',
              '        if False:\n            continue  # opening',

@@ -4,16 +4,19 @@ topic), a bad arm file, sim time from a bag."""
 import subprocess
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
 from conftest import CONFIG, MAKER_PANDA
-from ros_support import NodeProcess, RosClient, executable, stamps, wait_for
+from ros_support import NodeProcess, RosClient, executable, positions, stamps, stream, wait_for
 
-from geometry_msgs.msg import PoseStamped  # noqa: E402 (ros_support sets the environment)
+from control_msgs.msg import JointJog  # noqa: E402 (ros_support sets the environment)
+from geometry_msgs.msg import PoseStamped
 from krpm_interfaces.msg import Status
 from krpm_ros.core.controller import Mode
 from rcl_interfaces.srv import GetParameters
+from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
@@ -114,6 +117,7 @@ def test_arm_from_the_robot_description_topic(client, tmp_path):
                     f'package://example-robot-data/robots/panda_description/meshes/collision/link{link}.stl: package '
                     "'example-robot-data' is not installed") in rrl.output()
         assert 'collisions of that link are not checked' in rrl.output()
+        assert "link 'panda_link3' has no collision geometry" in mock.output()  # the arm node says so too
     finally:
         assert (rrl.stop(), mock.stop() if mock else 0) == (0, 0), rrl.output()
 
@@ -141,3 +145,24 @@ def test_a_bag_replayed_on_clock_is_sim_time(client, tmp_path):
             play.terminate()
             play.wait(10)
         assert node.stop() == 0, node.output()
+
+
+def test_a_moveit_servo_jog_client_drives_rrl_node_through_the_readmes_remap(client, tmp_path):
+    # README: `ros2 run krpm_ros rrl_node --ros-args -r /rrl_node/joint_jog:=/servo_node/delta_joint_cmds`
+    # takes the jogs a MoveIt Servo client (a joystick node) publishes there
+    mock = NodeProcess('mock_arm_node', tmp_path)
+    rrl = NodeProcess('rrl_node', tmp_path,
+                      cli=['--ros-args', '-r', '/rrl_node/joint_jog:=/servo_node/delta_joint_cmds'])
+    try:
+        joint_states = client.record_sensor(JointState, '/joint_states')
+        jog = client.node.create_publisher(JointJog, '/servo_node/delta_joint_cmds', 10)
+        wait_for(lambda: jog.get_subscription_count() > 0 and client.status.last() is not None
+                 and client.status.last().code == Status.OK, 30,
+                 lambda: f'rrl_node not up on the remapped topic:\n{rrl.output()}')
+        start = positions([joint_states.last()], ['joint1', 'joint2', 'joint3', 'joint4'])[0]
+        stream(jog, JointJog(joint_names=['joint2'], velocities=[0.2]), 1.0)
+        wait_for(lambda: not any(joint_states.last().velocity), 5, 'the arm did not stop after the jogs')
+        moved = positions([joint_states.last()], ['joint1', 'joint2', 'joint3', 'joint4'])[0] - start
+        assert 0.1 < moved[1] < 0.25 and np.abs(np.delete(moved, 1)).max() < 1e-9, moved
+    finally:
+        assert (rrl.stop(), mock.stop()) == (0, 0), rrl.output()
