@@ -1,7 +1,7 @@
 """rrl_node's control loop with mock_arm_node, both as processes: achieved rate, latency, CPU.
 
     source env.sh && python bench/node_latency.py [--rates 100 500 1000] [--seconds 30] [--repeat 1]
-        [--taskset CPUS] [--rt PRIORITY] [--idle] [--busy] [--arm-file panda.yaml] [--obstacles 10]
+        [--taskset CPUS] [--rt PRIORITY] [--idle] [--busy] [--arm-file panda.yaml] [--obstacles 10] [--udp]
         [--json out/bench/node_latency.json]
 
 For each rate R, mock_arm_node publishes joint_states at R Hz and rrl_node runs its loop at
@@ -31,10 +31,13 @@ target under load: 500 Hz held in >= 98% of the periods with a p99 latency <= 2 
 self pairs are then checked every tick (check_collisions is on by default).
 --obstacles N: N primitives on collision_object, scattered about the arm's links as bench/core_bench.py times
 them (bench/scene.py), so each tick checks every link against them too.
+--udp: every node over UDP only, as the README's advice for nodes that may be killed (its CPU beside
+shared memory's: the section node_latency_udp beside node_latency).
 Nothing else of the bench runs during the window except this process (taking messages every 2 ms).
 """
 
 import argparse
+import os
 import re
 import subprocess
 import sys
@@ -197,10 +200,14 @@ def main():
     parser.add_argument('--busy', action='store_true', help='a process keeps one core busy the whole time')
     parser.add_argument('--arm-file', help='the arm file of both nodes (default: the paper\'s 4-joint arm)')
     parser.add_argument('--obstacles', type=int, default=0, help='primitives on collision_object (default: none)')
+    parser.add_argument('--udp', action='store_true',
+                        help='every node over UDP only (FASTDDS_BUILTIN_TRANSPORTS=UDPv4), not shared memory')
     add_json_option(parser, 'node_latency')
     args = parser.parse_args()
-    if args.arm_file and args.json == OUT / 'node_latency.json':  # a section of its own in docs/performance.md
-        args.json = OUT / f'node_latency_{Path(args.arm_file).stem}.json'
+    if args.json == OUT / 'node_latency.json' and (args.arm_file or args.udp):  # its own section in docs/
+        args.json = OUT / ('node_latency_udp.json' if args.udp else f'node_latency_{Path(args.arm_file).stem}.json')
+    if args.udp:  # the nodes and this process's client inherit it
+        os.environ['FASTDDS_BUILTIN_TRANSPORTS'] = 'UDPv4'
     prefix = (('taskset', '-c', args.taskset) if args.taskset else ()) + (('chrt', '-f', str(args.rt)) if args.rt else ())
     # One core kept busy the whole time, at the nodes' priority (not niced): they take their share from it.
     spinner = subprocess.Popen([sys.executable, '-c', 'while True: pass']) if args.busy else None
@@ -265,7 +272,7 @@ def main():
     print_targets(figures, BUSY_TARGETS if args.busy else ARM_TARGETS if args.arm_file else TARGETS)
     write_json(args.json, {'benchmark': 'node_latency', 'seconds': args.seconds, 'repeat': args.repeat,
                            'taskset': args.taskset, 'rt_priority': args.rt, 'idle': args.idle, 'busy': args.busy,
-                           'arm_file': args.arm_file, 'obstacles': args.obstacles,
+                           'arm_file': args.arm_file, 'obstacles': args.obstacles, 'udp': args.udp,
                            'target': '1000 Hz held, p99 latency <= 1 ms', 'rates': figures})
 
 

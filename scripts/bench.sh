@@ -33,6 +33,7 @@ if ((QUICK)); then
   python bench/node_latency.py --seconds 10
   python bench/node_latency.py --rates 500 --busy --seconds 10 --json out/bench/node_latency_busy.json
   python bench/node_latency.py --rates 500 --seconds 10 --arm-file panda.yaml --obstacles 10
+  python bench/node_latency.py --rates 500 --seconds 10 --udp
   python bench/service_round_trip.py --calls 100
   python bench/node_memory.py --minutes 1
   python bench/start_time.py
@@ -45,6 +46,7 @@ else
   python bench/node_latency.py --seconds 30
   python bench/node_latency.py --rates 500 --busy --seconds 30 --json out/bench/node_latency_busy.json
   python bench/node_latency.py --rates 500 --seconds 30 --arm-file panda.yaml --obstacles 10
+  python bench/node_latency.py --rates 500 --seconds 30 --udp
   python bench/service_round_trip.py --calls 500
   python bench/node_memory.py --minutes 10
   python bench/start_time.py
