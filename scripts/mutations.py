@@ -181,6 +181,9 @@ MUTATIONS = [
              "self.loop.subscribe(JointJog, '~/joint_jog', 10)", "self.loop.subscribe(JointJog, 'joint_jog', 10)",
              ('test/nodes/test_node_config.py::'
               'test_a_moveit_servo_jog_client_drives_rrl_node_through_the_readmes_remap',)),
+    Mutation("plot_bag's markers.png shows six moments of the run", 'krpm_ros/demo/report.py',
+             'MARKER_SNAPSHOTS = 6', 'MARKER_SNAPSHOTS = 3',
+             ('test/demo/test_demo.py::test_figures_decode_to_drawn_images_of_their_size[markers.png]',)),
     Mutation('motion that opens every near gap is not slowed', 'krpm_ros/core/collision_avoidance.py',
              '        if closing >= 0.0:\n            continue  # opening',
              '        if False:\n            continue  # opening',

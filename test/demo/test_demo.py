@@ -91,7 +91,8 @@ def test_demo_runs_and_says_where_the_outputs_are(demo_run):
 
 # figsize (inches) x the 110 dpi of krpm_ros/demo/figures.py: the pixel size each figure must have
 FIGURE_SIZES = {'figure4.png': (825, 495), 'joints.png': (880, 440), 'hand_path.png': (715, 605),
-                'weights.png': (880, 440), 'figure4_jerk.png': (825, 770), 'collision.png': (924, 506)}
+                'weights.png': (880, 440), 'figure4_jerk.png': (825, 770), 'collision.png': (924, 506),
+                'markers.png': (1386, 836)}  # the markers of six moments: 3 x 2 panels of 4.2 x 3.8 in
 
 
 @pytest.mark.parametrize('name', sorted(FIGURE_SIZES))
