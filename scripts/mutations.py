@@ -184,6 +184,11 @@ MUTATIONS = [
     Mutation("plot_bag's markers.png shows six moments of the run", 'krpm_ros/demo/report.py',
              'MARKER_SNAPSHOTS = 6', 'MARKER_SNAPSHOTS = 3',
              ('test/demo/test_demo.py::test_figures_decode_to_drawn_images_of_their_size[markers.png]',)),
+    Mutation('the trajectory topic drops what the action rejects', 'krpm_ros/nodes/arm_node.py',
+             'if (problem := trajectory_refusal(self.arm.joint_names, trajectory, now, moving_end)) is not None:',
+             'if (problem := None) is not None:',
+             ('test/nodes/test_follow_joint_trajectory.py::'
+              'test_a_trajectory_the_controller_would_not_take_is_dropped_from_the_topic_saying_why',)),
     Mutation('motion that opens every near gap is not slowed', 'krpm_ros/core/collision_avoidance.py',
              '        if closing >= 0.0:\n            continue  # opening',
              '        if False:\n            continue  # opening',

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import yaml
 from conftest import CONFIG, deg
-from ros_support import NodeProcess, RosClient, positions, wait_for
+from ros_support import NodeProcess, RosClient, more_joint_states, positions, stream, wait_for
 
 from action_msgs.msg import GoalStatus  # noqa: E402 (ros_support sets the environment)
 from builtin_interfaces.msg import Duration
@@ -128,7 +128,8 @@ def test_a_goal_is_followed_to_its_end_with_feedback_and_succeeds(arm):
     assert np.all((desired >= np.minimum(START, END) - 1e-9) & (desired <= np.maximum(START, END) + 1e-9))
 
 
-@pytest.mark.parametrize('change, words', [
+# What the controller refuses (and the node: times and positions not finite), in its words
+REFUSED = [
     (lambda g: g.trajectory.joint_names.pop(), "Joints on incoming trajectory don't match the controller joints."),
     (lambda g: g.trajectory.joint_names.__setitem__(0, 'elbow'), "Incoming joint elbow doesn't match"),
     (lambda g: g.trajectory.points.clear(), 'Empty trajectory received.'),
@@ -142,13 +143,34 @@ def test_a_goal_is_followed_to_its_end_with_feedback_and_succeeds(arm):
     (lambda g: setattr(g.trajectory.points[0], 'effort', [1.0] * 4), "only supported for controllers using the "
      "'effort' command interface"),
     (lambda g: g.trajectory.points[0].positions.__setitem__(1, float('nan')), 'every time and position finite'),
-])
+]
+
+
+@pytest.mark.parametrize('change, words', REFUSED)
 def test_a_goal_the_controller_would_not_take_is_rejected_saying_why(arm, change, words):
     bad = goal([(0.5, START), (1.0, END)])
     change(bad)
     run = Execution(arm, bad)
     assert not run.handle.accepted
     wait_for(lambda: words in arm.process.output(), 10, lambda: f'the log does not say {words!r}')
+
+
+@pytest.mark.parametrize('change, words', REFUSED)
+def test_a_trajectory_the_controller_would_not_take_is_dropped_from_the_topic_saying_why(arm, change, words):
+    # README: "The topic drops the same ones", in the same words (logged once per 2 s: sent until it is said),
+    # and the arm stays at the start (within back_to_start's goal tolerance), far from the bad one's end
+    back_to_start(arm)
+    bad = goal([(0.5, START), (1.0, END)])
+    change(bad)
+    logged = len(arm.process.output())
+
+    def said():
+        new = arm.process.output()[logged:].splitlines()
+        return any('trajectory ignored:' in line and words in line for line in new)
+    stream(arm.topic, bad.trajectory, 10.0, until=said)
+    assert said(), arm.process.output()[logged:]
+    seen = more_joint_states(arm, 20)
+    assert np.abs(positions(arm.joint_states.snapshot()[seen:], NAMES) - START).max() < 0.01
 
 
 def test_a_trajectory_into_a_hard_stop_violates_the_path_tolerance_and_the_arm_holds(arm):
