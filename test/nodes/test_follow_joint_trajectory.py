@@ -159,6 +159,8 @@ def test_a_goal_the_controller_would_not_take_is_rejected_saying_why(arm, change
 def test_a_trajectory_the_controller_would_not_take_is_dropped_from_the_topic_saying_why(arm, change, words):
     # README: "The topic drops the same ones", in the same words (logged once per 2 s: sent until it is said),
     # and the arm stays at the start (within back_to_start's goal tolerance), far from the bad one's end
+    if arm.arm_node != 'mock_arm_node':
+        pytest.skip("on one arm node: both take the topic in arm_node.py's ArmNode")
     back_to_start(arm)
     bad = goal([(0.5, START), (1.0, END)])
     change(bad)
