@@ -73,6 +73,10 @@ def test_every_default_the_readme_quotes_is_the_tables():
                      'stopped_velocity_tolerance', 'action_monitor_rate', 'physics_rate', 'command_timeout',
                      'self_collision_proximity_threshold', 'scene_collision_proximity_threshold',
                      'collision_halt_distance'}, found
+    # ...and the defaults it gives in words
+    assert '`damping` (damped least squares, off)' in text and RRL_NODE['damping'].default == 0.0
+    assert '(`collision_avoidance: redundancy`, the default)' in text
+    assert RRL_NODE['collision_avoidance'].default == 'redundancy'
 
 
 @pytest.mark.parametrize('name, spec', list((ARM | RRL_NODE | MOCK_ARM_NODE | SIM_ARM_NODE).items()))
