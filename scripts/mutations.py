@@ -189,6 +189,9 @@ MUTATIONS = [
              'if (problem := None) is not None:',
              ('test/nodes/test_follow_joint_trajectory.py::'
               'test_a_trajectory_the_controller_would_not_take_is_dropped_from_the_topic_saying_why',)),
+    Mutation('NO_JOINT_STATE counts the matched publishers of joint_states', 'krpm_ros/nodes/rrl_node.py',
+             "f' ({sub.get_publisher_count()} publisher(s)", "f' ({0} publisher(s)",
+             ('test/nodes/test_readme_claims_fed.py::test_no_joint_state_zero_velocity_then_nothing_and_no_plan',)),
     Mutation('motion that opens every near gap is not slowed', 'krpm_ros/core/collision_avoidance.py',
              '        if closing >= 0.0:\n            continue  # opening',
              '        if False:\n            continue  # opening',

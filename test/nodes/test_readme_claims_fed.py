@@ -167,6 +167,14 @@ def test_no_joint_state_zero_velocity_then_nothing_and_no_plan(puppet):
     assert all(not np.any(m.data) for m in puppet.commands.snapshot())
     response = puppet_plan(puppet)
     assert not response.success and response.code == Code.NO_JOINT_STATE, response.message
+    # ...and a publisher matched whose messages do not come (a driver that is up but silent) is counted
+    silent = puppet.node.create_publisher(JointState, '/puppet/joint_states', 10)
+    try:
+        wait_for(lambda: puppet.status.last().message.endswith('(1 publisher(s) of /puppet/joint_states matched)'),
+                 10, lambda: f'the silent publisher is not counted: {puppet.status.last().message!r}')
+        assert puppet.status.last().code == Code.NO_JOINT_STATE
+    finally:
+        puppet.node.destroy_publisher(silent)
 
 
 def test_joint_states_are_matched_by_name(puppet):
