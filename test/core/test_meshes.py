@@ -112,6 +112,21 @@ def test_a_mesh_capsule_is_never_farther_than_the_meshes_hull(example_robot_data
     print(f'capsule nearer than the hull by at most {max(largest_gap) * 1e3:.0f} mm', end=' ')
 
 
+def test_the_panda_capsules_are_2_2_to_3_4_times_their_meshes_hulls(panda):
+    # README: the capsules fitted to franka_description's meshes are 2.2-3.4 times the volume of each mesh's
+    # convex hull (coal's qhull, on the vertices assimp reads): what a capsule costs in clearance
+    ratios = []
+    for capsule in panda.capsules:
+        points = coal.StdVec_Vec3s()
+        points.extend(list(coal_vertices(DATA / 'panda_description' / 'meshes' / 'collision' /
+                                         f'link{capsule.frame}.stl')))
+        hull = coal.Convex.convexHull(points, True, 'Qt').computeVolume()
+        length = np.linalg.norm(np.subtract(capsule.b, capsule.a))
+        ratios.append((np.pi * capsule.radius ** 2 * length + 4 / 3 * np.pi * capsule.radius ** 3) / hull)
+    print(f'capsule / hull volume {min(ratios):.2f} .. {max(ratios):.2f}', end=' ')
+    assert 2.2 <= min(ratios) and max(ratios) < 3.45
+
+
 @pytest.mark.parametrize('writer, name', [(write_binary_stl, 'm.stl'), (write_ascii_stl, 'm.STL'),
                                           (write_obj, 'm.obj'), (write_dae, 'm.dae')])
 def test_each_format_makers_ship_is_read_as_assimp_reads_it(tmp_path, writer, name):
