@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import yaml
 from conftest import CONFIG, deg
-from ros_support import NodeProcess, RosClient, more_joint_states, positions, stream, wait_for
+from ros_support import NodeProcess, RosClient, more_joint_states, parameters, positions, stream, wait_for
 
 from action_msgs.msg import GoalStatus  # noqa: E402 (ros_support sets the environment)
 from builtin_interfaces.msg import Duration
@@ -250,6 +250,33 @@ def test_a_velocity_or_position_command_or_a_reset_preempts_the_running_goal(arm
         commands.publish(Float64MultiArray(data=[0.0] * len(NAMES) if interface == 'velocity' else
                                            now_at(arm).tolist()))
     assert run.result() == (GoalStatus.STATUS_ABORTED, Result.INVALID_GOAL, f'Current goal preempted by {by}.')
+
+
+def test_the_latest_command_of_any_interface_drives_the_arm(arm):
+    # README: "The latest command, of any interface or the action, drives the arm": a velocity command that
+    # stays fresh (command_timeout 5 s here) moves it until a position command puts it at its angles and holds
+    # it, a trajectory on the topic takes it from there, and a velocity command moves it again
+    if arm.arm_node != 'mock_arm_node':
+        pytest.skip('the kinematic arm: at a position command exactly at once')
+    back_to_start(arm)
+    velocity, position = (arm.node.create_publisher(Float64MultiArray, f'/{name}_controller/commands', 10)
+                          for name in ('velocity', 'position'))
+    wait_for(lambda: velocity.get_subscription_count() > 0 and position.get_subscription_count() > 0, 10,
+             'the command topics are not subscribed')
+    with parameters(arm, node='/mock_arm_node', command_timeout=5.0):
+        velocity.publish(Float64MultiArray(data=[0.2, 0.0, 0.0, 0.0]))
+        wait_for(lambda: now_at(arm)[0] > START[0] + 0.02, 5, 'the velocity command did not move the arm')
+        position.publish(Float64MultiArray(data=END.tolist()))
+        wait_for(lambda: np.array_equal(now_at(arm), END), 5, 'the position command did not put the arm there')
+        seen = more_joint_states(arm, 20)  # held there: the velocity command, still fresh, drives no more
+        assert np.all(positions(arm.joint_states.snapshot()[seen:], NAMES) == END)
+        arm.topic.publish(trajectory([(0.5, START)]))
+        wait_for(lambda: np.abs(now_at(arm) - START).max() < 1e-9, 5, 'the trajectory did not take the arm back')
+        velocity.publish(Float64MultiArray(data=[0.0, -0.2, 0.0, 0.0]))
+        wait_for(lambda: now_at(arm)[1] < START[1] - 0.02, 5, 'the second velocity command did not move the arm')
+        velocity.publish(Float64MultiArray(data=[0.0] * 4))
+    arm.node.destroy_publisher(velocity)
+    arm.node.destroy_publisher(position)
 
 
 def test_a_goals_tolerances_for_an_unknown_joint_leave_the_defaults(arm):
