@@ -399,6 +399,10 @@ MUTATIONS = [
     Mutation("the servo's damping default is rrl_node's documented one", 'krpm_ros/core/servo.py',
              "damping: float = RRL_NODE['damping'].default", 'damping: float = 0.05',
              ('test/core/test_parameters.py::test_servo_settings_defaults_are_the_documented_ones',)),
+    Mutation("speed_override's range is the README's 0..1", 'krpm_ros/core/parameters.py',
+             "'move_to plans are timed by trajectory_speed_scale.', (0.0, 1.0)),",
+             "'move_to plans are timed by trajectory_speed_scale.', (0.0, 2.0)),",
+             ('test/core/test_parameters.py::test_every_range_the_readme_quotes_is_the_tables',)),
 ]
 
 

@@ -16,6 +16,8 @@ from krpm_ros.core.weighting import ALGORITHMS, GradedWeights
 
 README = Path(__file__).resolve().parents[2] / 'README.md'
 NODES = {'rrl_node': ARM | RRL_NODE, 'mock_arm_node': ARM | MOCK_ARM_NODE, 'sim_arm_node': ARM | SIM_ARM_NODE}
+TABLES = (ARM, RRL_NODE, MOCK_ARM_NODE, SIM_ARM_NODE)
+NUMBER = r'(-?\d+(?:\.\d+)?(?:e-?\d+)?)'  # a number as the README writes it
 
 
 @pytest.mark.parametrize('node', NODES)
@@ -54,18 +56,21 @@ def test_readme_names_every_arm_node_parameter():
     assert not missing, missing
 
 
+def readme_prose():
+    """The README without its code blocks."""
+    return re.sub(r'```.*?```', '', README.read_text(), flags=re.DOTALL)
+
+
 def test_every_default_the_readme_quotes_is_the_tables():
     # Wherever the README gives a parameter's default in its words -- `rate` (100 Hz), `collision_halt_distance`
     # (0.01 m), `command_timeout`, 0.1 s by default -- the value is that parameter's default in one of the nodes'
     # tables (a name two nodes share, as rate, is the default of one of them)
-    text = re.sub(r'```.*?```', '', README.read_text(), flags=re.DOTALL)
-    number = r'(-?\d+(?:\.\d+)?(?:e-?\d+)?)'
-    quoted = re.findall(rf'`(\w+)`\s+\({number}(?:\s+[\w/^]+)?[):,;]', text)
-    quoted += re.findall(rf'`(\w+)`,\s+{number}\s+[\w/^]+\s+by\s+default', text)
-    tables = (ARM, RRL_NODE, MOCK_ARM_NODE, SIM_ARM_NODE)
+    text = readme_prose()
+    quoted = re.findall(rf'`(\w+)`\s+\({NUMBER}(?:\s+[\w/^]+)?[):,;]', text)
+    quoted += re.findall(rf'`(\w+)`,\s+{NUMBER}\s+[\w/^]+\s+by\s+default', text)
     found = set()
     for name, value in quoted:
-        owners = [table[name].default for table in tables if name in table]
+        owners = [table[name].default for table in TABLES if name in table]
         if owners:
             found.add(name)
             assert float(value) in owners, f'README: {name} {value}; the tables: {owners}'
@@ -77,6 +82,17 @@ def test_every_default_the_readme_quotes_is_the_tables():
     assert '`damping` (damped least squares, off)' in text and RRL_NODE['damping'].default == 0.0
     assert '(`collision_avoidance: redundancy`, the default)' in text
     assert RRL_NODE['collision_avoidance'].default == 'redundancy'
+
+
+def test_every_range_the_readme_quotes_is_the_tables():
+    # README: `speed_override` (0..1, live), and "a bad value is refused": a number's range is its table's, which
+    # the nodes' descriptors give rclpy to refuse a value outside it with (check leaves numbers to rclpy: a core
+    # Controller configured by hand takes any)
+    quoted = re.findall(rf'`(\w+)`\s+\({NUMBER}\.\.{NUMBER}\b', readme_prose())
+    assert {name for name, _, _ in quoted} >= {'speed_override'}
+    for name, low, high in quoted:
+        ranges = [table[name].range for table in TABLES if name in table]
+        assert (float(low), float(high)) in ranges, f'README: {name} {low}..{high}; the tables: {ranges}'
 
 
 @pytest.mark.parametrize('name, spec', list((ARM | RRL_NODE | MOCK_ARM_NODE | SIM_ARM_NODE).items()))
