@@ -403,6 +403,9 @@ MUTATIONS = [
              "'move_to plans are timed by trajectory_speed_scale.', (0.0, 1.0)),",
              "'move_to plans are timed by trajectory_speed_scale.', (0.0, 2.0)),",
              ('test/core/test_parameters.py::test_every_range_the_readme_quotes_is_the_tables',)),
+    Mutation('a joint goal or jog with a repeated joint name is refused, naming it', 'krpm_ros/core/inputs.py',
+             '    if len(set(names)) != len(names):\n', '    if False:\n',
+             ('test/core/test_controller.py::test_a_bad_joint_goal_is_refused_in_words',)),
 ]
 
 

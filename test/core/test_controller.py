@@ -320,6 +320,7 @@ def test_a_joint_goal_is_planned_in_joint_space_the_joints_not_named_where_they_
 
 @pytest.mark.parametrize('names, positions, words', [
     (['joint9'], [0.1], "joint goal: unknown joints ['joint9']"),
+    (['joint2', 'joint4', 'joint2'], [0.1, 0.2, 0.3], "joint goal: repeated joint names ['joint2']"),
     (['joint1', 'joint2'], [0.1], 'joint goal: 2 names but 1 joint_positions'),
     ([], [0.1, 0.2], 'joint goal: 4 names but 2 joint_positions'),
     (['joint2'], [np.inf], 'joint goal: NaN or infinite joint_positions'),
