@@ -406,6 +406,19 @@ MUTATIONS = [
     Mutation('a joint goal or jog with a repeated joint name is refused, naming it', 'krpm_ros/core/inputs.py',
              '    if len(set(names)) != len(names):\n', '    if False:\n',
              ('test/core/test_controller.py::test_a_bad_joint_goal_is_refused_in_words',)),
+    Mutation("JOINT_BOUND says the whole percentage of the command the others do (floored)", 'krpm_ros/core/servo.py',
+             "f'the others do {np.floor(share * 100):.0f}% of the command'",
+             "f'the others do {np.round(share * 100):.0f}% of the command'",
+             ('test/core/test_hard_limits.py::test_joint_bound_says_what_share_of_the_command_the_others_do[0.001-the '
+              'others do 41% of the command]',)),
+    Mutation('JOINT_BOUND says "stopped: the command needs them" when the others can do none of it',
+             'krpm_ros/core/servo.py', "if share > 0.0 else\n", "if share >= 0.0 else\n",
+             ('test/core/test_hard_limits.py::test_joint_bound_says_what_share_of_the_command_the_others_do[0.0-'
+              'stopped: the command needs them]',)),
+    Mutation('JOINT_BOUND says "the others do all of the command" when they do', 'krpm_ros/core/servo.py',
+             "'the others do all of the command' if share >= 1.0 else",
+             "'the others do all of the command' if share >= 2.0 else",
+             ('test/core/test_hard_limits.py::test_joint_bound_says_when_the_others_do_all_of_the_command',)),
 ]
 
 

@@ -11,7 +11,7 @@ import pytest
 from krpm_ros.core.controller import Controller
 from krpm_ros.core.hard_limits import brake_to_reach, braking_bounds
 from krpm_ros.core.joint_commands import POSITION, TRAJECTORY
-from krpm_ros.core.kinematics import forward_kinematics, task_error
+from krpm_ros.core.kinematics import forward_kinematics, jacobian, task_error
 from krpm_ros.core.parameters import RRL_NODE, defaults
 from krpm_ros.core.rrl import bounded_rrl_kernel
 from krpm_ros.core.status import Code
@@ -31,14 +31,15 @@ class Clock:
 
 
 class Run:
-    """A controller driving an arm that goes where it is commanded and stops on its limits, for `seconds`."""
+    """A controller driving an arm that goes where it is commanded and stops on its limits, for `seconds`, from
+    joint angles q (default: the arm's)."""
 
-    def __init__(self, arm, command, seconds, lateness=0.0, overrun=1.0, **parameters):
+    def __init__(self, arm, command, seconds, lateness=0.0, overrun=1.0, q=None, **parameters):
         self.arm, self.clock = arm, Clock()
         self.parameters = {**defaults(RRL_NODE, arm), **parameters}
         self.controller = Controller(arm, self.parameters, self.clock, self.clock)
         self.period = 1.0 / self.parameters['rate']
-        q, velocities = arm.default_positions.copy(), np.zeros(arm.n)
+        q, velocities = (arm.default_positions if q is None else q).copy(), np.zeros(arm.n)
         rng = np.random.default_rng(0)
         self.angles, self.rates, self.codes, self.messages, self.commands, self.poses = [], [], [], [], [], []
         for _ in range(round(seconds / self.period)):
@@ -110,6 +111,50 @@ def test_the_other_joints_go_on_with_the_twist_while_one_is_held(panda):
     drift = max(np.linalg.norm(p.position - run.poses[0].position) for p in run.poses)
     print(f'the hand left its place by at most {drift * 1000:.1f} mm')
     assert drift < 0.01, f'the hand left its place by {drift:.4f} m (a turn was commanded)'
+
+
+def one_tick(panda, q, command):
+    """The Panda's first tick at q, through the servo's words unchanged (no acceleration ramp from rest), A = I."""
+    return Run(panda, command, 1.0 / RRL_NODE['rate'].default, q=q, algorithm='none',
+               acceleration_limits=[np.inf] * panda.n)
+
+
+def test_joint_bound_says_when_the_others_do_all_of_the_command(panda):
+    # README: "`panda_joint7 held at the reach limit; the others do all of the command`": the hand turned about
+    # its own axis with joint 7 on the limit the turn would pass; the other six turn it alone
+    q = panda.default_positions.copy()
+    q[6] = panda.upper[6]
+    run = one_tick(panda, q, turning)
+    assert run.messages == ['panda_joint7 held at the reach limit; the others do all of the command']
+    assert run.rates[0, 6] == 0.0
+    np.testing.assert_allclose(jacobian(panda, q) @ run.rates[0], [0, 0, 0, 0, 0, -1.0], atol=1e-9)  # tool z down
+
+
+def pulled_toward_the_base(controller, q):
+    controller.twist(PULL, None)
+
+
+PULL = np.array([-0.1, 0.0, 0.0, 0.0, 0.0, 0.0])  # m/s, the hand along base -X
+
+
+@pytest.mark.parametrize('gap, words', [(1e-3, 'the others do 41% of the command'),
+                                        (0.0, 'stopped: the command needs them')])
+def test_joint_bound_says_what_share_of_the_command_the_others_do(panda, gap, words):
+    # README: "(or `62% of the command`, or `stopped: the command needs them`)".  The ready pose with the shoulder
+    # (joint 2) bent back `gap` above its lower limit, the hand pulled toward the base: joint 2 takes no part in
+    # the arm's self-motion here (the null space of J moves joints 1, 3, 5 and 7), so the others cannot make up
+    # what it may not do: joint 2 goes at its braking bound, half the gap in a period, and the hand does the
+    # share of the pull that this bound is of the rate the pseudo-inverse (A = I) asks of joint 2, along the pull
+    q = panda.default_positions.copy()
+    q[1] = panda.lower[1] + gap
+    J = jacobian(panda, q)
+    assert abs(np.linalg.svd(J)[2][-1][1]) < 1e-9
+    period = 1.0 / RRL_NODE['rate'].default
+    share = 0.5 * gap / period / abs(np.linalg.pinv(J) @ PULL)[1]
+    run = one_tick(panda, q, pulled_toward_the_base)
+    assert run.messages == [f'panda_joint2 held at the reach limit; {words}']
+    assert run.rates[0, 1] == pytest.approx(-0.5 * gap / period)
+    np.testing.assert_allclose(J @ run.rates[0], share * PULL, atol=1e-9)
 
 
 def test_an_arm_that_runs_ahead_of_its_commands_is_never_commanded_past_a_limit(panda):
