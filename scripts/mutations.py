@@ -419,6 +419,9 @@ MUTATIONS = [
              "'the others do all of the command' if share >= 1.0 else",
              "'the others do all of the command' if share >= 2.0 else",
              ('test/core/test_hard_limits.py::test_joint_bound_says_when_the_others_do_all_of_the_command',)),
+    Mutation('only a pose is latched: a twist that replaces a latched pose goal goes stale', 'krpm_ros/core/controller.py',
+             "        latched = command.mode == Mode.POSE and p['latch_pose']", "        latched = p['latch_pose']",
+             ('test/core/test_teleop_decisions.py::test_a_twist_replaces_a_latched_pose_goal',)),
 ]
 
 

@@ -4,7 +4,7 @@ the latched pose goal."""
 import numpy as np
 import pytest
 
-from test_controller import Clock, fed, still_path
+from test_controller import TWIST, Clock, fed, still_path
 from krpm_ros.core.controller import Controller, Mode
 from krpm_ros.core.joint_commands import POSITION
 from krpm_ros.core.kinematics import forward_kinematics, jacobian, planar_pose, task_vector
@@ -231,6 +231,20 @@ def test_stop_drops_a_latched_pose_goal(krpm4, clock):
     q, reports, _ = servo_to(controller, clock, 2.0)
     assert controller.command is None and all(r.mode == Mode.IDLE for r in reports[50:])
     assert np.all(controller.tick(clock()).rates == 0.0)  # ramped down to standing still
+
+
+def test_a_twist_replaces_a_latched_pose_goal(krpm4, clock):
+    """README: a latched pose is a goal until reached "or another command replaces it": a twist drives the hand
+    instead, and goes stale as a twist does; the goal is not taken up again."""
+    controller = fed(make(krpm4, clock, latch_pose=True, acceleration_limits=[np.inf] * krpm4.n), clock)
+    controller.pose(planar_pose(2.2, -1.8, 0.1), None)
+    _, reports, _ = servo_to(controller, clock, 0.5)
+    assert reports[-1].mode == Mode.POSE  # on its way
+    controller.twist(TWIST, None)
+    np.testing.assert_allclose(hand_velocity(controller, clock), TWIST, atol=1e-12)
+    _, reports, speeds = servo_to(controller, clock, 1.0)  # 4 x command_timeout without a twist
+    assert any(r.message.startswith('stopped: twist stale for') for r in reports)
+    assert reports[-1].mode == Mode.IDLE and controller.command is None and speeds[-1] == 0.0
 
 
 def test_without_latch_a_single_pose_goes_stale(controller, clock):
