@@ -422,6 +422,11 @@ MUTATIONS = [
     Mutation('only a pose is latched: a twist that replaces a latched pose goal goes stale', 'krpm_ros/core/controller.py',
              "        latched = command.mode == Mode.POSE and p['latch_pose']", "        latched = p['latch_pose']",
              ('test/core/test_teleop_decisions.py::test_a_twist_replaces_a_latched_pose_goal',)),
+    Mutation('move_to plans take none of the null-space objectives', 'krpm_ros/core/controller.py',
+             '        weighting, code, message = request_weighting(p, steps, algorithm, abig, tolerance)',
+             "        weighting, code, message = request_weighting(\n"
+             "            p, steps, algorithm or ('gradient_projection' if p['posture_gain'] else ''), abig, tolerance)",
+             ('test/core/test_controller.py::test_a_move_to_plan_takes_none_of_the_null_space_objectives',)),
 ]
 
 

@@ -299,6 +299,17 @@ def test_a_move_to_is_planned_with_the_parameters_weighting(controller, clock):
     assert code == Code.OK and result.reached and len(result.positions) >= 11
 
 
+def test_a_move_to_plan_takes_none_of_the_null_space_objectives(controller, clock):
+    # README (Null-space objectives): "move_to plans are the paper's goal move and take none of them"
+    fed(controller, clock)
+    plain = controller.plan(TARGET, None, 80)[0]
+    controller.configure({**controller.parameters, 'posture_gain': 2.0, 'posture': [0.5, 0.5, -0.5, 0.5],
+                          'manipulability_gain': 1.0, 'limit_distance_gain': 1.0})
+    assert controller.servo.settings.objectives.active
+    pulled = controller.plan(TARGET, None, 80)[0]
+    assert plain.reached and np.array_equal(pulled.positions, plain.positions)
+
+
 def test_a_joint_goal_is_planned_in_joint_space_the_joints_not_named_where_they_are(controller, clock):
     fed(controller, clock)
     q = controller.arm.default_positions
