@@ -419,14 +419,20 @@ MUTATIONS = [
              "'the others do all of the command' if share >= 1.0 else",
              "'the others do all of the command' if share >= 2.0 else",
              ('test/core/test_hard_limits.py::test_joint_bound_says_when_the_others_do_all_of_the_command',)),
-    Mutation('only a pose is latched: a twist that replaces a latched pose goal goes stale', 'krpm_ros/core/controller.py',
+    Mutation('only a pose is latched: a twist that replaces a latched pose goal goes stale',
+             'krpm_ros/core/controller.py',
              "        latched = command.mode == Mode.POSE and p['latch_pose']", "        latched = p['latch_pose']",
              ('test/core/test_teleop_decisions.py::test_a_twist_replaces_a_latched_pose_goal',)),
     Mutation('move_to plans take none of the null-space objectives', 'krpm_ros/core/controller.py',
              '        weighting, code, message = request_weighting(p, steps, algorithm, abig, tolerance)',
              "        weighting, code, message = request_weighting(\n"
-             "            p, steps, algorithm or ('gradient_projection' if p['posture_gain'] else ''), abig, tolerance)",
+             "            p, steps, algorithm or ('gradient_projection' if p['posture_gain'] else ''), abig,\n"
+             "            tolerance)",
              ('test/core/test_controller.py::test_a_move_to_plan_takes_none_of_the_null_space_objectives',)),
+    Mutation("the joint-space fallback's via points are seeded", 'krpm_ros/core/goal_move.py',
+             '    rng = np.random.default_rng(0)', '    rng = np.random.default_rng()',
+             ('test/core/test_collision.py::'
+              'test_the_fallbacks_via_points_are_seeded_the_same_request_plans_the_same_path',)),
 ]
 
 

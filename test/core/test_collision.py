@@ -402,6 +402,15 @@ def test_the_joint_space_fallback_goes_around_the_obstacle(krpm4, steps):
     assert clearance >= HALT and [c for q in dense for c in mujoco_judge.contacts(q)] == []  # nor does MuJoCo
 
 
+def test_the_fallbacks_via_points_are_seeded_the_same_request_plans_the_same_path(krpm4):
+    # README: "one of 40 random via points about the middle of the line (seeded: the same request plans the
+    # same path)"
+    controller, target, _ = ball_on_the_plan(krpm4, 80)
+    first, second = (controller.plan(target, None, 80) for _ in range(2))
+    assert first[1] == Code.OK and 'through a via point' in first[2], first[2]
+    assert np.array_equal(first[0].positions, second[0].positions) and first[2] == second[2]
+
+
 def test_collision_matrix_prints_the_disabled_list_of_an_arm_file(capsys, tmp_path):
     from krpm_ros.tools.collision_matrix import main
     assert main(['panda.yaml', '--samples', '300']) == 0
