@@ -433,6 +433,10 @@ MUTATIONS = [
              '    rng = np.random.default_rng(0)', '    rng = np.random.default_rng()',
              ('test/core/test_collision.py::'
               'test_the_fallbacks_via_points_are_seeded_the_same_request_plans_the_same_path',)),
+    Mutation('while paused, twist and pose commands are ignored', 'krpm_ros/core/controller.py',
+             "        if self.paused:\n            return self.refusals.throttled('pause',",
+             "        if False:\n            return self.refusals.throttled('pause',",
+             ('test/core/test_controller.py::test_a_pose_while_paused_is_ignored_and_not_servoed_to_after_the_resume',)),
 ]
 
 

@@ -397,6 +397,19 @@ def test_after_resume_only_a_fresh_command_moves_the_arm_from_the_joints_of_then
     np.testing.assert_allclose(rates, reference.tick(clock()).rates, rtol=1e-12, atol=1e-15)
 
 
+def test_a_pose_while_paused_is_ignored_and_not_servoed_to_after_the_resume(krpm4, clock):
+    # README (PAUSED): "twist and pose commands are ignored"; a latched pose, a goal without a stream, would
+    # otherwise be servoed to once resumed
+    controller = fed(Controller(krpm4, {**defaults(RRL_NODE, krpm4), 'latch_pose': True}, clock, clock), clock)
+    controller.pause(True)
+    assert controller.pose(TARGET, None) == 'paused: command ignored (call ~/pause with data false to resume)'
+    assert controller.command is None and controller.refusals.count == 0
+    controller.pause(False)
+    for _ in range(10):
+        out = fed(controller, clock, 0.01).tick(clock())
+        assert not out.rates.any() and out.message == 'idle'
+
+
 def test_a_move_to_while_paused_is_refused_with_paused(controller, clock):
     fed(controller, clock)
     controller.pause(True)
