@@ -436,7 +436,8 @@ MUTATIONS = [
     Mutation('while paused, twist and pose commands are ignored', 'krpm_ros/core/controller.py',
              "        if self.paused:\n            return self.refusals.throttled('pause',",
              "        if False:\n            return self.refusals.throttled('pause',",
-             ('test/core/test_controller.py::test_a_pose_while_paused_is_ignored_and_not_servoed_to_after_the_resume',)),
+             ('test/core/test_controller.py::'
+              'test_a_pose_while_paused_is_ignored_and_not_servoed_to_after_the_resume',)),
 ]
 
 
