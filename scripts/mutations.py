@@ -438,6 +438,10 @@ MUTATIONS = [
              "        if False:\n            return self.refusals.throttled('pause',",
              ('test/core/test_controller.py::'
               'test_a_pose_while_paused_is_ignored_and_not_servoed_to_after_the_resume',)),
+    Mutation("a JointJog's header is not used (a stamped one is not dropped)", 'krpm_ros/nodes/conversions.py',
+             'np.asarray(msg.velocities, dtype=float), np.asarray(msg.displacements',
+             'np.asarray(msg.velocities, dtype=float) * (msg.header.stamp.sec == 0), np.asarray(msg.displacements',
+             ('test/core/test_teleop_decisions.py::test_a_joint_jogs_header_is_not_used',)),
 ]
 
 
