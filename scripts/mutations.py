@@ -267,7 +267,8 @@ MUTATIONS = [
              ('test/core/test_objectives.py::test_a_posture_on_a_reach_limit_is_approached_and_the_limit_kept',)),
     Mutation('a pose held at its target goes on with the null-space objectives', 'krpm_ros/core/servo.py',
              'if at_target and not s.objectives.active:', 'if at_target:',
-             ('test/core/test_objectives.py::test_a_held_pose_turns_the_arm_onto_the_preferred_posture[none-2.0]',)),
+             ('test/core/test_objectives.py::'
+              'test_a_held_hand_turns_the_arm_onto_the_preferred_posture[none-2.0-pose]',)),
     Mutation('the fallback searches again with A = I where the weights hold it off the solutions near a limit',
              'krpm_ros/core/goal_move.py', 'if q_goal is None and weighting != FixedWeights():', 'if False:',
              ('test/core/test_goal_move.py::'
@@ -442,6 +443,14 @@ MUTATIONS = [
              'np.asarray(msg.velocities, dtype=float), np.asarray(msg.displacements',
              'np.asarray(msg.velocities, dtype=float) * (msg.header.stamp.sec == 0), np.asarray(msg.displacements',
              ('test/core/test_teleop_decisions.py::test_a_joint_jogs_header_is_not_used',)),
+    Mutation('a zero twist moves the arm onto the posture, the hand held', 'krpm_ros/core/servo.py',
+             '        return self._resolve(q, clamp_parts(self.arm, v, s.max_linear_speed, s.max_angular_speed))',
+             "        if not v.any():\n            return self.stop(q, Code.OK, 'zero twist')\n"
+             '        return self._resolve(q, clamp_parts(self.arm, v, s.max_linear_speed, s.max_angular_speed))',
+             ('test/core/test_objectives.py::'
+              'test_a_held_hand_turns_the_arm_onto_the_preferred_posture[none-2.0-twist]',
+              'test/core/test_objectives.py::'
+              'test_a_held_hand_turns_the_arm_onto_the_preferred_posture[graded-20.0-twist]')),
 ]
 
 

@@ -96,9 +96,9 @@ class Clock:
         return self.t
 
 
-def hold_pose(arm, q, seconds, **parameters):
-    """A controller servoing the hand to its pose at q (a pose_cmd stream) for `seconds`, the arm going where
-    it is commanded.
+def hold_hand(arm, q, seconds, stream='pose', **parameters):
+    """A controller holding the hand where it is at q for `seconds`, with a pose_cmd stream of that pose or a
+    twist_cmd stream of zeros (`stream`), the arm going where it is commanded.
 
     Returns:
         (joint angles (ticks, n), codes, the target pose).
@@ -111,7 +111,8 @@ def hold_pose(arm, q, seconds, **parameters):
     q = q.copy()
     for _ in range(round(seconds / period)):
         controller.joint_state(q.copy(), None, 0.0)
-        assert controller.pose(target, None) is None
+        held = controller.pose(target, None) if stream == 'pose' else controller.twist(np.zeros(arm.m), None)
+        assert held is None
         tick = controller.next_command(clock.t)
         q = np.clip(q + np.asarray(tick.rates) * period, arm.lower, arm.upper)
         angles.append(q.copy())
@@ -131,14 +132,17 @@ def self_motion(arm, q, arc):
 
 
 # graded's weights (20-60 here, the joints moving outward) slow the null-space motion as they slow the task's
-# (A^-1 z): the same pull takes a ten times larger gain
+# (A^-1 z): the same pull takes a ten times larger gain.  README: "A zero twist, or a pose stream at its target,
+# holds the hand while the arm moves to the posture"
+@pytest.mark.parametrize('stream', ['pose', 'twist'])
 @pytest.mark.parametrize('algorithm, gain', [('none', 2.0), ('graded', 20.0)])
-def test_a_held_pose_turns_the_arm_onto_the_preferred_posture(krpm4, algorithm, gain):
+def test_a_held_hand_turns_the_arm_onto_the_preferred_posture(krpm4, algorithm, gain, stream):
     q = np.radians([20.0, -40.0, 60.0, -30.0])
     posture = self_motion(krpm4, q, 0.6)  # the same hand pose, the joints elsewhere
-    angles, codes, target = hold_pose(krpm4, q, 5.0, algorithm=algorithm, posture_gain=gain, posture=posture.tolist())
+    angles, codes, target = hold_hand(krpm4, q, 5.0, stream, algorithm=algorithm, posture_gain=gain,
+                                      posture=posture.tolist())
     hand_error = max(np.abs(task_error(krpm4, forward_kinematics(krpm4, a), target)).max() for a in angles)
-    print(f'{algorithm}: from {np.linalg.norm(q - posture):.3f} rad to {np.linalg.norm(angles[-1] - posture):.2g} rad '
+    print(f'{stream}, {algorithm}: from {np.linalg.norm(q - posture):.3f} rad to {np.linalg.norm(angles[-1] - posture):.2g} rad '
           f'of the posture, the hand at most {hand_error:.2g} off its pose')
     assert np.linalg.norm(angles[-1] - posture) < 0.01
     assert hand_error < 1e-3
@@ -153,7 +157,7 @@ def test_a_posture_on_a_reach_limit_is_approached_and_the_limit_kept(panda):
     q[0] = panda.upper[0] - 0.1
     posture = q.copy()
     posture[0] = panda.upper[0]
-    angles, codes, _ = hold_pose(panda, q, 4.0, posture_gain=3.0, posture=posture.tolist(), algorithm='none',
+    angles, codes, _ = hold_hand(panda, q, 4.0, posture_gain=3.0, posture=posture.tolist(), algorithm='none',
                                  posture_weights=[100.0] + [0.01] * 6)
     assert np.all(angles <= panda.upper) and np.all(angles >= panda.lower)
     print(f'joint 1 from {panda.upper[0] - q[0]:.3f} to {panda.upper[0] - angles[-1, 0]:.2g} rad of its limit')
