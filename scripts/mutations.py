@@ -451,6 +451,9 @@ MUTATIONS = [
               'test_a_held_hand_turns_the_arm_onto_the_preferred_posture[none-2.0-twist]',
               'test/core/test_objectives.py::'
               'test_a_held_hand_turns_the_arm_onto_the_preferred_posture[graded-20.0-twist]')),
+    Mutation("collision_avoidance's default is redundancy", 'krpm_ros/core/parameters.py',
+             "    Spec('collision_avoidance', str, REDUNDANCY,", "    Spec('collision_avoidance', str, 'slow_down',",
+             ('test/core/test_collision.py::test_redundancy_is_the_default_collision_avoidance',)),
 ]
 
 

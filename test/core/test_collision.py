@@ -266,10 +266,21 @@ def test_check_collisions_false_drives_into_the_table(panda):
 BALL = ('ball', [(SPHERE, (0.05,))], [((-0.35, 0.0, 0.30), (0.0, 0.0, 0.0, 1.0))])
 
 
-def test_the_redundancy_steers_the_elbow_clear_where_slowing_down_halts(panda):
-    runs = {mode: Drive(panda, [-0.1, 0, 0, 0, 0, 0], 3.0, [BALL], collision_avoidance=mode)
-            for mode in ('redundancy', 'slow_down')}
-    shares = {mode: -run.hand_moved()[0] / 0.3 for mode, run in runs.items()}
+@pytest.fixture(scope='module')
+def elbow_onto_the_ball(panda):
+    """The hand pulled 0.3 m toward the base in 3 s, with each collision_avoidance and ('default') without one."""
+    modes = {'default': {}, **{mode: {'collision_avoidance': mode} for mode in ('redundancy', 'slow_down')}}
+    return {name: Drive(panda, [-0.1, 0, 0, 0, 0, 0], 3.0, [BALL], **values) for name, values in modes.items()}
+
+
+def path_share(run):
+    """The share of the hand's 0.3 m toward the base that it did."""
+    return -run.hand_moved()[0] / 0.3
+
+
+def test_the_redundancy_steers_the_elbow_clear_where_slowing_down_halts(elbow_onto_the_ball):
+    runs = {mode: elbow_onto_the_ball[mode] for mode in ('redundancy', 'slow_down')}
+    shares = {mode: path_share(run) for mode, run in runs.items()}
     clearance = {mode: min(run.scene_clearance) for mode, run in runs.items()}
     print(f"hand path done: redundancy {shares['redundancy']:.0%} (closest {1e3 * clearance['redundancy']:.0f} mm), "
           f"slow_down {shares['slow_down']:.0%} (closest {1e3 * clearance['slow_down']:.0f} mm);", end=' ')
@@ -279,6 +290,15 @@ def test_the_redundancy_steers_the_elbow_clear_where_slowing_down_halts(panda):
     assert runs['redundancy'].mujoco_contacts() == runs['slow_down'].mujoco_contacts() == []
     # The hand kept its line (integrating the commands, it drifts 0.4 mm in z with no ball)
     assert np.abs(runs['redundancy'].hand_moved()[1:]).max() < 2e-3
+
+
+def test_redundancy_is_the_default_collision_avoidance(elbow_onto_the_ball):
+    # README: "`collision_avoidance: redundancy`, the default": without the parameter the arm steers as with it,
+    # tick for tick, not as slow_down halts it
+    runs = elbow_onto_the_ball
+    assert np.array_equal(runs['default'].path, runs['redundancy'].path)
+    assert runs['default'].messages == runs['redundancy'].messages
+    assert path_share(runs['default']) >= 0.9 and path_share(runs['slow_down']) < 0.6
 
 
 def test_self_collision_halts_the_panda_before_its_links_touch(panda):
