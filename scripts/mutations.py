@@ -454,6 +454,14 @@ MUTATIONS = [
     Mutation("collision_avoidance's default is redundancy", 'krpm_ros/core/parameters.py',
              "    Spec('collision_avoidance', str, REDUNDANCY,", "    Spec('collision_avoidance', str, 'slow_down',",
              ('test/core/test_collision.py::test_redundancy_is_the_default_collision_avoidance',)),
+    Mutation("gradient projection's pull over a goal move is the README's -30 dH/dq", 'krpm_ros/core/weighting.py',
+             'MOVE_GAIN = 30.0\n', 'MOVE_GAIN = 10.0\n',
+             ('test/core/test_weighting.py::'
+              'test_gradient_projection_pulls_30_dh_dq_over_a_goal_move_and_3_dh_dq_per_second_in_the_servo',)),
+    Mutation("gradient projection's pull in the servo is the README's -3 dH/dq rad/s", 'krpm_ros/core/weighting.py',
+             'RATE_GAIN = 3.0\n', 'RATE_GAIN = 1.0\n',
+             ('test/core/test_weighting.py::'
+              'test_gradient_projection_pulls_30_dh_dq_over_a_goal_move_and_3_dh_dq_per_second_in_the_servo',)),
 ]
 
 

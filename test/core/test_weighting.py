@@ -4,12 +4,16 @@ import numpy as np
 import pytest
 
 from conftest import deg
+from test_controller import Clock
+from krpm_ros.core.controller import Controller
 from krpm_ros.core.weighting import (ABIG, ALGORITHMS, MAX_WEIGHT, ClampWeights, FixedWeights, GradedWeights,
                                      GradientProjection, ToleranceReleaseWeights, ToleranceWeights,
                                      WeightedLeastNormWeights, joint_limit_gradient, make_weighting)
 from krpm_ros.core.weighting import TOLERANCE as TOL
-from krpm_ros.core.kinematics import jacobian
+from krpm_ros.core.kinematics import forward_kinematics, jacobian
+from krpm_ros.core.parameters import RRL_NODE, defaults
 from krpm_ros.core.rrl import SINGULAR_CONDITION, null_space_motion_kernel, optimal_rrl, rrl_step
+from krpm_ros.core.status import Code
 
 LOWER, UPPER = deg(-100, -100, -100, -100), deg(100, 100, 100, 100)
 
@@ -145,6 +149,41 @@ def test_gradient_projection_moves_toward_mid_range_without_moving_the_hand(krpm
     fade = (solution.rates - optimal_rrl(J, v).rates) @ motion / (motion @ motion)
     assert fade == pytest.approx(1.0 - np.log(solution.condition) / np.log(SINGULAR_CONDITION), abs=1e-6)
     assert fade < 0.1
+
+
+def mid_range_descent(arm, q, gain):
+    """-gain dH/dq of Liegeois' distance from mid-range, H = 1/n sum_i ((q_i - mid_i) / half_i)^2, by numpy."""
+    mid, half = (arm.upper + arm.lower) / 2, (arm.upper - arm.lower) / 2
+    return -gain * 2 * (q - mid) / (arm.n * half ** 2)
+
+
+def null_space_projector(J):
+    """I - J^+ J, by numpy."""
+    return np.eye(J.shape[1]) - np.linalg.pinv(J) @ J
+
+
+def test_gradient_projection_pulls_30_dh_dq_over_a_goal_move_and_3_dh_dq_per_second_in_the_servo(krpm4):
+    # README: "-30 dH/dq over a goal move, -3 dH/dq rad/s in the servo, faded out toward a singular configuration
+    # (times 1 - log cond / log `singular_condition`)", A = I, the gains written here, not imported
+    clock = Clock()
+    controller = Controller(krpm4, {**defaults(RRL_NODE, krpm4), 'algorithm': 'gradient_projection',
+                                    'acceleration_limits': [np.inf] * krpm4.n}, clock, clock)
+    q = deg(20, -40, 60, -30)
+    controller.joint_state(q, None, 0.0)
+    controller.twist(np.zeros(3), None)  # the hand held: the rates are the pull alone
+    J = jacobian(krpm4, q)
+    fade = 1.0 - np.log(np.linalg.cond(J @ J.T)) / np.log(RRL_NODE['singular_condition'].default)
+    np.testing.assert_allclose(controller.next_command(clock()).rates,
+                               fade * null_space_projector(J) @ mid_range_descent(krpm4, q, 3.0), atol=1e-12)
+    # A goal move to the hand's own pose: its s straight-line steps do nothing but the pull, spread over them
+    steps = 10
+    plan, code, _ = controller.plan(forward_kinematics(krpm4, q), None, steps)
+    rows = [q]
+    for _ in range(steps):
+        rows.append(rows[-1] + null_space_projector(jacobian(krpm4, rows[-1])) @ mid_range_descent(
+            krpm4, rows[-1], 30.0) / steps)
+    assert code == Code.OK and np.linalg.norm(rows[-1] - q) > 0.5  # rad: a pull, not rounding
+    np.testing.assert_allclose(plan.positions[:steps + 1], rows, atol=1e-12)
 
 
 def test_unknown_algorithm_names_every_valid_one():
