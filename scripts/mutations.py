@@ -462,6 +462,9 @@ MUTATIONS = [
              'RATE_GAIN = 3.0\n', 'RATE_GAIN = 1.0\n',
              ('test/core/test_weighting.py::'
               'test_gradient_projection_pulls_30_dh_dq_over_a_goal_move_and_3_dh_dq_per_second_in_the_servo',)),
+    Mutation('the null-space objectives fade out toward a singular configuration', 'krpm_ros/core/rrl.py',
+             '        fade = max(0.0, 1.0 - np.log(condition) / np.log(singular_condition))', '        fade = 1.0',
+             ('test/core/test_objectives.py::test_the_objectives_fade_out_toward_a_singular_configuration',)),
 ]
 
 

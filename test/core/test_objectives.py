@@ -5,11 +5,13 @@ with any weighting, and a held pose turns the elbow onto the posture asked for."
 import numpy as np
 import pytest
 
+from conftest import deg
+from test_weighting import null_space_projector
 from krpm_ros.core.controller import Controller
 from krpm_ros.core.kinematics import forward_kinematics, jacobian, task_error
 from krpm_ros.core.objectives import NullSpaceObjectives, log_manipulability, manipulability_direction
 from krpm_ros.core.parameters import RRL_NODE, defaults
-from krpm_ros.core.rrl import rrl_step
+from krpm_ros.core.rrl import SINGULAR_CONDITION, rrl_step
 from krpm_ros.core.status import Code
 from krpm_ros.core.weighting import make_weighting
 
@@ -88,6 +90,24 @@ def test_the_objectives_leave_the_hand_alone_and_improve(panda, algorithm, name)
     assert np.mean(rates_of_change > 1e-6 * scale) > 0.9
 
 
+def test_the_objectives_fade_out_toward_a_singular_configuration(krpm4):
+    # README: "it fades out toward a singular configuration": times 1 - log cond / log singular_condition (cond of
+    # J J^T, A = I), none at singular_condition; the paper's arm stretching out (joints 2-4 toward 0), the
+    # posture's pull within its gain of 1 rad/s, by numpy
+    posture = deg(0, 30, 30, 30)
+    objectives = NullSpaceObjectives(posture_gain=1.0, posture=tuple(posture))
+    fades = []
+    for bend in deg(40, 10, 3, 1, 0.3, 0.1, 0.03):
+        q = np.array([0.3, bend, -bend, bend])
+        solution, _ = rrl_step(krpm4, make_weighting('none'), q, np.zeros(4), np.zeros(3), objectives=objectives)
+        J, pull = jacobian(krpm4, q), posture - q
+        fade = max(0.0, 1.0 - np.log(np.linalg.cond(J @ J.T)) / np.log(SINGULAR_CONDITION))
+        expected = fade * null_space_projector(J) @ pull / max(1.0, np.linalg.norm(pull))
+        np.testing.assert_allclose(solution.rates, expected, atol=1e-9)
+        fades.append(fade)
+    assert fades[0] > 0.6 and np.all(np.diff(fades) < 0.0) and fades[-1] == 0.0
+
+
 class Clock:
     def __init__(self):
         self.t = 1000.0
@@ -142,8 +162,9 @@ def test_a_held_hand_turns_the_arm_onto_the_preferred_posture(krpm4, algorithm, 
     angles, codes, target = hold_hand(krpm4, q, 5.0, stream, algorithm=algorithm, posture_gain=gain,
                                       posture=posture.tolist())
     hand_error = max(np.abs(task_error(krpm4, forward_kinematics(krpm4, a), target)).max() for a in angles)
-    print(f'{stream}, {algorithm}: from {np.linalg.norm(q - posture):.3f} rad to {np.linalg.norm(angles[-1] - posture):.2g} rad '
-          f'of the posture, the hand at most {hand_error:.2g} off its pose')
+    print(f'{stream}, {algorithm}: from {np.linalg.norm(q - posture):.3f} rad to '
+          f'{np.linalg.norm(angles[-1] - posture):.2g} rad of the posture, the hand at most {hand_error:.2g} off '
+          'its pose')
     assert np.linalg.norm(angles[-1] - posture) < 0.01
     assert hand_error < 1e-3
     assert set(codes) <= {Code.OK, Code.VELOCITY_LIMITED}
