@@ -130,11 +130,11 @@ def test_joint_bound_says_when_the_others_do_all_of_the_command(panda):
     np.testing.assert_allclose(jacobian(panda, q) @ run.rates[0], [0, 0, 0, 0, 0, -1.0], atol=1e-9)  # tool z down
 
 
+PULL = np.array([-0.1, 0.0, 0.0, 0.0, 0.0, 0.0])  # m/s, the hand along base -X
+
+
 def pulled_toward_the_base(controller, q):
     controller.twist(PULL, None)
-
-
-PULL = np.array([-0.1, 0.0, 0.0, 0.0, 0.0, 0.0])  # m/s, the hand along base -X
 
 
 @pytest.mark.parametrize('gap, words', [(1e-3, 'the others do 41% of the command'),
