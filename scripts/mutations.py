@@ -442,7 +442,7 @@ MUTATIONS = [
     Mutation("a JointJog's header is not used (a stamped one is not dropped)", 'krpm_ros/nodes/conversions.py',
              'np.asarray(msg.velocities, dtype=float), np.asarray(msg.displacements',
              'np.asarray(msg.velocities, dtype=float) * (msg.header.stamp.sec == 0), np.asarray(msg.displacements',
-             ('test/core/test_teleop_decisions.py::test_a_joint_jogs_header_is_not_used',)),
+             ('test/nodes/test_teleop_commands.py::test_a_joint_jog_moves_the_named_joint_and_the_others_hold',)),
     Mutation('a zero twist moves the arm onto the posture, the hand held', 'krpm_ros/core/servo.py',
              '        return self._resolve(q, clamp_parts(self.arm, v, s.max_linear_speed, s.max_angular_speed))',
              "        if not v.any():\n            return self.stop(q, Code.OK, 'zero twist')\n"

@@ -3,9 +3,6 @@ the latched pose goal."""
 
 import numpy as np
 import pytest
-from builtin_interfaces.msg import Time
-from control_msgs.msg import JointJog
-from std_msgs.msg import Header
 
 from test_controller import TWIST, Clock, fed, still_path
 from krpm_ros.core.controller import Controller, Mode
@@ -13,7 +10,6 @@ from krpm_ros.core.joint_commands import POSITION
 from krpm_ros.core.kinematics import forward_kinematics, jacobian, planar_pose, task_vector
 from krpm_ros.core.parameters import RRL_NODE, defaults
 from krpm_ros.core.status import Code
-from krpm_ros.nodes.conversions import jog_from_msg
 
 
 @pytest.fixture
@@ -112,18 +108,6 @@ def test_a_displacement_jog_moves_at_displacement_over_duration_for_its_duration
     assert not controller.tick(clock()).rates.any() and controller.mode == Mode.IDLE
     report = controller.status()
     assert (report.code, report.message) == (Code.OK, 'joint_jog displacements done: their duration 1.5 s is over')
-
-
-def test_a_joint_jogs_header_is_not_used(controller, clock):
-    # README (Joint jog): "The header is not used (as MoveIt Servo does not use it)": a JointJog in a frame outside
-    # the chain, stamped an hour ago, moves the joints as one without a header (rrl_node reads it with jog_from_msg)
-    def rates_of(message):
-        assert controller.joint_jog(*jog_from_msg(message)) is None
-        return fed(controller, clock).tick(clock()).rates
-    jog = dict(joint_names=['joint3', 'joint1'], velocities=[0.2, -0.1])
-    headed = JointJog(header=Header(frame_id='world', stamp=Time(sec=round(clock()) - 3600)), **jog)
-    np.testing.assert_array_equal(rates_of(headed), [-0.1, 0.0, 0.2, 0.0])
-    np.testing.assert_array_equal(rates_of(JointJog(**jog)), [-0.1, 0.0, 0.2, 0.0])
 
 
 def test_a_joint_jog_is_ramped_by_the_acceleration_limits(krpm4, clock):

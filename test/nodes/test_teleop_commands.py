@@ -8,12 +8,14 @@ from conftest import CONFIG
 from ros_support import (arm_and_rrl_node, get_parameter, matched, move_to, parameters, positions, stamps,
                          start_move_to, stream, wait_for)
 
-from control_msgs.msg import JointJog  # noqa: E402 (ros_support sets the environment)
+from builtin_interfaces.msg import Time  # noqa: E402 (ros_support sets the environment)
+from control_msgs.msg import JointJog
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from krpm_interfaces.msg import Status
 from krpm_interfaces.srv import ResetJoints
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker, MarkerArray
+from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
 from krpm_ros.core.arm_file import load_arm
@@ -118,9 +120,14 @@ def test_a_pose_in_the_tool_frame_is_reached_from_where_the_tool_was(ros):
     assert len(reached) == 1 and (reached[0].mode, reached[0].code) == (Status.MODE_IDLE, Code.OK)
 
 
-def test_a_joint_jog_moves_the_named_joint_and_the_others_hold(ros):
+@pytest.mark.parametrize('header', [Header(), Header(frame_id='world', stamp=Time(sec=1))],
+                         ids=['no header', 'a frame outside the chain, stamped in 1970'])
+def test_a_joint_jog_moves_the_named_joint_and_the_others_hold(ros, header):
+    # README (Joint jog): "The header is not used (as MoveIt Servo does not use it)"
     q0 = at(ros, TILTED)
-    stream(ros.jog_pub, jog(['panda_joint4'], [0.3]), 0.5)
+    msg = jog(['panda_joint4'], [0.3])
+    msg.header = header
+    stream(ros.jog_pub, msg, 0.5)
     assert any(s.mode == Status.MODE_JOINT_JOG for s in ros.status.snapshot())
     wait_for(lambda: ros.status.last().mode == Status.MODE_IDLE, 5, 'the jog did not stop')
     q = joints(ros)
