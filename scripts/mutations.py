@@ -217,7 +217,8 @@ MUTATIONS = [
               'test_figure4_through_the_action_reaches_its_target_with_the_controllers_success',)),
     Mutation("a stopped move_to cancels its plan's goal", 'krpm_ros/nodes/rrl_node.py',
              '            self.plan_goals.cancel(execution)', '            pass',
-             ('test/nodes/test_trajectory_execution.py::test_a_stop_cancels_the_goal_and_the_arm_holds_where_it_is',)),
+             ('test/nodes/test_trajectory_execution.py::'
+              'test_a_stop_or_a_pause_cancels_the_goal_and_the_arm_holds_where_it_is',)),
     Mutation('a followed goal is checked against its path tolerances while it runs',
              'krpm_ros/core/follow_trajectory.py',
              "            if violated(tol.path_position, error[0]).any() or violated(tol.path_velocity, error[1]).any():",
@@ -469,10 +470,11 @@ MUTATIONS = [
 
 
 def named(test, classname, name):
-    """Whether a JUnit test case (its classname, name) is the pytest node id `test` or one of its parameter sets."""
+    """Whether a JUnit test case (its classname, name) is the pytest node id `test`, one of its parameter sets, or
+    (`test` a file) one of its tests."""
     path, _, function = test.partition('::')
     return (classname == path.removesuffix('.py').replace('/', '.')
-            and (name == function or '[' not in function and name.startswith(function + '[')))
+            and (not function or name == function or '[' not in function and name.startswith(function + '[')))
 
 
 def run(mutation):

@@ -296,7 +296,7 @@ def test_fuzzed_input_leaves_the_node_up_safe_and_counting(ros):
     assert np.abs(rates).max() > 0.5 * ARM.velocity_limits.min()  # the valid huge twists drove it hard
 
     # Counted in ~/status: no valid message counted, and most bad ones (joint_states is best effort with a
-    # history of 5, and rrl_node shares 2 cores with the mock and this test: some do not arrive).
+    # history of 50, and rrl_node shares 2 cores with the mock and this test: some do not arrive).
     statuses = ros.status.snapshot()
     counted = statuses[-1].bad_messages - before
     print(f'counted {counted} of {bad_sent} bad messages in ~/status')
@@ -304,7 +304,7 @@ def test_fuzzed_input_leaves_the_node_up_safe_and_counting(ros):
     said = [s for s in statuses if s.code == Code.BAD_INPUT]
     assert said and re.search(r'(joint_states|twist_cmd|pose_cmd) ignored: ', said[-1].message)
     # Paced, every one arrives and bad ones alone are counted, exactly: batches of 2 bad and 2 valid,
-    # under the history depth of rrl_node's subscriptions (5 for joint_states), with the mock paused
+    # under the history depth of rrl_node's subscriptions (50 for joint_states), with the mock paused
     # (its 500 Hz joint_states would push ours out of that history).
     valid = {'joint_states': lambda: odd_joint_state(rng, mock_says[0]), 'twist_cmd': lambda: good_twist(rng),
              'pose_cmd': lambda: good_pose(rng)}
