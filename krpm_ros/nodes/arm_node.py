@@ -18,6 +18,7 @@ A subclass makes the arm that moves: _make returns its plant (krpm_ros.sim.plant
 returns the arrays of the node's JOINT_STATE_FIELDS, read before the next step.
 """
 
+import math
 import threading
 import time
 
@@ -103,7 +104,8 @@ class ArmNode(LoopNode):
     def _values(self, raw, what):
         """The n finite values of Float64MultiArray bytes, or None (warned)."""
         values = float64_multi_array_data(raw)
-        if values.shape != (self.arm.n,) or not np.isfinite(values).all():
+        # math.isfinite over a list: numpy's isfinite and all() are two ufunc calls, dear for a few values
+        if values.shape != (self.arm.n,) or not all(map(math.isfinite, values.tolist())):
             self.get_logger().warning(f'command ignored: need {self.arm.n} finite {what}, got {values.tolist()}',
                                       throttle_duration_sec=2.0)
             return None
