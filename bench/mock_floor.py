@@ -6,10 +6,11 @@ bench/mock_floor.c is mock_arm_node's step in C on rcl: sleep to the next period
 commands, integrate them within the reach limits, publish raw joint_states (the same topics, QoS and
 layouts, nothing else).  It is built here with the C compiler against the ROS wheels' headers and
 libraries in the venv (without a compiler the script says so and does nothing).  At each rate it is the
-arm of a real rrl_node driven by bench/node_rig.py's twist stream, and then mock_arm_node is, in
-the same setting; the table gives each one's CPU (user + sys, the whole process) per step beside the
-target.  The difference is what the Python of our loop costs; the C figure is what Fast DDS and rcl
-cost a step on this machine, which no Python loop can go below.
+arm of a real rrl_node driven by bench/node_rig.py's twist stream, then its twin in rclpy
+(bench/mock_floor_rclpy.py: the same loop, nothing else), then mock_arm_node, in the same setting; the
+table gives each one's CPU (user + sys, the whole process) per step beside the target.  The C figure
+is what Fast DDS and rcl cost a step on this machine; the twin's is what rclpy adds to them, which no
+rclpy node can go below; mock_arm_node's over the twin's is what our code costs.
 """
 
 import argparse
@@ -27,6 +28,7 @@ from report import OUT, add_json_option, print_table, progress, stolen_seconds, 
 from krpm_ros.core.arm_file import find_arm_file, load_arm  # noqa: E402
 
 SOURCE = Path(__file__).with_name('mock_floor.c')
+RCLPY_TWIN = Path(__file__).with_name('mock_floor_rclpy.py')  # the C loop in rclpy: what rclpy itself costs
 TARGET_US = 100.0  # target: mock_arm_node's CPU per step, at most
 RATIO_TARGET = 1.5  # target: mock_arm_node's CPU per step over the C step's, measured in the same run
 WARMUP = 4.0  # s: discovery settled, rrl_node computing
@@ -55,8 +57,9 @@ def build():
     return binary, env
 
 
-def floor_per_step(client, binary, env, rate, seconds, arm):
-    """CPU s per step of the C mock as rrl_node's arm at `rate`, and the cores stolen meanwhile."""
+def floor_per_step(client, command, env, rate, seconds, arm):
+    """CPU s per step of a floor mock (`command`: the C one, or its rclpy twin) as rrl_node's arm at `rate`, and
+    the cores stolen meanwhile."""
     joints = [str(x) for name, lo, hi, q in zip(arm.joint_names, arm.lower, arm.upper, arm.default_positions)
               for x in (name, repr(float(lo)), repr(float(hi)), repr(float(q)))]
     LOGS.mkdir(exist_ok=True)
@@ -65,7 +68,7 @@ def floor_per_step(client, binary, env, rate, seconds, arm):
     rrl = NodeProcess('rrl_node', LOGS, rate=float(rate))
     try:
         wait_for(lambda: status.last() is not None, 30, lambda: f'rrl_node did not start:\n{rrl.output()}')
-        mock = subprocess.Popen([str(binary), str(rate), str(seconds), str(WARMUP), *joints], env=env,
+        mock = subprocess.Popen([*command, str(rate), str(seconds), str(WARMUP), *joints], env=env,
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         twist, stolen = TwistStream(client), stolen_seconds()
         while mock.poll() is None:
@@ -75,11 +78,11 @@ def floor_per_step(client, binary, env, rate, seconds, arm):
         rrl.stop()
     out, err = mock.communicate()
     if mock.returncode != 0:
-        raise RuntimeError(f'mock_floor failed ({mock.returncode}): {err}')
+        raise RuntimeError(f'{command[-1]} failed ({mock.returncode}): {err}')
     fields = out.split()
     steps, commands, cpu = int(fields[1]), int(fields[3]), float(fields[5])
     if commands < steps / 2:
-        raise RuntimeError(f'the C mock took {commands} commands in {steps} steps: rrl_node did not drive it')
+        raise RuntimeError(f'{command[-1]} took {commands} commands in {steps} steps: rrl_node did not drive it')
     return cpu / steps, (stolen_seconds() - stolen) / (seconds + WARMUP)
 
 
@@ -112,20 +115,24 @@ def main():
     try:
         for rate in args.rates:
             progress(f'{rate:g} Hz: the C mock beside rrl_node for {args.seconds + WARMUP:g} s')
-            floor, stolen = floor_per_step(client, binary, env, rate, args.seconds, arm)
+            floor, stolen = floor_per_step(client, [str(binary)], env, rate, args.seconds, arm)
+            progress(f'{rate:g} Hz: its rclpy twin beside rrl_node')
+            rclpy_floor, _ = floor_per_step(client, [sys.executable, str(RCLPY_TWIN)], os.environ, rate, args.seconds,
+                                            arm)
             progress(f'{rate:g} Hz: mock_arm_node beside rrl_node')
             python = python_per_step(client, rate, args.seconds)
-            figures[f'{rate:g}'] = {'c_us_per_step': floor * 1e6, 'python_us_per_step': python * 1e6,
-                                    'python_over_c': python / floor, 'cores_stolen': stolen}
+            figures[f'{rate:g}'] = {'c_us_per_step': floor * 1e6, 'rclpy_floor_us_per_step': rclpy_floor * 1e6,
+                                    'python_us_per_step': python * 1e6, 'python_over_c': python / floor,
+                                    'rclpy_floor_over_c': rclpy_floor / floor, 'cores_stolen': stolen}
             ratio = python / floor
-            rows.append([f'{rate:g} Hz', f'{floor * 1e6:.0f}', f'{python * 1e6:.0f}', f'<= {TARGET_US:g}',
-                         'yes' if floor * 1e6 <= TARGET_US else 'NO', f'{ratio:.2f}', f'<= {RATIO_TARGET:g}',
-                         f'{stolen:.3f}'])
+            rows.append([f'{rate:g} Hz', f'{floor * 1e6:.0f}', f'{rclpy_floor * 1e6:.0f}', f'{python * 1e6:.0f}',
+                         f'<= {TARGET_US:g}', 'yes' if floor * 1e6 <= TARGET_US else 'NO', f'{ratio:.2f}',
+                         f'<= {RATIO_TARGET:g}', f'{rclpy_floor / floor:.2f}', f'{stolen:.3f}'])
     finally:
         client.close()
     print(f'\nCPU per step of the arm beside rrl_node, {args.seconds:g} s windows')
-    print_table(['rate', 'C mock us', 'mock_arm_node us', 'target', 'C within it', 'mock / C', 'its target',
-                 'cores stolen'], rows)
+    print_table(['rate', 'C mock us', 'rclpy twin us', 'mock_arm_node us', 'target', 'C within it', 'mock / C',
+                 'its target', 'rclpy twin / C', 'cores stolen'], rows)
     write_json(args.json, {'benchmark': 'mock_floor', 'seconds': args.seconds, 'figures': figures})
 
 
