@@ -64,10 +64,17 @@ def session(request, tmp_path_factory):
 def start_at(ros, q):
     """Stop rrl_node, put the simulated arm at rest at q, forget old messages."""
     ros.call(Trigger, '/rrl_node/stop', Trigger.Request())
-    assert ros.call(ResetJoints, '/sim_arm_node/reset', ResetJoints.Request(positions=list(q))).success
-    ros.joint_states.clear()
-    wait_for(lambda: len(ros.joint_states.snapshot()) > 5 and np.allclose(
-        positions([ros.joint_states.last()], ros.arm.joint_names)[0], q, atol=1e-9), 5, 'the arm did not reset')
+    for attempt in range(3):  # the hold rrl_node sends as it stops (position, trajectory) may land after a reset
+        assert ros.call(ResetJoints, '/sim_arm_node/reset', ResetJoints.Request(positions=list(q))).success
+        ros.joint_states.clear()
+        try:
+            wait_for(lambda: len(ros.joint_states.snapshot()) > 5 and np.allclose(
+                positions([ros.joint_states.last()], ros.arm.joint_names)[0], q, atol=1e-9), 3,
+                lambda: f'the arm did not reset: {positions([ros.joint_states.last()], ros.arm.joint_names)[0] - q}')
+            break
+        except AssertionError:
+            if attempt == 2:
+                raise
     at = forward_kinematics(ros.arm, np.asarray(q)).position
     ros.hand_pose.clear()  # rrl_node has these joint_states too: its ~/hand_pose is their hand
     wait_for(lambda: (last := ros.hand_pose.last()) is not None and np.allclose(
