@@ -246,7 +246,10 @@ def test_the_rates_are_scaled_by_the_square_root_of_the_distance_left(panda):
           f'share off the square root by at most {np.abs(share - expected).max():.1e}')
     assert len(braking) > 50 and expected.min() < 0.6  # a good part of the braking, down to under 60%
     np.testing.assert_allclose(share, expected, atol=1e-3)
-    assert all(run.messages[i].startswith(f'slowed to {e:.0%}') for i, e in zip(braking, expected))
+    # the status names the nearest pair and its distance, as the judge measures it
+    assert all(run.messages[i].startswith(f'slowed to {e:.0%} for collision: ') and "and obstacle 'table'" in
+               run.messages[i] and run.messages[i].endswith(f' at {1e3 * d:.1f} mm')
+               for i, e, d in zip(braking, expected, clearance))
 
 
 def test_motion_that_opens_the_gap_is_not_slowed(panda):
@@ -422,6 +425,19 @@ def test_the_joint_space_fallback_goes_around_the_obstacle(krpm4, steps):
     assert clearance >= HALT and [c for q in dense for c in mujoco_judge.contacts(q)] == []  # nor does MuJoCo
 
 
+def test_when_no_path_is_free_the_fallback_answers_in_collision_and_nothing_moves(krpm4):
+    # README: "When none is free, IN_COLLISION as above": a second ball on the target itself leaves no free
+    # path to it (every posture at the target puts the hand in the ball); no plan is executed
+    controller, target, _ = ball_on_the_plan(krpm4, 80)  # fallback: joint_space, the default
+    assert controller.collision_object('on_target', ADD, '', [(SPHERE, (0.05,))],
+                                       [(target.position, (0, 0, 0, 1))]) is None
+    result, code, message = controller.plan(target, None, 80)
+    print(message, end=' ')
+    assert code == Code.IN_COLLISION and not result.reached and 'obstacle' in message, message
+    assert 'no collision-free path found (4 postures at the target, 40 via points each)' in message  # as the README
+    assert controller.execution is None
+
+
 def test_the_fallbacks_via_points_are_seeded_the_same_request_plans_the_same_path(krpm4):
     # README: "one of 40 random via points about the middle of the line (seeded: the same request plans the
     # same path)"
@@ -440,3 +456,35 @@ def test_collision_matrix_prints_the_disabled_list_of_an_arm_file(capsys, tmp_pa
     bare.write_text('kind: planar\njoints:\n' + ''.join(
         f'  - {{name: j{i}, length: 1, lower: -1, upper: 1}}\n' for i in range(3)))
     assert main([str(bare)]) == 1 and 'has no collision capsules' in capsys.readouterr().err
+
+
+def test_an_obstacle_put_on_an_executing_move_to_halts_the_arm_before_it(krpm4):
+    # README: collisions are checked on every path, a move_to's execution too: Figure 4's move runs, and once
+    # it is 40% of the way a ball appears on its path ahead of the hand (a scene update mid-move): the arm
+    # halts at the halt distance, the execution never reaches the target, nothing touches
+    from krpm_ros.core.kinematics import planar_pose
+    target, move = planar_pose(3.0, 0.0, 0.0), {'tick': 0}
+
+    def feed(controller):
+        if move['tick'] == 0:
+            result, code, message = controller.plan(target, None, 80)
+            assert code == Code.OK, message
+            path = controller.timed(result)
+            assert controller.execute(path, target, lambda: None) is not None
+            move['ball'] = result.hand_path[int(0.7 * len(result.hand_path))]
+            move['appears'] = round(0.4 * path.duration * controller.parameters['rate'])
+        elif move['tick'] == move['appears']:
+            assert controller.collision_object('ball', ADD, '', [(SPHERE, (0.05,))], [(move['ball'], (0, 0, 0, 1))]) \
+                is None
+        move['tick'] += 1
+    run = Drive(krpm4, None, 6.0, q=np.radians([90.0, 0.0, -90.0, 0.0]), feed=feed)
+    judge = CollisionModel(krpm4)
+    judge.scene(run.controller.pipeline.collisions.model.scene_arrays.obstacles)
+    clearance = min(judge.proximity(q).distances[len(judge.pairs):].min() for q in run.path)
+    hand = forward_kinematics(krpm4, run.q).position
+    print(f'closest {clearance * 1e3:.1f} mm to the ball; the hand stopped {np.linalg.norm(hand - [3, 0, 0]):.2f} m '
+          f'short of the target', end=' ')
+    assert clearance >= 0.9 * HALT and Code.HALT_FOR_COLLISION in run.codes
+    assert np.linalg.norm(hand - [3.0, 0.0, 0.0]) > 0.1  # it did not go through
+    run.judge = judge
+    assert run.mujoco_contacts() == []

@@ -140,6 +140,7 @@ def test_fallback_gives_up_with_the_reason_when_no_joint_angles_fit(krpm4):
     moved = goal_move(tight, np.zeros(4) + 0.01, planar_pose(0.5, 0.0, np.pi), 20, make_weighting('graded'),
                       hard_limits=True, fallback='joint_space')
     assert not moved.reached and 'no joint angles inside the limits found' in moved.message
+    assert moved.code == Code.LIMIT_VIOLATED  # README: "or no joint angles inside the limits reach the target"
 
 
 def test_singular_start_is_reported(krpm4):

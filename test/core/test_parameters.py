@@ -79,6 +79,8 @@ def test_every_default_the_readme_quotes_is_the_tables():
                      'self_collision_proximity_threshold', 'scene_collision_proximity_threshold',
                      'collision_halt_distance'}, found
     # ...and the defaults it gives in words
+    assert re.search(r'`goal_stopped_velocity` \([^)]*?rate at most this, 0\.01 rad/s as', text)
+    assert RRL_NODE['goal_stopped_velocity'].default == 0.01
     assert '`damping` (damped least squares, off)' in text and RRL_NODE['damping'].default == 0.0
     assert '(`collision_avoidance: redundancy`, the default)' in text
     assert RRL_NODE['collision_avoidance'].default == 'redundancy'

@@ -277,6 +277,10 @@ def test_the_latest_command_of_any_interface_drives_the_arm(arm):
         velocity.publish(Float64MultiArray(data=[0.0] * 4))
     arm.node.destroy_publisher(velocity)
     arm.node.destroy_publisher(position)
+    # and an empty ~/reset puts it back at initial_positions (START here), at rest
+    assert arm.call(ResetJoints, '/mock_arm_node/reset', ResetJoints.Request()).success
+    wait_for(lambda: np.array_equal(now_at(arm), START) and not any(arm.joint_states.last().velocity), 5,
+             lambda: f'an empty reset did not put the arm at initial_positions: {now_at(arm) - START}')
 
 
 def test_a_goals_tolerances_for_an_unknown_joint_leave_the_defaults(arm):
