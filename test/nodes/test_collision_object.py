@@ -155,6 +155,31 @@ def test_obstacles_are_drawn_on_markers_and_cleared_when_removed(fresh):
         m.action == Marker.DELETEALL for a in markers.snapshot() for m in a.markers), 10, 'the obstacle stays drawn')
 
 
+def test_a_scene_published_at_once_is_taken_whole(fresh):
+    # README: collision_object is taken with a history of 100, deep enough for a scene at once: 60 objects
+    # published back to back (by a publisher as deep) are all in the scene rrl_node draws, and all go again
+    if fresh.arm_node != 'mock_arm_node':
+        pytest.skip("rrl_node's subscription: once")
+    from visualization_msgs.msg import MarkerArray
+    markers = fresh.record(MarkerArray, '/rrl_node/markers')
+    scene = fresh.node.create_publisher(CollisionObject, '/collision_object', 100)
+    wait_for(lambda: scene.get_subscription_count() > 0, 10, 'rrl_node does not subscribe')
+    ids = [f'part{i}' for i in range(60)]
+
+    def drawn():
+        last = markers.last()
+        return 0 if last is None else sum(m.ns == 'obstacles' for m in last.markers)
+    try:
+        for i, object_id in enumerate(ids):  # far from the arm: 10 m out, 0.3 m apart
+            scene.publish(ball(position=(10.0 + 0.3 * i, 0.0), object_id=object_id))
+        wait_for(lambda: drawn() == len(ids), 10, lambda: f'{drawn()} of {len(ids)} objects in the scene')
+    finally:
+        for object_id in ids:
+            scene.publish(ball(CollisionObject.REMOVE, object_id=object_id))
+    wait_for(lambda: drawn() == 0, 10, lambda: f'{drawn()} objects left after their REMOVE')
+    fresh.node.destroy_publisher(scene)
+
+
 def test_collision_parameters_are_set_as_people_type_them(fresh):
     # ros2 param set /rrl_node collision_halt_distance 0: an integer for a float parameter
     with parameters(fresh, collision_halt_distance=0, collision_avoidance='slow_down', check_collisions=False):
