@@ -207,6 +207,11 @@ MUTATIONS = [
     Mutation('collision_object is taken with a history of 100 (a scene at once)', 'krpm_ros/nodes/rrl_node.py',
              'SCENE_QOS = 100 ', 'SCENE_QOS = 10 ',
              ('test/nodes/test_collision_object.py::test_a_scene_published_at_once_is_taken_whole',)),
+    Mutation('~/joint_command comes every tick, also while the command topic is silent',
+             'krpm_ros/nodes/rrl_node.py',
+             '            if self.joint_command_heard:\n', '            if self.joint_command_heard and sent:\n',
+             ('test/nodes/test_teleop_commands.py::'
+              'test_joint_command_comes_every_tick_while_the_command_topic_is_silent',)),
     Mutation('motion that opens every near gap is not slowed', 'krpm_ros/core/collision_avoidance.py',
              '        if closing >= 0.0:\n            continue  # opening',
              '        if False:\n            continue  # opening',

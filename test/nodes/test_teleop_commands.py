@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from conftest import CONFIG
-from ros_support import (arm_and_rrl_node, get_parameter, matched, move_to, parameters, positions, stamps,
+from ros_support import (arm_and_rrl_node, get_parameter, matched, move_to, parameters, positions, stamp_key, stamps,
                          start_move_to, stream, wait_for)
 
 from builtin_interfaces.msg import Time  # noqa: E402 (ros_support sets the environment)
@@ -289,6 +289,22 @@ def test_markers_draw_the_arm_its_joints_by_limit_margin_and_the_move_to_plan_at
     plan = marker(last, 'plan').points
     np.testing.assert_allclose([plan[-1].x, plan[-1].y, plan[-1].z], target, atol=1e-6)
     assert marker(last, 'limit_zones').action == Marker.DELETE  # a spatial arm: none drawn
+
+
+def test_joint_command_comes_every_tick_while_the_command_topic_is_silent(ros):
+    # README: ~/joint_command carries every control tick's rates, also while the velocity topic is silent after
+    # its halt_messages zeros; each stamped as the joint_states it came from
+    at(ros, TILTED)
+    wait_for(lambda: len(ros.joint_commands.snapshot()) >= 10, 10, 'no ~/joint_command')
+    ros.commands.clear()
+    ros.joint_commands.clear()
+    ros.status.clear()
+    wait_for(lambda: len(ros.status.snapshot()) >= 10, 10, 'no ~/status')  # 1 s of idle ticks at 100 Hz
+    ticks = ros.joint_commands.snapshot()
+    assert ros.commands.snapshot() == [] and len(ticks) >= 50, (len(ros.commands.snapshot()), len(ticks))
+    assert all(tuple(t.name) == tuple(ARM.joint_names) and not np.any(t.velocity) for t in ticks)
+    heard = {stamp_key(m) for m in ros.joint_states.snapshot()}
+    assert sum(stamp_key(t) in heard for t in ticks) >= 0.5 * len(ticks)  # a joint_states stamp (some not heard here)
 
 
 def test_marker_rate_0_publishes_no_markers_and_setting_it_back_resumes_them(ros):
