@@ -5,7 +5,8 @@ import pytest
 import yaml
 
 from conftest import CONFIG, deg
-from krpm_ros.core.arm_file import START_CONDITION_BOUND, ArmFileError, arm_from_dict, arm_from_urdf, load_arm
+from krpm_ros.core.arm_file import (START_CONDITION_BOUND, ArmFileError, arm_from_dict, arm_from_urdf, find_arm_file,
+                                    load_arm)
 from krpm_ros.core.goal_move import goal_move
 from krpm_ros.core.kinematics import Pose, forward_kinematics, pose_and_jacobian
 from krpm_ros.core.rrl import SINGULAR_CONDITION
@@ -234,3 +235,11 @@ def test_panda_urdf_keeps_its_non_singular_mid_range():
     panda = arm_from_urdf((CONFIG / 'panda.urdf').read_text(), 'world', 'panda_link8')
     np.testing.assert_allclose(panda.default_positions, (panda.lower + panda.upper) / 2)
     assert condition(panda, panda.default_positions, np.ones(7)) < START_CONDITION_BOUND
+
+
+def test_an_empty_arm_file_is_the_papers_four_joint_arm():
+    # README: "An empty `arm_file` stays the paper's 4-joint arm": unit links, +-160 deg
+    arm = load_arm(find_arm_file(''))
+    assert arm.n == 4 and arm.kind == 'planar' and find_arm_file('') == find_arm_file('krpm4.yaml')
+    np.testing.assert_allclose(arm.upper, np.radians([160.0] * 4))
+    np.testing.assert_allclose(arm.lower, -np.radians([160.0] * 4))

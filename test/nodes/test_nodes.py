@@ -324,19 +324,35 @@ def test_the_arm_and_its_command_interface_are_read_only_at_run_time(fresh):
     assert got.values[0].string_value == 'velocity'
 
 
-@pytest.mark.parametrize('topic, reliability', [
-    ('/joint_states', ReliabilityPolicy.BEST_EFFORT),  # sensor data: hears reliable and best-effort publishers
-    ('/rrl_node/twist_cmd', ReliabilityPolicy.RELIABLE), ('/rrl_node/pose_cmd', ReliabilityPolicy.RELIABLE),
-    ('/rrl_node/joint_jog', ReliabilityPolicy.RELIABLE), ('/rrl_node/posture', ReliabilityPolicy.RELIABLE),
-    ('/collision_object', ReliabilityPolicy.RELIABLE)])
-def test_the_subscriptions_have_the_qos_the_readme_gives(ros, topic, reliability):
+@pytest.mark.parametrize('node, topic, reliability', [
+    ('rrl_node', '/joint_states', ReliabilityPolicy.BEST_EFFORT),  # sensor data: hears reliable and best effort
+    ('rrl_node', '/rrl_node/twist_cmd', ReliabilityPolicy.RELIABLE),
+    ('rrl_node', '/rrl_node/pose_cmd', ReliabilityPolicy.RELIABLE),
+    ('rrl_node', '/rrl_node/joint_jog', ReliabilityPolicy.RELIABLE),
+    ('rrl_node', '/rrl_node/posture', ReliabilityPolicy.RELIABLE),
+    ('rrl_node', '/collision_object', ReliabilityPolicy.RELIABLE),
+    ('mock_arm_node', '/velocity_controller/commands', ReliabilityPolicy.RELIABLE),
+    ('mock_arm_node', '/position_controller/commands', ReliabilityPolicy.RELIABLE),
+    ('mock_arm_node', '/joint_trajectory_controller/joint_trajectory', ReliabilityPolicy.RELIABLE)])
+def test_the_subscriptions_have_the_qos_the_readme_gives(ros, node, topic, reliability):
     # As the graph shows them to another node (ros2 topic info -v): depth is not discovered, reliability and
     # durability are
-    def rrl_node_subscription():
-        found = [i for i in ros.node.get_subscriptions_info_by_topic(topic) if i.node_name == 'rrl_node']
+    def subscription():
+        found = [i for i in ros.node.get_subscriptions_info_by_topic(topic) if i.node_name == node]
         return found[0] if found else None
-    wait_for(rrl_node_subscription, 10, f'rrl_node on {topic} not discovered')
-    qos = rrl_node_subscription().qos_profile
+    wait_for(subscription, 10, f'{node} on {topic} not discovered')
+    qos = subscription().qos_profile
     assert (qos.reliability, qos.durability) == (reliability, DurabilityPolicy.VOLATILE)
     if topic == '/joint_states':
         assert JOINT_STATES_QOS.depth == 50  # deeper than sensor data's 5: a held-back loop reads each
+
+
+def test_the_command_topic_is_published_reliable_and_volatile(ros):
+    # README: velocity_controller/commands, reliable, volatile (as a forward_command_controller takes it)
+    def publisher():
+        found = [i for i in ros.node.get_publishers_info_by_topic('/velocity_controller/commands')
+                 if i.node_name == 'rrl_node']
+        return found[0] if found else None
+    wait_for(publisher, 10, 'rrl_node on /velocity_controller/commands not discovered')
+    qos = publisher().qos_profile
+    assert (qos.reliability, qos.durability) == (ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE)
