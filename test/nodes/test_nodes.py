@@ -149,12 +149,18 @@ def test_twist_stops_within_the_command_timeout(fresh):
         said = [k for k, s in enumerate(fresh.status.snapshot()) if s.code == Code.STALE_COMMAND]
         return bool(said) and len(fresh.status.snapshot()) > said[-1] + 1
     wait_for(idle_after_stale, 10, 'the stale twist was not said in ~/status')
-    fresh.sent_commands.take()
-    # When rrl_node sent each command (not when this process, which a loaded machine may hold up, took it)
-    timed = [(m, (when - sent) / 1e9) for m, when, _ in fresh.sent_commands.messages if when > sent]
-    moving = [t for m, t in timed if np.any(m.data)]
-    assert moving, 'the twist was not followed'
-    stopped = next(t for m, t in timed if t > moving[0] and not np.any(m.data))
+
+    def moved_and_stopped():
+        """When rrl_node sent its first moving command and the first zero after it, s after the twist (when it
+        sent them, not when this process, which a loaded machine may hold up, took them); None until both came
+        (a topic's messages may come after another topic's later ones)."""
+        fresh.sent_commands.take()
+        timed = [(m, (when - sent) / 1e9) for m, when, _ in fresh.sent_commands.messages if when > sent]
+        moving = [t for m, t in timed if np.any(m.data)]
+        stopped = [t for m, t in timed if moving and t > moving[0] and not np.any(m.data)]
+        return (moving[0], stopped[0]) if stopped else None
+    wait_for(lambda: moved_and_stopped() is not None, 5, 'the twist was not followed, or not stopped')
+    _, stopped = moved_and_stopped()
     # The command ends command_timeout after the twist's stamp, seen at the next control period;
     # 0.05 s more for the twist's trip through the transport and a tick that comes late.
     assert stopped <= timeout + 1.0 / rate + 0.05, f'stopped {stopped:.3f} s after the twist'
