@@ -84,6 +84,13 @@ def more_joint_states(ros, count, timeout=10.0):
     return seen
 
 
+def in_mode(ros, mode):
+    """Whether the latest ~/status heard (ros.status) is in `mode`; False before any (a fixture may have just
+    cleared them)."""
+    last = ros.status.last()
+    return last is not None and last.mode == mode
+
+
 def holds(msg, names, q, tolerance=1e-9):
     """Whether a JointState (None: not yet) holds the joint angles q (in the order of `names`)."""
     return msg is not None and np.abs(positions([msg], names)[0] - q).max() < tolerance

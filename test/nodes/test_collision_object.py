@@ -9,8 +9,8 @@ import pytest
 
 from conftest import CONFIG, deg
 from mujoco_reference import ContactJudge
-from ros_support import (arm_and_rrl_node, get_parameter, holds, more_joint_states, move_to, parameters, positions,
-                         set_parameter, stream, twist, wait_for)
+from ros_support import (arm_and_rrl_node, get_parameter, holds, in_mode, more_joint_states, move_to, parameters,
+                         positions, set_parameter, stream, twist, wait_for)
 
 from geometry_msgs.msg import Pose, TwistStamped  # noqa: E402 (ros_support sets the environment)
 from krpm_interfaces.msg import CollisionObject, Status
@@ -62,7 +62,7 @@ def test_collision_object_is_subscribed_reliable_and_volatile_as_moveit_publishe
 def fresh(ros):
     ros.call(Trigger, '/rrl_node/stop', Trigger.Request())
     assert ros.call(ResetJoints, f'/{ros.arm_node}/reset', ResetJoints.Request(positions=START.tolist())).success
-    wait_for(lambda: ros.status.last().mode == Status.MODE_IDLE, 5, 'rrl_node not idle')
+    wait_for(lambda: in_mode(ros, Status.MODE_IDLE), 5, 'rrl_node not idle')
     # joint_states come in order: once one is at the start, none from before the reset is still to come
     wait_for(lambda: holds(ros.joint_states.last(), ARM.joint_names, START, 1e-6), 5,
              'no joint_states at the start after the reset')

@@ -17,7 +17,7 @@ import pytest
 import yaml
 
 from conftest import CONFIG, deg
-from ros_support import (NodeProcess, RosClient, arm_and_rrl_node, matched, move_to, parameters, positions,
+from ros_support import (NodeProcess, RosClient, arm_and_rrl_node, in_mode, matched, move_to, parameters, positions,
                          start_move_to, stream, twist, wait_for)
 
 from geometry_msgs.msg import PoseStamped, TwistStamped  # noqa: E402 (ros_support sets the environment)
@@ -75,7 +75,7 @@ def reset(ros, q=START, node=''):
     """Stop rrl_node, put the mock arm at q, forget what was recorded."""
     ros.call(Trigger, f'{node}/rrl_node/stop', Trigger.Request())
     assert ros.call(ResetJoints, f'{node}/mock_arm_node/reset', ResetJoints.Request(positions=list(q))).success
-    wait_for(lambda: ros.status.last().mode == Status.MODE_IDLE, 5, 'rrl_node not idle')
+    wait_for(lambda: in_mode(ros, Status.MODE_IDLE), 5, 'rrl_node not idle')
     for recorder in (ros.joint_states, ros.joint_command, ros.commands, ros.status, ros.tapped):
         recorder.clear()
     wait_for(lambda: ros.joint_command.last() is not None and ros.status.last() is not None, 5, 'no commands')

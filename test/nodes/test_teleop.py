@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from conftest import CONFIG, deg
-from ros_support import arm_and_rrl_node, move_to, stamps, start_move_to, stream, twist, wait_for
+from ros_support import arm_and_rrl_node, in_mode, move_to, stamps, start_move_to, stream, twist, wait_for
 
 from geometry_msgs.msg import TwistStamped  # noqa: E402 (ros_support sets the environment)
 from krpm_interfaces.msg import Status
@@ -35,7 +35,7 @@ def fresh(ros):
     assert ros.call(SetBool, '/rrl_node/pause', SetBool.Request(data=False)).success
     ros.call(Trigger, '/rrl_node/stop', Trigger.Request())
     assert ros.call(ResetJoints, '/mock_arm_node/reset', ResetJoints.Request(positions=START.tolist())).success
-    wait_for(lambda: ros.status.last().mode == Status.MODE_IDLE, 5, 'rrl_node not idle')
+    wait_for(lambda: in_mode(ros, Status.MODE_IDLE), 5, 'rrl_node not idle')
     for recorder in (ros.joint_states, ros.commands, ros.joint_commands, ros.status):
         recorder.clear()
     wait_for(lambda: ros.status.last() is not None, 5, 'no status')

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from conftest import CONFIG
-from ros_support import (arm_and_rrl_node, get_parameter, matched, move_to, parameters, positions, stamp_key, stamps,
-                         start_move_to, stream, wait_for)
+from ros_support import (arm_and_rrl_node, get_parameter, in_mode, matched, move_to, parameters, positions, stamp_key,
+                         stamps, start_move_to, stream, wait_for)
 
 from builtin_interfaces.msg import Time  # noqa: E402 (ros_support sets the environment)
 from control_msgs.msg import JointJog
@@ -49,7 +49,7 @@ def at(ros, q):
     """rrl_node stopped, the mock arm at q, old messages forgotten; the joints once they are there."""
     ros.call(Trigger, '/rrl_node/stop', Trigger.Request())
     assert ros.call(ResetJoints, '/mock_arm_node/reset', ResetJoints.Request(positions=list(q))).success
-    wait_for(lambda: ros.status.last().mode == Status.MODE_IDLE, 5, 'rrl_node not idle')
+    wait_for(lambda: in_mode(ros, Status.MODE_IDLE), 5, 'rrl_node not idle')
     for recorder in (ros.joint_states, ros.commands, ros.joint_commands, ros.status, ros.markers):
         recorder.clear()
     wait_for(lambda: ros.joint_states.last() is not None and ros.status.last() is not None, 5, 'no joint_states')
