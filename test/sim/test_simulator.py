@@ -106,9 +106,9 @@ def test_reach_limits_are_hard_stops(krpm4):
 def test_an_arm_files_drives_saturate_at_1000_n_m_on_rotors_of_0_01_kg_m2(krpm4):
     # README: links without URDF dynamics get an effort limit of 1000 N m and every joint a rotor inertia of
     # 0.01 kg m^2.  A 20 rad/s step asks the velocity servos (gain 100/s times the joint's inertia) of the
-    # first three joints for far more: each gives 1000 N m, no more.  The last joint turns only the last rod (1 kg, 1 m, radius
-    # 0.05 m, about its end): MuJoCo's inertia matrix has that rod's m (3 r^2 + L^2) / 12 + m (L / 2)^2 plus
-    # the rotor's on its diagonal
+    # first three joints for far more: each gives 1000 N m, no more.  The last joint turns only the last rod
+    # (1 kg, 1 m, radius 0.05 m, about its end): MuJoCo's inertia matrix has that rod's
+    # m (3 r^2 + L^2) / 12 + m (L / 2)^2 plus the rotor's on its diagonal
     sim = krpm_sim(krpm4, np.zeros(krpm4.n))
     efforts = []
     def step(t):
