@@ -8,7 +8,7 @@ with no checks, no action server, no parameters and no executor.  bench/mock_flo
 rrl_node as it runs the C one: mock_arm_node's step over this one is what our code adds to rclpy's.
 """
 
-import resource
+import os
 import sys
 import time
 
@@ -18,14 +18,10 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from krpm_ros.harness.processes import cpu_seconds
 from krpm_ros.nodes.fixed_cdr import JointStateEncoder, float64_multi_array_data
 from krpm_ros.nodes.message_loop import LoopGroup, never_called, take_all
 from krpm_ros.sim.kinematic import hard_stop_step
-
-
-def cpu_seconds():
-    usage = resource.getrusage(resource.RUSAGE_SELF)
-    return usage.ru_utime + usage.ru_stime
 
 
 def main(argv):
@@ -46,7 +42,7 @@ def main(argv):
     due = time.monotonic()
     for k in range(warm + total):
         if k == warm:
-            start = cpu_seconds()
+            start = cpu_seconds(os.getpid())
         due += dt
         time.sleep(max(0.0, due - time.monotonic()))
         for raw, _ in take_all(commands):
@@ -58,7 +54,7 @@ def main(argv):
         now_ns = clock.get_now().nanoseconds
         publisher.publish(encode(*divmod(now_ns, 1_000_000_000), q, velocities))
         steps += k >= warm
-    print(f'steps {steps} commands {taken} cpu_seconds {cpu_seconds() - start:.6f}')
+    print(f'steps {steps} commands {taken} cpu_seconds {cpu_seconds(os.getpid()) - start:.6f}')
     node.destroy_node()
     rclpy.shutdown()
 
