@@ -156,8 +156,9 @@ def test_a_moveit_servo_jog_client_drives_rrl_node_through_the_readmes_remap(cli
     try:
         joint_states = client.record_sensor(JointState, '/joint_states')
         jog = client.node.create_publisher(JointJog, '/servo_node/delta_joint_cmds', 10)
+        # this client's own joint_states subscription may match after rrl_node's: wait for its first message too
         wait_for(lambda: jog.get_subscription_count() > 0 and client.status.last() is not None
-                 and client.status.last().code == Status.OK, 30,
+                 and client.status.last().code == Status.OK and joint_states.last() is not None, 30,
                  lambda: f'rrl_node not up on the remapped topic:\n{rrl.output()}')
         start = positions([joint_states.last()], ['joint1', 'joint2', 'joint3', 'joint4'])[0]
         stream(jog, JointJog(joint_names=['joint2'], velocities=[0.2]), 1.0)
