@@ -179,12 +179,15 @@ def test_a_twist_that_needs_joints_past_their_limits_never_pushes_one_there(ros,
     assert len(pairs) > 200 and (on_upper | on_lower).any(), 'no joint reached a limit: the test tests nothing'
     # Pushing: a joint exactly on its limit driven out, or any command that would take one past it in a period
     step = w / 100.0  # a period of rrl_node's default rate
-    pushing = np.any(((q >= ARM.upper) & (w > 0.0)) | ((q <= ARM.lower) & (w < 0.0)) | (q + step > ARM.upper + 1e-12)
-                     | (q + step < ARM.lower - 1e-12), axis=1)
+    bad = (((q >= ARM.upper) & (w > 0.0)) | ((q <= ARM.lower) & (w < 0.0)) | (q + step > ARM.upper + 1e-12)
+           | (q + step < ARM.lower - 1e-12))
+    pushing = bad.any(axis=1)
     named = {ARM.joint_names[i] for i in np.flatnonzero((on_upper | on_lower).any(axis=0))}
     print(f'{algorithm}: {pushing.sum()} of {len(pairs)} commands pushed a joint on its limit out or past it; '
           f'joints on a limit {sorted(named)}')
-    assert not pushing.any(), f'{pushing.sum()} of {len(pairs)} commands pushed a joint on its limit out or past it'
+    which = [(k, i, q[k, i] - ARM.lower[i], ARM.upper[i] - q[k, i], w[k, i]) for k, i in zip(*np.nonzero(bad))]
+    assert not pushing.any(), (f'{pushing.sum()} of {len(pairs)} commands pushed a joint on its limit out or past it; '
+                               f'(command, joint, q - lower, upper - q, w): {which[:5]}')
     held = [s.message for s in ros.status.snapshot() if s.code == Code.JOINT_BOUND]
     assert held and all(any(name in m for m in held) for name in named), (named, held[-3:])
 
