@@ -483,6 +483,17 @@ MUTATIONS = [
     Mutation('the null-space objectives fade out toward a singular configuration', 'krpm_ros/core/rrl.py',
              '        fade = max(0.0, 1.0 - np.log(condition) / np.log(singular_condition))', '        fade = 1.0',
              ('test/core/test_objectives.py::test_the_objectives_fade_out_toward_a_singular_configuration',)),
+    Mutation("the arm nodes stamp joint_states on the node's clock (sim time with use_sim_time)",
+             'krpm_ros/nodes/arm_node.py', 'now_ns = self.clock_handle.get_now().nanoseconds  #',
+             'now_ns = time.time_ns()  #',
+             ('test/nodes/test_node_config.py::test_an_arm_node_on_sim_time_stamps_and_moves_by_the_clock',)),
+    Mutation("the arms' motion (the simulated arm's physics) is locked to the node's clock", 'krpm_ros/nodes/arm_node.py',
+             '                state = self.plant.advance(now)', '                state = self.plant.advance(time.time())',
+             ('test/nodes/test_node_config.py::test_an_arm_node_on_sim_time_stamps_and_moves_by_the_clock',)),
+    Mutation('acceleration_limits .inf lifts the ramps (the plan and the commands jump)', 'krpm_ros/core/servo.py',
+             "acceleration_limits=np.array(values['acceleration_limits'], dtype=float),",
+             "acceleration_limits=np.full(len(values['acceleration_limits']), 10.0),",
+             ('test/nodes/test_sim_arm.py::test_a_plan_without_acceleration_limits_takes_the_drives_over_twice_the_torque',)),
 ]
 
 

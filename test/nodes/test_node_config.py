@@ -1,7 +1,9 @@
 """rrl_node configured as users configure it: a params file, a robot_description (parameter or
-topic), a bad arm file, sim time from a bag."""
+topic), a bad arm file, sim time from a bag; the arm nodes on sim time."""
 
 import subprocess
+import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -16,8 +18,9 @@ from geometry_msgs.msg import PoseStamped
 from krpm_interfaces.msg import Status
 from krpm_ros.core.controller import Mode
 from rcl_interfaces.srv import GetParameters
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import String
+from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
 from krpm_ros.nodes.support import ROBOT_DESCRIPTION_QOS
@@ -167,3 +170,48 @@ def test_a_moveit_servo_jog_client_drives_rrl_node_through_the_readmes_remap(cli
         assert 0.1 < moved[1] < 0.25 and np.abs(np.delete(moved, 1)).max() < 1e-9, moved
     finally:
         assert (rrl.stop(), mock.stop()) == (0, 0), rrl.output()
+
+
+@pytest.mark.parametrize('arm_node', ['mock_arm_node', 'sim_arm_node'])
+def test_an_arm_node_on_sim_time_stamps_and_moves_by_the_clock(client, tmp_path, arm_node):
+    # README: with use_sim_time:=true both nodes run on /clock; the simulated arm's physics is locked to the
+    # node's clock.  /clock runs at half the wall clock's speed from 5000 s, and joint2 is commanded 0.2 rad/s:
+    # the joint_states are stamped on /clock, and the joint turns 0.2 rad per second of it (0.1 per wall second).
+    node = NodeProcess(arm_node, tmp_path, use_sim_time=True)
+    clock = client.node.create_publisher(Clock, '/clock', 10)
+    command = client.node.create_publisher(Float64MultiArray, '/velocity_controller/commands', 10)
+    joint_states = client.record_sensor(JointState, '/joint_states')
+    published, done = [5000.0], threading.Event()
+
+    def run_clock():  # a command each 10 ms of wall time, the clock 5 ms on (command_timeout is sim time too)
+        while not done.is_set():
+            published[0] += 0.005
+            sec, nanosec = divmod(round(published[0] * 1e9), 1_000_000_000)
+            msg = Clock()
+            msg.clock.sec, msg.clock.nanosec = sec, nanosec
+            clock.publish(msg)
+            command.publish(Float64MultiArray(data=[0.0, 0.2, 0.0, 0.0]))
+            time.sleep(0.01)
+
+    ticking = threading.Thread(target=run_clock, daemon=True)
+    try:
+        wait_for(lambda: command.get_subscription_count() > 0 and clock.get_subscription_count() > 0, 30,
+                 lambda: f'{arm_node} did not subscribe:\n{node.output()}')
+        ticking.start()
+        wait_for(lambda: (last := joint_states.last()) is not None and stamps([last])[0] >= 5001.5, 60,
+                 lambda: f'no joint_states stamped on /clock past 5001.5 s:\n{node.output()}')
+        done.set()
+        ticking.join()
+        msgs, arrived = joint_states.timed()
+        t = stamps(msgs)
+        steady = t >= 5000.5  # the simulated arm's velocity servo has settled by then
+        assert steady.sum() > 20 and t.max() <= published[0] + 1e-9, (t.min(), t.max(), published[0])
+        q2 = positions(msgs, ['joint1', 'joint2', 'joint3', 'joint4'])[:, 1]
+        per_clock_second = np.polyfit(t[steady], q2[steady], 1)[0]
+        per_wall_second = np.polyfit(np.array(arrived)[steady], q2[steady], 1)[0]
+        print(f'{arm_node}: joint2 at {per_clock_second:.6f} rad per /clock s, {per_wall_second:.4f} per wall s')
+        assert per_clock_second == pytest.approx(0.2, rel=1e-6 if arm_node == 'mock_arm_node' else 0.02)
+        assert per_wall_second < 0.15
+    finally:
+        done.set()
+        assert node.stop() == 0, node.output()
