@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from conftest import CONFIG
-from ros_support import arm_and_rrl_node, move_to, positions, stamps, stream, twist, wait_for
+from ros_support import arm_and_rrl_node, move_to, parameters, positions, stamps, stream, twist, wait_for
 
 from geometry_msgs.msg import PoseStamped, TwistStamped  # noqa: E402 (ros_support sets the environment)
 from krpm_interfaces.srv import ResetJoints
@@ -172,3 +172,34 @@ def test_trajectory_servoing_sends_one_point_a_period_ahead_with_its_rates_stamp
     q, w = (np.array([getattr(m.points[0], f) for m in moving[len(moving) // 2:]]) for f in ('positions', 'velocities'))
     hand_velocity = (hand(arm, q + h * w) - hand(arm, q)) / h
     np.testing.assert_allclose(hand_velocity, np.tile([0.1, 0.0, 0.0], (len(q), 1)), atol=2e-3)
+
+
+
+def torque_peak(session, start, target, acceleration_limits=None):
+    """The largest change of a simulated drive's torque from holding the arm at rest (N m) over a move_to,
+    run with acceleration_limits (one per joint) set for it."""
+    arm = session.arm
+    start_at(session, start)
+    X, Z, P = target
+    changed = {} if acceleration_limits is None else {'acceleration_limits': list(acceleration_limits)}
+    with parameters(session, **changed):
+        response = move_to(session, planar_pose(X, Z, np.radians(P)), steps=session.maneuver.steps,
+                           algorithm=session.maneuver.algorithm)
+        assert response.success, response.message
+        wait_for(lambda: np.max(np.abs(hand(arm, positions([session.joint_states.last()], arm.joint_names))[0]
+                                       - [X, Z, np.radians(P)])) < SETTLED, 5, 'the hand did not settle')
+    effort = np.array([m.effort for m in session.joint_states.snapshot()])
+    return np.abs(effort - effort[0]).max()
+
+
+def test_a_plan_without_acceleration_limits_takes_the_drives_over_twice_the_torque(session):
+    # README: without acceleration limits a move_to plan starts and ends at full speed and the commands jump:
+    # through the velocity interface the simulated drives' torques peak at over twice those with the limits
+    # (printed: 470-770 N m against 170-190 N m for Figures 4 and 6)
+    if session.interface != 'velocity':
+        pytest.skip('the velocity interface: the position and trajectory servos follow angles')
+    m = session.maneuver
+    ramped = torque_peak(session, np.radians(m.start), m.target)
+    unramped = torque_peak(session, np.radians(m.start), m.target, [float('inf')] * session.arm.n)
+    print(f'{m.name}: drive torques peak at {ramped:.0f} N m ramped, {unramped:.0f} N m without acceleration limits')
+    assert unramped > 2 * ramped
