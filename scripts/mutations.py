@@ -494,6 +494,9 @@ MUTATIONS = [
              "acceleration_limits=np.array(values['acceleration_limits'], dtype=float),",
              "acceleration_limits=np.full(len(values['acceleration_limits']), 10.0),",
              ('test/nodes/test_sim_arm.py::test_a_plan_without_acceleration_limits_takes_the_drives_over_twice_the_torque',)),
+    Mutation('a joint on its limit gets no rate toward it, not even rounding', 'krpm_ros/core/hard_limits.py',
+             '        high = highest[i] + 1e-12 if highest[i] != 0.0 else 0.0', '        high = highest[i] + 1e-12',
+             ('test/core/test_hard_limits.py::test_a_joint_on_its_limit_gets_no_rate_toward_it_not_even_rounding',)),
 ]
 
 

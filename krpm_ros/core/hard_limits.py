@@ -107,9 +107,12 @@ def braking_bounds(q: np.ndarray, lower: np.ndarray, upper: np.ndarray, accelera
 
 @compiled
 def within_bounds(rates: np.ndarray, lowest: np.ndarray, highest: np.ndarray) -> bool:
-    """Whether every rate lies within its bounds, to rounding (1e-12 rad/s)."""
+    """Whether every rate lies within its bounds, to rounding (1e-12 rad/s); a zero bound (a joint on its
+    limit, or past it) exactly: not even rounding moves a joint further out."""
     for i in range(rates.shape[0]):
-        if not (lowest[i] - 1e-12 <= rates[i] <= highest[i] + 1e-12):
+        low = lowest[i] - 1e-12 if lowest[i] != 0.0 else 0.0
+        high = highest[i] + 1e-12 if highest[i] != 0.0 else 0.0
+        if not low <= rates[i] <= high:
             return False
     return True
 

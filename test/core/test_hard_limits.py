@@ -63,7 +63,7 @@ class Run:
         """The commands that push a joint sitting on its limit further out, or would take one past it within
         a period."""
         q, w, arm, step = self.angles, self.rates, self.arm, self.rates * self.period
-        on = ((q >= arm.upper) & (w > 1e-12)) | ((q <= arm.lower) & (w < -1e-12))
+        on = ((q >= arm.upper) & (w > 0.0)) | ((q <= arm.lower) & (w < 0.0))
         past = (q + step > arm.upper + 1e-12) | (q + step < arm.lower - 1e-12)
         return int(np.sum(np.any(on | past, axis=1)))
 
@@ -275,3 +275,14 @@ def test_a_joint_faster_than_its_braking_bound_brakes_onto_it_within_its_acceler
         w = new
     assert w[0] == pytest.approx(highest) and len(steps) >= 9
     assert max(steps) == pytest.approx(accelerations[0] * period)
+
+
+def test_a_joint_on_its_limit_gets_no_rate_toward_it_not_even_rounding():
+    # A rate of 1e-13 rad/s is rounding anywhere else; on the limit it would push the joint out
+    lower, upper, accelerations, period = -np.ones(1), np.ones(1), np.full(1, 5.0), 0.01
+    for q, tiny in ((1.0, 1e-13), (-1.0, -1e-13)):
+        rate = np.array([tiny])
+        braked, changed = brake_to_reach(rate, rate, np.array([q]), lower, upper, accelerations, period, period)
+        assert changed and braked[0] == 0.0
+        # off the limit the same rate is left as it is
+        assert brake_to_reach(rate, rate, np.array([q / 2]), lower, upper, accelerations, period, period)[1] is False
