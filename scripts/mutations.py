@@ -497,6 +497,15 @@ MUTATIONS = [
     Mutation('a joint on its limit gets no rate toward it, not even rounding', 'krpm_ros/core/hard_limits.py',
              '        high = highest[i] + 1e-12 if highest[i] != 0.0 else 0.0', '        high = highest[i] + 1e-12',
              ('test/core/test_hard_limits.py::test_a_joint_on_its_limit_gets_no_rate_toward_it_not_even_rounding',)),
+    Mutation('a singular stop ramps down within the acceleration limits', 'krpm_ros/core/controller.py',
+             'STOP_AT_ONCE = (Code.NO_JOINT_STATE, Code.STALE_JOINT_STATE, Code.INVALID_REQUEST)',
+             'STOP_AT_ONCE = (Code.NO_JOINT_STATE, Code.STALE_JOINT_STATE, Code.INVALID_REQUEST, Code.SINGULAR)',
+             ('test/core/test_acceleration.py::test_a_singular_stop_ramps_down_within_the_limits_and_stays_stopped',)),
+    Mutation("a singular stop keeps the joints' last directions (graded weights stay stopped)", 'krpm_ros/core/servo.py',
+             '            return ServoOutput(np.zeros(self.arm.n), weights, limit_margins(self.arm, q), solution.condition,',
+             '            self.direction[:] = 0.0\n'
+             '            return ServoOutput(np.zeros(self.arm.n), weights, limit_margins(self.arm, q), solution.condition,',
+             ('test/core/test_acceleration.py::test_a_singular_stop_ramps_down_within_the_limits_and_stays_stopped',)),
 ]
 
 

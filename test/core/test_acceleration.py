@@ -196,3 +196,23 @@ def test_a_plan_is_timed_to_start_and_stop_at_rest_within_the_acceleration_limit
     for k in (5, 20, 40, 60, 75):  # each waypoint is where ruckig's tau reaches its velocity-timed time
         assert profile.at_time(path.times[k])[0][0] == pytest.approx(flat.times[k], rel=1e-9, abs=1e-12)
     np.testing.assert_array_equal(path.positions, q)  # the same waypoints
+
+
+@pytest.mark.parametrize('algorithm', ALGORITHMS)
+def test_a_singular_stop_ramps_down_within_the_limits_and_stays_stopped(krpm4, algorithm):
+    # README: a singular stop ramps down to zero within the limits, as ~/stop does (only a lost arm stops at once).
+    # At full speed, singular_condition set below the arm's condition (as `ros2 param set` would): SINGULAR, and
+    # every period after it too (the graded weights read the joints' directions: forgotten, they gave another
+    # A, a condition under the threshold, and the arm went on every other period)
+    sim = KinematicArm(krpm4, max_angular_speed=5.0, algorithm=algorithm).run(1.0, SPIN)
+    w0 = sim.rates[-1]
+    assert np.abs(w0).max() == pytest.approx(krpm4.velocity_limits.max())
+    sim.controller.configure({**sim.controller.parameters, 'singular_condition': sim.controller.last.condition / 10})
+    last = len(sim.rates) - 1
+    sim.run(1.0, SPIN)
+    assert set(sim.codes[last:]) == {Code.SINGULAR}
+    stopped = next(k for k in range(last + 1, len(sim.rates)) if not sim.rates[k].any())
+    duration = ruckig_profile(w0, np.zeros(krpm4.n), sim.limits).duration
+    print(f'{algorithm}: stopped in {(stopped - last) * PERIOD:.3f} s (ruckig {duration:.3f} s)')
+    assert sim.steps().max() <= 1 + 1e-9 and (stopped - last) * PERIOD <= duration + PERIOD + 1e-9
+    assert stopped - last > 3  # ramped over periods, not stopped at once
