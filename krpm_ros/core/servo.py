@@ -295,8 +295,9 @@ class Servo:
             # Zero rates, but the last motion directions kept (stop() forgets them): the arm ramps down along
             # them, and a weighting that reads them (graded) must not see another A next period and go on
             return ServoOutput(np.zeros(self.arm.n), weights, limit_margins(self.arm, q), solution.condition,
-                               code=Code.SINGULAR, message=f'singular: condition of J A^-1 J^T '
-                                                       f'{solution.condition:.3g} > {s.singular_condition:.3g}; stopped')
+                               code=Code.SINGULAR, message=(f'singular: condition of J A^-1 J^T '
+                                                            f'{solution.condition:.3g} > {s.singular_condition:.3g}; '
+                                                            'stopped'))
         out = self._limited(q, solution.rates, weights, solution.condition)
         if solution.singular:
             return replace(out, code=Code.SINGULAR, message='singular: damped least squares in use')
