@@ -56,7 +56,9 @@ MUTATIONS = [
     Mutation('a velocity command preempts a running follow_joint_trajectory goal', 'krpm_ros/nodes/arm_node.py',
              "            self._preempt('a velocity command')", '            pass',
              ('test/nodes/test_follow_joint_trajectory.py::'
-              'test_a_velocity_or_position_command_or_a_reset_preempts_the_running_goal',)),
+              'test_a_velocity_or_position_command_or_a_reset_preempts_the_running_goal',
+              'test/nodes/test_trajectory_execution.py::'
+              'test_a_topic_command_that_replaces_the_controllers_goal_fails_the_move_to_in_its_words')),
     Mutation('a move_to plan into an obstacle is refused IN_COLLISION', 'krpm_ros/core/goal_move.py',
              '    found = None if contact is None else contact(moved.positions)', '    found = None',
              ('test/nodes/test_collision_object.py::'
@@ -506,6 +508,11 @@ MUTATIONS = [
              '            self.direction[:] = 0.0\n'
              '            return ServoOutput(np.zeros(self.arm.n), weights, limit_margins(self.arm, q), solution.condition,',
              ('test/core/test_acceleration.py::test_a_singular_stop_ramps_down_within_the_limits_and_stays_stopped',)),
+    Mutation("a move_to names the controller's INVALID_GOAL (a topic command replaced its goal)",
+             'krpm_ros/nodes/plan_goals.py', "('SUCCESSFUL', 'INVALID_GOAL', 'INVALID_JOINTS',",
+             "('SUCCESSFUL', 'INVALID_JOINTS',",
+             ('test/nodes/test_trajectory_execution.py::'
+              'test_a_topic_command_that_replaces_the_controllers_goal_fails_the_move_to_in_its_words',)),
 ]
 
 

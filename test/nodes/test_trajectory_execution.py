@@ -1,7 +1,8 @@
 """rrl_node on the trajectory interface executes a move_to through the controller's follow_joint_trajectory
 action (sim_arm_node serving it as joint_trajectory_controller does): the paper's Figure 4 reaches its
 target with the controller's SUCCESSFUL result, a ~/stop cancels the goal and the arm holds, and a failure
-of the controller (its path tolerance) is the move_to's answer, in its words."""
+of the controller (its path tolerance, a topic command replacing its goal) is the move_to's answer, in its
+words."""
 
 import threading
 import time
@@ -12,7 +13,8 @@ import pytest
 from conftest import CONFIG, deg
 from ros_support import NodeProcess, arm_and_rrl_node, move_to, parameters, positions, start_move_to, wait_for
 
-from std_srvs.srv import SetBool, Trigger  # noqa: E402 (ros_support sets the environment)
+from std_msgs.msg import Float64MultiArray  # noqa: E402 (ros_support sets the environment)
+from std_srvs.srv import SetBool, Trigger
 from krpm_interfaces.msg import Status
 from krpm_interfaces.srv import ResetJoints
 
@@ -100,6 +102,25 @@ def test_the_controllers_failure_is_the_move_tos_answer(pair):
     assert (response.success, response.code) == (False, Code.EXECUTION_FAILED)
     assert response.message == ('the trajectory controller aborted the plan: PATH_TOLERANCE_VIOLATED, Aborted due '
                                 'to path tolerance violation')
+
+
+def test_a_topic_command_that_replaces_the_controllers_goal_fails_the_move_to_in_its_words(pair):
+    # README: INVALID_GOAL (another goal or a topic command replaced it): EXECUTION_FAILED, in the controller's words
+    reset(pair)
+    velocity = pair.node.create_publisher(Float64MultiArray, '/velocity_controller/commands', 10)
+    client, future = start_move_to(pair, TARGET, steps=FIGURE4.steps, algorithm=FIGURE4.algorithm)
+    try:
+        wait_for(lambda: velocity.get_subscription_count() > 0 and np.abs(now_at(pair) - START).max() > 0.05, 10,
+                 'the arm did not move')
+        velocity.publish(Float64MultiArray(data=[0.0] * ARM.n))  # another node's, as a teleop node's would be
+        wait_for(future.done, 10, 'the move_to did not answer')
+        response = future.result()
+        assert (response.success, response.code) == (False, Code.EXECUTION_FAILED)
+        assert response.message == ('the trajectory controller aborted the plan: INVALID_GOAL, Current goal '
+                                    'preempted by a velocity command.')
+    finally:
+        pair.node.destroy_client(client)
+        pair.node.destroy_publisher(velocity)
 
 
 def test_without_the_action_server_a_move_to_fails_naming_the_action(pair, tmp_path):
