@@ -513,6 +513,9 @@ MUTATIONS = [
              "('SUCCESSFUL', 'INVALID_JOINTS',",
              ('test/nodes/test_trajectory_execution.py::'
               'test_a_topic_command_that_replaces_the_controllers_goal_fails_the_move_to_in_its_words',)),
+    Mutation("a mesh is read by its file's format (.stl .obj .ply .dae)", 'krpm_ros/core/meshes.py',
+             "trimesh.load(str(path), force='mesh')", "trimesh.load(str(path), force='mesh', file_type='stl')",
+             ('test/core/test_meshes.py::test_each_format_makers_ship_is_read_as_assimp_reads_it',)),
 ]
 
 

@@ -43,6 +43,17 @@ def write_obj(path, vertices):
                     ''.join(f'f {a + 1} {b + 1} {c + 1}\n' for a, b, c in FACES))
 
 
+def write_ply(path, vertices):
+    """A binary little-endian PLY (Stanford Polygon format: a text header, then the vertex and face lists)."""
+    header = (f'ply\nformat binary_little_endian 1.0\nelement vertex {len(vertices)}\nproperty float x\n'
+              f'property float y\nproperty float z\nelement face {len(FACES)}\n'
+              'property list uchar int vertex_indices\nend_header\n')
+    with open(path, 'wb') as f:
+        f.write(header.encode('ascii'))
+        f.write(b''.join(struct.pack('<3f', *v) for v in vertices))
+        f.write(b''.join(struct.pack('<B3i', 3, *face) for face in FACES))
+
+
 def write_dae(path, vertices):
     """A COLLADA 1.4.1 file with one triangle mesh and a scene node."""
     numbers = ' '.join(str(v) for v in np.ravel(vertices))
@@ -128,7 +139,7 @@ def test_the_panda_capsules_are_2_2_to_3_4_times_their_meshes_hulls(panda):
 
 
 @pytest.mark.parametrize('writer, name', [(write_binary_stl, 'm.stl'), (write_ascii_stl, 'm.STL'),
-                                          (write_obj, 'm.obj'), (write_dae, 'm.dae')])
+                                          (write_obj, 'm.obj'), (write_ply, 'm.ply'), (write_dae, 'm.dae')])
 def test_each_format_makers_ship_is_read_as_assimp_reads_it(tmp_path, writer, name):
     writer(tmp_path / name, TETRAHEDRON)
     np.testing.assert_allclose(np.unique(coal_vertices(tmp_path / name), axis=0), np.unique(TETRAHEDRON, axis=0),
