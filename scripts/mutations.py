@@ -516,6 +516,11 @@ MUTATIONS = [
     Mutation("a mesh is read by its file's format (.stl .obj .ply .dae)", 'krpm_ros/core/meshes.py',
              "trimesh.load(str(path), force='mesh')", "trimesh.load(str(path), force='mesh', file_type='stl')",
              ('test/core/test_meshes.py::test_each_format_makers_ship_is_read_as_assimp_reads_it',)),
+    Mutation('no parameter turns the hard limits off (here: jerk limits skip the last stage)', 'krpm_ros/core/pipeline.py',
+             '        if state.q is None:\n            return Step(rates)\n        arm, limits = self.arm',
+             '        if state.q is None or state.settings.jerk_limits is not None:\n            return Step(rates)\n'
+             '        arm, limits = self.arm',
+             ('test/core/test_hard_limits.py::test_no_other_parameter_turns_the_hard_limits_off',)),
 ]
 
 

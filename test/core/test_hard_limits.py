@@ -99,6 +99,21 @@ def test_a_twist_that_needs_a_joint_past_its_limit_never_pushes_it_there(panda, 
     assert run.largest_acceleration_share() <= 1.0 + 1e-6
 
 
+@pytest.mark.parametrize('switch', [{'hard_limits': False}, {'check_collisions': False},
+                                    {'collision_avoidance': 'slow_down'}, {'command_in_type': 'unitless'},
+                                    {'task_axes': 'orientation'}, {'posture_gain': 5.0}, {'manipulability_gain': 5.0},
+                                    {'limit_distance_gain': 5.0}, {'jerk_limits': [5000.0] * 7},
+                                    {'max_angular_speed': 5.0, 'speed_override': 0.5}],
+                         ids=lambda switch: ','.join(switch))
+def test_no_other_parameter_turns_the_hard_limits_off(panda, switch):
+    # README: always on; there is no parameter to turn it off.  An arm that runs ahead of its commands: the last
+    # stage (ReachLimit) must cut too, whatever the switch
+    run = Run(panda, turning, 10.0, overrun=1.5, **switch)
+    assert run.joints_on_limits(), 'no joint reached a limit: the test tests nothing'
+    assert run.pushes() == 0
+    assert np.all(run.angles >= panda.lower) and np.all(run.angles <= panda.upper)
+
+
 def test_the_other_joints_go_on_with_the_twist_while_one_is_held(panda):
     # graded: joint 7 reaches its limit first; the hand keeps turning on the others, and keeps its place
     run = Run(panda, turning, 10.0, algorithm='graded')
