@@ -1,6 +1,9 @@
 """The study (krpm_ros.demo.study): it runs on every arm x weighting, writes its table and plot, and
 measures the paper's Figure 4 finding the way the paper's own maneuver shows it."""
 
+import re
+from pathlib import Path
+
 import numpy as np
 
 from conftest import CONFIG, deg
@@ -57,7 +60,7 @@ def test_the_near_singular_targets_are_near_singular_configurations():
         assert condition('near_singular') > 10 * condition('uniform'), name
 
 
-def test_the_readmes_findings_hold_for_seed_2026():
+def test_the_readmes_findings_hold_for_seed_2026(tmp_path):
     # README (Task axes, The study), for the README's seed and counts: controlling the position alone reaches
     # more targets inside the limits than the full pose on every spatial arm under every weighting; no
     # weighting keeps every full-pose line inside them; the UR5 gains little from any; and the paper's
@@ -73,3 +76,14 @@ def test_the_readmes_findings_hold_for_seed_2026():
     found = figure4_findings(study_arms(CONFIG), range(2026, 2036))
     assert any(inside['tolerance_release'] or inside['graded'] or inside['tolerance'] < count
                for count, inside in found.values()), found
+    # The README links docs/study/table.md (bench.sh writes it): it is what the study gives today, but for the
+    # date it was made and its timings (the last column)
+    made = write_study(rows, tmp_path, found, 'study --targets 50 --seed 2026').read_text()
+    committed = (Path(__file__).resolve().parents[2] / 'docs' / 'study' / 'table.md').read_text()
+
+    def steady(text):
+        return [re.sub(r'\| [0-9.]+ \|$', '| |', re.sub(r', \d{4}-\d\d-\d\d\.$', '.', line))
+                for line in text.splitlines()]
+
+    assert steady(made) == steady(committed), \
+        'docs/study/table.md is stale: python -m krpm_ros.tools.study -o docs/study (a line of scripts/bench.sh)'
