@@ -397,7 +397,9 @@ def panda(tmp_path_factory):
     client.twist_pub = client.node.create_publisher(TwistStamped, '/panda/rrl_node/twist_cmd', 10)
     client.pose_pub = client.node.create_publisher(PoseStamped, '/panda/rrl_node/pose_cmd', 10)
     try:
-        wait_for(lambda: client.status.last() is not None and client.status.last().code == Code.OK, 30,
+        # this client's joint_states subscription may match after rrl_node's: its first message waited for too
+        wait_for(lambda: client.status.last() is not None and client.status.last().code == Code.OK
+                 and client.joint_states.last() is not None, 30,
                  lambda: f'panda nodes did not come up:\n{rrl.output()}\n{mock.output()}')
         yield client
     finally:
