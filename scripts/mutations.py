@@ -197,11 +197,11 @@ MUTATIONS = [
     Mutation("the Panda's capsules are at most 3.4 times their meshes' hulls", 'config/panda.yaml',
              'b: [0.077, 0.028, 0.004], radius: 0.097}', 'b: [0.077, 0.028, 0.004], radius: 0.107}',
              ('test/core/test_meshes.py::test_the_panda_capsules_are_2_2_to_3_4_times_their_meshes_hulls',)),
-    Mutation("an executing move_to's rates are checked for collisions", 'krpm_ros/core/collision_avoidance.py',
-             '        if not rates.any():\n            return Step(rates)\n        near = self.check.near(state)',
-             '        if state.execution is not None or not rates.any():\n            return Step(rates)\n'
-             '        near = self.check.near(state)',
-             ('test/core/test_collision.py::test_an_obstacle_put_on_an_executing_move_to_halts_the_arm_before_it',)),
+    Mutation("a scene change checks an executing move_to's path ahead", 'krpm_ros/core/controller.py',
+             '        self._check_execution_ahead()\n        return None', '        return None',
+             ('test/core/test_collision.py::test_an_obstacle_put_on_an_executing_move_to_ends_it_in_collision_far_from_it',
+              'test/nodes/test_trajectory_execution.py::'
+              'test_an_obstacle_put_on_the_path_ahead_cancels_the_goal_and_the_arm_holds_far_from_it')),
     Mutation("the fallback tries the README's 4 postures and 40 via points", 'krpm_ros/core/goal_move.py',
              'CLEAR_GOALS, VIA_POINTS, VIA_SPREAD = 4, 40, 0.5', 'CLEAR_GOALS, VIA_POINTS, VIA_SPREAD = 4, 20, 0.5',
              ('test/core/test_collision.py::'

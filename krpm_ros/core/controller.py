@@ -323,7 +323,23 @@ class Controller:
             return self.reject('collision_object', f"object '{object_id}' refused: operation {operation} is not "
                                                    f'ADD ({ADD}) or REMOVE ({REMOVE})')
         self.pipeline.collisions.scene([o for kept in self.scene.values() for o in kept])
+        self._check_execution_ahead()
         return None
+
+    def _check_execution_ahead(self) -> None:
+        """After a scene change: an executing move_to whose path ahead now comes nearer than
+        collision_halt_distance to an obstacle ends IN_COLLISION, as MoveIt's trajectory execution stops a
+        path that a scene update invalidates.  The arm then ramps down (velocity), holds where it is
+        (position), or the controller's goal is canceled (trajectory): the last two send the plan's angles,
+        which the collision stage's slowing of the rates cannot reach."""
+        ex, q, contact = self.execution, self.q, self._contact()
+        if ex is None or q is None or contact is None:
+            return
+        ahead = np.vstack([q, ex.ahead(self.now())])  # from where the arm is (it lags the reference)
+        if (found := contact(ahead)) is not None:
+            _, pair, distance = found
+            self._finish(Code.IN_COLLISION, f'the scene changed: the plan ahead passes {pair} at '
+                                            f'{1e3 * distance:.1f} mm (< collision_halt_distance): stopped', ex)
 
     @property
     def obstacles(self) -> tuple:

@@ -40,6 +40,12 @@ class Execution:
         t = now - self.start
         return (*self.path.sample(t), t)
 
+    def ahead(self, now: float) -> np.ndarray:
+        """The plan's joint angles from `now` (node clock, s) on: the reference of the moment, then the rows
+        still to come, (k, n)."""
+        t = now - self.start
+        return np.vstack([self.path.sample(t)[0], self.path.positions[self.path.times > t]])
+
     def ending(self, now: float, errors: tuple[float, float], tolerances: tuple[float, float],
                speed: float = 0.0, stopped: float = np.inf) -> tuple[Code, str] | None:
         """How the execution ends this period, or None while it goes on.

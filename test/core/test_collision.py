@@ -10,6 +10,7 @@ from krpm_ros.core.arm_file import ArmFileError, arm_from_dict, arm_from_urdf, l
 from krpm_ros.core.collision import (ADD, BOX, CYLINDER, REMOVE, SPHERE, CollisionModel, obstacles_from,
                                      sampled_collision_matrix)
 from krpm_ros.core.controller import Controller
+from krpm_ros.core.joint_commands import POSITION
 from krpm_ros.core.kinematics import Pose, chain_frames, forward_kinematics
 from krpm_ros.core.parameters import RRL_NODE, defaults
 from krpm_ros.core.rotations import quaternion_matrix
@@ -181,7 +182,11 @@ class Drive:
             tick = self.controller.next_command(self.clock.t)
             self.codes.append(self.controller.last.code)
             self.messages.append(self.controller.last.message)
-            q = q + np.asarray(tick.rates) * period
+            command = tick.command
+            if command is not None and command.interface == POSITION and command.values is not None:
+                q = np.array(command.values)  # a position controller puts the arm at the angles
+            else:
+                q = q + np.asarray(tick.rates) * period
             self.path.append(q.copy())
             self.clock.t += period
             distances = judge.proximity(q).distances
@@ -458,33 +463,40 @@ def test_collision_matrix_prints_the_disabled_list_of_an_arm_file(capsys, tmp_pa
     assert main([str(bare)]) == 1 and 'has no collision capsules' in capsys.readouterr().err
 
 
-def test_an_obstacle_put_on_an_executing_move_to_halts_the_arm_before_it(krpm4):
+@pytest.mark.parametrize('interface', ['velocity', 'position'])
+def test_an_obstacle_put_on_an_executing_move_to_ends_it_in_collision_far_from_it(krpm4, interface):
     # README: collisions are checked on every path, a move_to's execution too: Figure 4's move runs, and once
-    # it is 40% of the way a ball appears on its path ahead of the hand (a scene update mid-move): the arm
-    # halts at the halt distance, the execution never reaches the target, nothing touches
+    # it is 40% of the way a ball appears on its path ahead of the hand (a scene update mid-move).  The plan
+    # ahead is checked again: the move_to ends IN_COLLISION at once, and the arm stops (velocity: ramped down;
+    # position: held where it is, which the plan's angles would otherwise have driven on into the ball)
     from krpm_ros.core.kinematics import planar_pose
     target, move = planar_pose(3.0, 0.0, 0.0), {'tick': 0}
+    ended = []
 
     def feed(controller):
         if move['tick'] == 0:
             result, code, message = controller.plan(target, None, 80)
             assert code == Code.OK, message
             path = controller.timed(result)
-            assert controller.execute(path, target, lambda: None) is not None
+            move['execution'] = controller.execute(path, target, lambda: ended.append(move['tick']))
             move['ball'] = result.hand_path[int(0.7 * len(result.hand_path))]
             move['appears'] = round(0.4 * path.duration * controller.parameters['rate'])
         elif move['tick'] == move['appears']:
             assert controller.collision_object('ball', ADD, '', [(SPHERE, (0.05,))], [(move['ball'], (0, 0, 0, 1))]) \
                 is None
         move['tick'] += 1
-    run = Drive(krpm4, None, 6.0, q=np.radians([90.0, 0.0, -90.0, 0.0]), feed=feed)
+    run = Drive(krpm4, None, 6.0, q=np.radians([90.0, 0.0, -90.0, 0.0]), feed=feed, command_interface=interface)
+    ex = move['execution']
+    assert ended == [move['appears']] and ex.code == Code.IN_COLLISION  # at the scene update, not later
+    assert ex.message.startswith("the scene changed: the plan ahead passes link4 and obstacle 'ball' at "), \
+        ex.message
     judge = CollisionModel(krpm4)
     judge.scene(run.controller.pipeline.collisions.model.scene_arrays.obstacles)
     clearance = min(judge.proximity(q).distances[len(judge.pairs):].min() for q in run.path)
     hand = forward_kinematics(krpm4, run.q).position
-    print(f'closest {clearance * 1e3:.1f} mm to the ball; the hand stopped {np.linalg.norm(hand - [3, 0, 0]):.2f} m '
-          f'short of the target', end=' ')
-    assert clearance >= 0.9 * HALT and Code.HALT_FOR_COLLISION in run.codes
-    assert np.linalg.norm(hand - [3.0, 0.0, 0.0]) > 0.1  # it did not go through
+    print(f'{interface}: closest {clearance * 1e3:.1f} mm to the ball; the hand stopped '
+          f'{np.linalg.norm(hand - [3, 0, 0]):.2f} m short of the target', end=' ')
+    assert clearance > 0.1  # it stopped far from the ball: not at the halt distance
+    assert np.ptp(np.array(run.path[-50:]), axis=0).max() < 1e-9  # and stays stopped
     run.judge = judge
     assert run.mujoco_contacts() == []

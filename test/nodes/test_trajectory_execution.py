@@ -2,7 +2,7 @@
 action (sim_arm_node serving it as joint_trajectory_controller does): the paper's Figure 4 reaches its
 target with the controller's SUCCESSFUL result, a ~/stop cancels the goal and the arm holds, and a failure
 of the controller (its path tolerance, a topic command replacing its goal) is the move_to's answer, in its
-words."""
+words, and an obstacle put on the path ahead cancels the goal."""
 
 import threading
 import time
@@ -11,16 +11,22 @@ import numpy as np
 import pytest
 
 from conftest import CONFIG, deg
-from ros_support import NodeProcess, arm_and_rrl_node, move_to, parameters, positions, start_move_to, wait_for
+from ros_support import (NodeProcess, arm_and_rrl_node, in_mode, move_to, parameters, positions, start_move_to,
+                         wait_for)
 
-from std_msgs.msg import Float64MultiArray  # noqa: E402 (ros_support sets the environment)
-from std_srvs.srv import SetBool, Trigger
-from krpm_interfaces.msg import Status
+from geometry_msgs.msg import Pose  # noqa: E402 (ros_support sets the environment)
+from krpm_interfaces.msg import CollisionObject, Status
 from krpm_interfaces.srv import ResetJoints
+from shape_msgs.msg import SolidPrimitive
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import SetBool, Trigger
 
 from krpm_ros.core.arm_file import load_arm
+from krpm_ros.core.collision import SPHERE, CollisionModel, obstacles_from
+from krpm_ros.core.goal_move import goal_move
 from krpm_ros.core.kinematics import forward_kinematics, hand_errors, planar_pose
 from krpm_ros.core.status import Code
+from krpm_ros.core.weighting import make_weighting
 from krpm_ros.demo.maneuvers import BY_NAME
 
 FIGURE4 = BY_NAME['figure4_graded']
@@ -121,6 +127,49 @@ def test_a_topic_command_that_replaces_the_controllers_goal_fails_the_move_to_in
     finally:
         pair.node.destroy_client(client)
         pair.node.destroy_publisher(velocity)
+
+
+def test_an_obstacle_put_on_the_path_ahead_cancels_the_goal_and_the_arm_holds_far_from_it(pair):
+    # README: a scene change checks the executing move_to again; on the trajectory interface the controller has
+    # the whole plan, so its goal is canceled: the move_to answers IN_COLLISION and the arm holds where it is
+    ahead = goal_move(ARM, START, TARGET, FIGURE4.steps, make_weighting(FIGURE4.algorithm)).hand_path
+    at = ahead[int(0.7 * len(ahead))]  # on the hand's path, 70% of the way
+    obstacle = CollisionObject(id='ball', operation=CollisionObject.ADD)
+    obstacle.header.frame_id = 'base_link'
+    obstacle.primitives = [SolidPrimitive(type=SolidPrimitive.SPHERE, dimensions=[0.05])]
+    pose = Pose()
+    pose.position.x, pose.position.y, pose.position.z = (float(c) for c in at)
+    pose.orientation.w = 1.0
+    obstacle.primitive_poses = [pose]
+    scene = pair.node.create_publisher(CollisionObject, '/collision_object', 10)
+    reset(pair)
+    client, future = start_move_to(pair, TARGET, steps=FIGURE4.steps, algorithm=FIGURE4.algorithm)
+    try:
+        wait_for(lambda: scene.get_subscription_count() > 0 and np.abs(now_at(pair) - START).max() > 0.3, 10,
+                 'the arm did not move')
+        scene.publish(obstacle)
+        wait_for(future.done, 10, 'the move_to did not answer')
+        response = future.result()
+        assert (response.success, response.code) == (False, Code.IN_COLLISION), response.message
+        assert response.message.startswith("the scene changed: the plan ahead passes link4 and obstacle 'ball'")
+        wait_for(lambda: 'follow_joint_trajectory: goal canceled, holding position' in pair.mock.output(), 10,
+                 'the goal was not canceled')
+        more = len(pair.joint_states.snapshot())
+        wait_for(lambda: len(pair.joint_states.snapshot()) >= more + 300, 10, 'joint_states stopped')
+        model = CollisionModel(ARM)
+        model.scene(obstacles_from(ARM, 'ball', '', [(SPHERE, (0.05,))], [(at, (0, 0, 0, 1))])[0])
+        q = positions(pair.joint_states.snapshot(), ARM.joint_names)
+        closest = min(model.proximity(row).distances[len(model.pairs):].min() for row in q)
+        print(f'the arm held {closest * 1e3:.0f} mm from the ball at the closest')
+        assert closest > 0.1 and np.ptp(q[-150:], axis=0).max() <= 1e-3  # far from it, and at rest
+    finally:
+        obstacle.operation = CollisionObject.REMOVE
+        scene.publish(obstacle)
+        pair.node.destroy_client(client)
+        wait_for(lambda: in_mode(pair, Status.MODE_IDLE), 5, 'rrl_node not idle')
+        # the next tests plan through where it was: until a plan says it is gone
+        wait_for(lambda: move_to(pair, TARGET, steps=FIGURE4.steps, algorithm=FIGURE4.algorithm,
+                                 execute=False).code != Code.IN_COLLISION, 10, 'the ball was not removed')
 
 
 def test_without_the_action_server_a_move_to_fails_naming_the_action(pair, tmp_path):
