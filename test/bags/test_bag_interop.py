@@ -230,7 +230,9 @@ def test_plot_bag_says_which_arm_file_to_give(tmp_path, capsys):
 def test_bag_play_reads_foreign_bags_and_fails_when_nothing_plays(foreign, tmp_path):
     client = RosClient('bag_play_foreign_client')
     try:
-        heard = client.record(JointState, '/joint_states')
+        # Every message counted: a history of 10 loses some of the player's 100 Hz when this process stalls for
+        # a tenth of a second (a loaded machine), which says nothing of the player
+        heard = client.record(JointState, '/joint_states', qos=1000)
         events = client.record(MoveTo.Event, '/rrl_node/move_to/_service_event')  # every topic played is heard
         player = NodeProcess('bag_play', tmp_path, cli=[foreign[8][0], '--wait-for-subscribers', '1'])
         with cleaned_up(player):
