@@ -202,6 +202,15 @@ MUTATIONS = [
              ('test/core/test_collision.py::test_an_obstacle_put_on_an_executing_move_to_ends_it_in_collision_far_from_it',
               'test/nodes/test_trajectory_execution.py::'
               'test_an_obstacle_put_on_the_path_ahead_cancels_the_goal_and_the_arm_holds_far_from_it')),
+    Mutation("one warning per topic per the README's 2 s", 'krpm_ros/core/inputs.py', 'WARN_PERIOD = 2.0  #',
+             'WARN_PERIOD = 1.5  #',
+             ('test/core/test_controller.py::test_warnings_of_a_topic_are_throttled_to_one_per_warn_period',)),
+    Mutation("a joint is drawn red at the paper's ABIG 100", 'krpm_ros/core/markers.py', 'WEIGHT_RED = 100.0  #',
+             'WEIGHT_RED = 50.0  #',
+             ('test/core/test_markers.py::test_a_joint_turns_from_green_to_red_by_its_weight_or_its_margin',)),
+    Mutation("weighted_least_norm's weights are at most the README's 1e6", 'krpm_ros/core/weighting.py',
+             'MAX_WEIGHT = 1e6\n', 'MAX_WEIGHT = 1e5\n',
+             ('test/core/test_weighting.py::test_weighted_least_norm_weights_only_joints_moving_toward_a_limit',)),
     Mutation("the fallback tries the README's 4 postures and 40 via points", 'krpm_ros/core/goal_move.py',
              'CLEAR_GOALS, VIA_POINTS, VIA_SPREAD = 4, 40, 0.5', 'CLEAR_GOALS, VIA_POINTS, VIA_SPREAD = 4, 20, 0.5',
              ('test/core/test_collision.py::'

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from krpm_ros.core.controller import Controller, Mode
-from krpm_ros.core.inputs import WARN_PERIOD, Reading
+from krpm_ros.core.inputs import Reading
 from krpm_ros.core.joint_commands import POSITION, TRAJECTORY, JointCommand
 from krpm_ros.core.kinematics import forward_kinematics, planar_pose
 from krpm_ros.core.parameters import RRL_NODE, defaults
@@ -121,7 +121,7 @@ def test_a_bad_message_in_a_backlog_is_counted_and_the_newest_good_one_kept(cont
              Reading(q + 0.1, None, T0 - 0.02), Reading(q + 0.2, None, T0)]  # the third: out of order
     kept, warnings = controller.joint_states(batch)
     assert kept == 3 and controller.refusals.count == 2
-    assert len(warnings) == 1 and 'NaN' in warnings[0]  # the next within WARN_PERIOD is counted, not said
+    assert len(warnings) == 1 and 'NaN' in warnings[0]  # the next within 2 s is counted, not said
     assert 'out of order' in controller.refusals.last[1]
     np.testing.assert_array_equal(controller.q, q + 0.2)
 
@@ -180,9 +180,11 @@ def test_warnings_of_a_topic_are_throttled_to_one_per_warn_period(controller, cl
         clock.t += 0.1
     assert texts[0] == 'twist_cmd ignored: NaN or infinite twist component' and texts[1:] == [None] * 4
     assert controller.pose(None, 'bad frame') is not None  # another topic has a throttle of its own
-    clock.t = T0 + WARN_PERIOD
-    assert controller.twist(None, 'again').endswith('(4 more ignored since the last warning)')
-    assert controller.refusals.count == 7
+    clock.t = T0 + 1.99  # README: one warning per topic per 2 s
+    assert controller.twist(None, 'again') is None
+    clock.t = T0 + 2.0
+    assert controller.twist(None, 'again').endswith('(5 more ignored since the last warning)')
+    assert controller.refusals.count == 8
 
 
 def test_status_says_bad_input_for_a_second_after_a_refusal(controller, clock):

@@ -3,12 +3,13 @@
 import numpy as np
 
 from krpm_ros.core.kinematics import joint_positions
-from krpm_ros.core.markers import WEIGHT_RED, ZONE_SEGMENTS, Trail, joint_colours, limit_zones, scene
+from krpm_ros.core.markers import ZONE_SEGMENTS, Trail, joint_colours, limit_zones, scene
 
 
 def test_a_joint_turns_from_green_to_red_by_its_weight_or_its_margin():
     zone = 0.2
-    colours = joint_colours(np.array([1.0, np.sqrt(WEIGHT_RED), WEIGHT_RED, 1.0, 1.0]),
+    # README: red at the paper's ABIG 100 (10: half way on the log scale)
+    colours = joint_colours(np.array([1.0, 10.0, 100.0, 1.0, 1.0]),
                             np.array([1.0, 1.0, 1.0, 0.05, -0.1]), zone)
     np.testing.assert_allclose(colours[:, 0], [0.0, 0.5, 1.0, 0.75, 1.0])  # red
     np.testing.assert_allclose(colours[:, 1], 1.0 - colours[:, 0])  # green

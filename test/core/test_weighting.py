@@ -112,8 +112,8 @@ def test_weighted_least_norm_weights_only_joints_moving_toward_a_limit():
     direction = np.array([1.0, 1.0, -1.0, -1.0])  # -, toward +100, back toward 0, toward -100
     np.testing.assert_allclose(WeightedLeastNormWeights().weights(q, direction, LOWER, UPPER),
                                [1.0, 1.0 + gradient[1], 1.0, 1.0 - gradient[3]], rtol=1e-12)
-    # at (or past) a limit the weight is capped, finite
-    assert WeightedLeastNormWeights().weights(deg(100, 0, 0, 0), np.ones(4), LOWER, UPPER)[0] == MAX_WEIGHT
+    # at (or past) a limit the weight is capped, finite: README, at most 1e6
+    assert WeightedLeastNormWeights().weights(deg(100, 0, 0, 0), np.ones(4), LOWER, UPPER)[0] == 1e6
 
 
 def test_clamp_removes_a_joint_at_its_limit_until_the_motion_frees_it():
