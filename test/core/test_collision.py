@@ -3,6 +3,8 @@
 coal (the distance library under pinocchio) is the independent judge of the distances.  The stages are
 driven as mock_arm_node drives an arm: each command integrated for a period."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -215,6 +217,9 @@ def test_the_hand_driven_into_a_table_halts_before_it(panda, avoidance):
     assert closest >= 0.9 * HALT  # no contact: it halted at the halt distance
     assert run.mujoco_contacts() == []  # nor does MuJoCo's collision detection find one
     assert run.codes[-1] == Code.HALT_FOR_COLLISION and "obstacle 'table'" in run.messages[-1]
+    # README: the status names the pair and its distance, as the judge measures it (halted: where it stays)
+    said = re.search(r"halted for collision: panda_link\d and obstacle 'table' at (-?\d+\.\d) mm$", run.messages[-1])
+    assert said and float(said[1]) == pytest.approx(1e3 * run.scene_clearance[-1], abs=0.051), run.messages[-1]
     assert Code.DECELERATE_FOR_COLLISION in run.codes  # it slowed down before halting
 
 

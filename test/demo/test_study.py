@@ -30,6 +30,10 @@ def test_the_study_covers_every_arm_and_weighting(tmp_path):
     table = write_study(rows, tmp_path, found, 'study --targets 2 --seed 7').read_text()
     assert table.count('\n| ') >= len(rows) + 2 and 'What the numbers say' in table
     assert '`study --targets 2 --seed 7`' in table  # how it was made
+    # the README's columns: share reached inside the limits, moves past a limit, stopped, smallest margin, path
+    # deviation, largest joint step, redundancy left, time per move
+    assert ('| arm | algorithm | moves | reached inside limits % | passed a limit | stopped | smallest margin deg | '
+            'path deviation mm (median) | peak joint step deg | redundancy left (median) | time ms (median) |') in table
     assert (tmp_path / 'reached.png').stat().st_size > 10_000
 
 
@@ -87,3 +91,29 @@ def test_the_readmes_findings_hold_for_seed_2026(tmp_path):
 
     assert steady(made) == steady(committed), \
         'docs/study/table.md is stale: python -m krpm_ros.tools.study -o docs/study (a line of scripts/bench.sh)'
+
+
+def test_the_study_commands_defaults_and_each_move_are_the_readmes(monkeypatch):
+    # README: `study [--targets 50] [--seed 2026] [-o out/study-DATE-TIME]`; each move the paper's straight line
+    # (s = 80, no fallback)
+    import inspect
+    import krpm_ros.demo.study as study
+    from krpm_ros.tools import study as tool
+    seen = {}
+    monkeypatch.setattr(tool, 'run_study', lambda config, count, seed, progress: seen.update(count=count, seed=seed)
+                        or [])
+    monkeypatch.setattr(tool, 'figure4_findings', lambda arms, seeds: seen.update(seeds=list(seeds)) or {})
+    monkeypatch.setattr(tool, 'write_study', lambda rows, out, found, command: seen.update(out=out) or out)
+    assert tool.main([]) == 0
+    assert (seen['count'], seen['seed'], seen['seeds']) == (50, 2026, list(range(2026, 2036)))
+    assert re.fullmatch(r'out/study-\d{8}-\d{6}', str(seen['out'])), seen['out']
+    moves, plain = [], study.goal_move
+
+    def recorded(*args, **kwargs):
+        call = inspect.signature(plain).bind(*args, **kwargs)
+        call.apply_defaults()
+        moves.append((call.arguments['steps'], call.arguments['fallback'], call.arguments['hard_limits']))
+        return plain(*args, **kwargs)
+    monkeypatch.setattr(study, 'goal_move', recorded)
+    run_study(CONFIG, count=1, seed=7)
+    assert len(moves) > 50 and set(moves) == {(80, 'none', False)}

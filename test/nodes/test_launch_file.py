@@ -164,6 +164,7 @@ def test_launch_file_names_installed_executables_and_their_parameter_files(descr
         for path in files:  # a params file applies to the nodes named at its top
             assert name in yaml.safe_load(path.read_text()), (path, name)
         load_arm(find_arm_file(overrides['arm_file']))
+        assert 'enclave' not in repr(node.kwargs)  # README: names no enclave (ROS_SECURITY_ENCLAVE_OVERRIDE gives one)
     condition = nodes['mock_arm_node'].kwargs['condition']  # the mock only with use_mock (default true)
     assert type(condition).__name__ == 'IfCondition' and condition.args[0].args == ('use_mock',)
 
