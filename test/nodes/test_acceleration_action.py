@@ -7,6 +7,7 @@ exactly, and the physics-simulated one (sim_arm_node: a velocity servo with iner
 """
 
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -174,12 +175,18 @@ def test_a_twist_into_a_reach_limit_does_not_chatter(pair, algorithm):
     assert past <= allowed, f'a joint passed its reach limit by {past:.6f} deg'
 
 
-def send(ros, target=TARGET, steps_=80, execute=True, **fields):
-    """Send a move_to goal; (goal handle, feedback list) once the server has answered it."""
+def send(ros, target=TARGET, steps_=80, execute=True, times=None, **fields):
+    """Send a move_to goal; (goal handle, feedback list) once the server has answered it.  `times`, a list:
+    the arrival time of each feedback (monotonic, s) is appended to it."""
     feedback = []
+
+    def heard(msg):
+        feedback.append(msg.feedback)
+        if times is not None:
+            times.append(time.monotonic())
     goal = MoveToAction.Goal(target=pose_to_msg(*target), steps=steps_, algorithm='graded', execute=execute,
                              **fields)
-    future = ros.action.send_goal_async(goal, feedback_callback=lambda msg: feedback.append(msg.feedback))
+    future = ros.action.send_goal_async(goal, feedback_callback=heard)
     wait_for(future.done, 15, 'the goal was not answered')
     return future.result(), feedback
 
@@ -238,6 +245,19 @@ def test_the_move_to_action_reaches_the_target_with_feedback(pair):
           f'{feedback[0].position_error:.3f} .. {feedback[-1].position_error:.2g} m')
     assert len(feedback) >= 10 and np.all(np.diff(progress) >= 0) and progress[-1] == 1.0
     assert feedback[0].position_error > 0.5 > 0.01 > feedback[-1].position_error
+
+
+def test_the_feedback_comes_at_status_rate(pair):
+    # README: feedback at `status_rate` (set as people type it: 20)
+    reset(pair)
+    times = []
+    with parameters(pair, status_rate=20):
+        handle, feedback = send(pair, times=times)
+        status, result = result_of(handle)
+    assert status == GoalStatus.STATUS_SUCCEEDED, result.message
+    spacing = np.median(np.diff(times))
+    print(f'{len(times)} feedback messages, {spacing * 1e3:.1f} ms apart (median)')
+    assert len(times) >= 20 and spacing == pytest.approx(0.05, abs=0.01)
 
 
 def test_the_feedback_gives_the_hands_distance_and_rotation_from_the_target_and_the_loops_code(pair):
