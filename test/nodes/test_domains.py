@@ -35,3 +35,19 @@ def test_a_run_takes_the_domain_no_other_run_holds():
 
 def test_a_domain_set_by_the_user_is_kept():
     assert pick({**os.environ, 'ROS_DOMAIN_ID': '42'}) == '42'
+
+
+def test_the_tests_and_the_demo_discover_on_localhost_only():
+    # README: ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ("the tests and the demo run so"), whatever the shell says
+    shown = PICK.replace("print(os.environ['ROS_DOMAIN_ID'])", "print(os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'])")
+    env = {**os.environ, 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET'}
+    assert subprocess.run([sys.executable, '-c', shown], capture_output=True, text=True, env=env,
+                          check=True).stdout.strip() == 'LOCALHOST'
+    import importlib
+    import inspect
+    from krpm_ros.demo import runner
+    importlib.import_module('ros_support')  # the tests' ROS support isolates this session, and so its nodes
+    assert os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
+    # the demo, before it starts any node
+    body = inspect.getsource(runner.main)
+    assert body.index('isolate_ros(DOMAINS)') < body.index('NodeProcess(')
