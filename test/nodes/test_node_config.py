@@ -18,11 +18,13 @@ from geometry_msgs.msg import PoseStamped
 from krpm_interfaces.msg import Status
 from krpm_ros.core.controller import Mode
 from rcl_interfaces.srv import GetParameters
+from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
+from krpm_ros.harness.processes import subscribed
 from krpm_ros.nodes.support import ROBOT_DESCRIPTION_QOS
 
 
@@ -105,6 +107,11 @@ def test_arm_from_the_robot_description_topic(client, tmp_path):
         assert client.status.last().message.startswith('waiting for robot_description')
         stop = client.call(Trigger, '/rrl_node/stop', Trigger.Request())
         assert not stop.success and stop.message.startswith('not ready: waiting for robot_description'), stop.message
+        # README: reliable, transient local (as robot_state_publisher publishes it: a late subscriber gets it)
+        wait_for(lambda: subscribed(client.node, '/robot_description', 'rrl_node'), 10, 'no robot_description sub')
+        (qos,) = [i.qos_profile for i in client.node.get_subscriptions_info_by_topic('/robot_description')
+                  if i.node_name == 'rrl_node']
+        assert (qos.reliability, qos.durability) == (ReliabilityPolicy.RELIABLE, DurabilityPolicy.TRANSIENT_LOCAL)
         # As robot_state_publisher: transient local, published before mock_arm_node starts; the makers' URDF, whose
         # mesh package is not installed here
         publisher = client.node.create_publisher(String, '/robot_description', ROBOT_DESCRIPTION_QOS)
