@@ -11,10 +11,10 @@ import pytest
 import yaml
 
 from conftest import CONFIG, MAKER_PANDA
-from ros_support import NodeProcess, RosClient, executable, positions, stamps, stream, wait_for
+from ros_support import NodeProcess, RosClient, executable, positions, stamps, stream, twist, wait_for
 
 from control_msgs.msg import JointJog  # noqa: E402 (ros_support sets the environment)
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, TwistStamped
 from krpm_interfaces.msg import Status
 from krpm_ros.core.controller import Mode
 from rcl_interfaces.srv import GetParameters
@@ -23,6 +23,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory
 
 from krpm_ros.harness.processes import subscribed
 from krpm_ros.nodes.support import ROBOT_DESCRIPTION_QOS
@@ -222,3 +223,24 @@ def test_an_arm_node_on_sim_time_stamps_and_moves_by_the_clock(client, tmp_path,
     finally:
         done.set()
         assert node.stop() == 0, node.output()
+
+
+@pytest.mark.parametrize('interface, remap, msg_type', [
+    ('velocity', 'velocity_controller/commands:=/forward_velocity_controller/commands', Float64MultiArray),
+    ('trajectory', 'joint_trajectory_controller/joint_trajectory:=/scaled_joint_trajectory_controller/joint_trajectory',
+     JointTrajectory)])
+def test_the_readmes_remaps_send_the_commands_to_the_controllers_other_names(client, tmp_path, interface, remap,
+                                                                              msg_type):
+    # README (Other names): the command topic remapped, as for UR's controllers
+    mock = NodeProcess('mock_arm_node', tmp_path)
+    rrl = NodeProcess('rrl_node', tmp_path, cli=['--ros-args', '-r', remap, '-p', f'command_interface:={interface}'])
+    try:
+        sent = client.record(msg_type, remap.split(':=')[1])
+        twist_pub = client.node.create_publisher(TwistStamped, '/rrl_node/twist_cmd', 10)
+        wait_for(lambda: twist_pub.get_subscription_count() > 0 and client.status.last() is not None
+                 and client.status.last().code == Status.OK, 30, lambda: f'rrl_node not up:\n{rrl.output()}')
+        stream(twist_pub, twist(x=0.1), 10.0, until=lambda: len(sent.snapshot()) > 10)
+        moving = [m for m in sent.snapshot() if np.any(m.data if interface == 'velocity' else m.points[-1].velocities)]
+        assert len(moving) > 5, f'{len(sent.snapshot())} commands on the remapped topic, {len(moving)} moving'
+    finally:
+        assert (rrl.stop(), mock.stop()) == (0, 0), rrl.output()
