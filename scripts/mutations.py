@@ -217,6 +217,11 @@ MUTATIONS = [
              'krpm_ros/nodes/support.py', 'ROBOT_DESCRIPTION_QOS = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)',
              'ROBOT_DESCRIPTION_QOS = QoSProfile(depth=1, durability=DurabilityPolicy.VOLATILE)',
              ('test/nodes/test_node_config.py::test_arm_from_the_robot_description_topic',)),
+    Mutation('the objectives move a heavy joint less too (A^-1 z)', 'krpm_ros/core/rrl.py',
+             '            arm, q, gains, posture, posture_weights)) / weights',
+             '            arm, q, gains, posture, posture_weights))',
+             ('test/core/test_objectives.py::'
+              'test_with_graded_a_pull_takes_about_ten_times_the_gain_it_takes_with_none',)),
     Mutation("the study's moves are the paper's straight line of s = 80", 'krpm_ros/demo/study.py', 'STEPS = 80\n',
              'STEPS = 40\n', ('test/demo/test_study.py::test_the_study_commands_defaults_and_each_move_are_the_readmes',)),
     Mutation("the study's default is the README's 50 targets", 'krpm_ros/tools/study.py',

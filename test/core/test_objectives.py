@@ -198,3 +198,19 @@ def test_a_posture_message_sets_the_named_joints_and_a_bad_one_is_refused_in_wor
         None, "posture ignored: unknown joints ['elbow'] (the arm's: " + ', '.join(panda.joint_names) + ')')
     with pytest.raises(ValueError, match='posture .*panda_joint4 outside the reach limits'):
         controller.settings_for({**controller.parameters, 'posture': [0.0, 0.0, 0.0, 0.5, 0.0, 1.0, 0.0]})
+
+
+def test_with_graded_a_pull_takes_about_ten_times_the_gain_it_takes_with_none(krpm4):
+    # README: "about ten times": over the same 5 s, none at 2 and graded at 20 reach the posture; a tenth of
+    # each (none at 0.2, graded at 2) leaves the arm well short of it
+    q = np.radians([20.0, -40.0, 60.0, -30.0])
+    posture = self_motion(krpm4, q, 0.6)
+
+    def left(algorithm, gain):
+        angles, _, _ = hold_hand(krpm4, q, 5.0, 'twist', algorithm=algorithm, posture_gain=gain,
+                                 posture=posture.tolist())
+        return np.linalg.norm(angles[-1] - posture)
+    reached = {(a, g): left(a, g) for a, g in (('none', 2.0), ('graded', 20.0), ('none', 0.2), ('graded', 2.0))}
+    print(', '.join(f'{a} at {g:g}: {d:.3f} rad left' for (a, g), d in reached.items()))
+    assert reached['none', 2.0] < 0.01 and reached['graded', 20.0] < 0.01
+    assert reached['none', 0.2] > 0.2 and reached['graded', 2.0] > 0.2
