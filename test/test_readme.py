@@ -28,3 +28,20 @@ def test_every_function_the_code_map_names_is_in_its_module():
     assert len(named) >= 15
     missing = [(m, n) for m, n in named if not hasattr(importlib.import_module(f'krpm_ros.{m}'), n)]
     assert missing == []
+
+
+def test_the_scripts_and_benchmarks_are_what_the_readme_says():
+    script = {name: (ROOT / 'scripts' / name).read_text() for name in ('bench.sh', 'test.sh', 'setup.sh')}
+    # bench.sh writes the study's table for the README's seed into docs/study
+    assert 'python -m krpm_ros.tools.study -o docs/study' in script['bench.sh']
+    # test.sh cleans the shared memory that killed processes left before the tests start
+    assert script['test.sh'].index('fastdds shm clean') < script['test.sh'].index('python -m pytest')
+    # setup.sh and a colcon build (setup.py) compile the core
+    assert '-m krpm_ros.core.warm_up' in script['setup.sh']
+    assert "'krpm_ros.core.warm_up'" in (ROOT / 'setup.py').read_text()
+    # what the benchmarks compare against: pinocchio, in requirements/bench.txt only
+    assert re.search(r'^pin==', (ROOT / 'requirements' / 'bench.txt').read_text(), re.M)
+    # the sections the README points to in docs/performance.md, each written by its benchmark
+    sections = set(re.findall(r'<!-- bench:(\w+) -->', (ROOT / 'docs' / 'performance.md').read_text()))
+    assert {'core', 'message_cost', 'mock_floor', 'node_latency', 'node_latency_busy', 'node_latency_panda',
+            'node_latency_udp', 'node_memory', 'service_round_trip', 'concurrent_start'} <= sections, sections
