@@ -222,6 +222,9 @@ MUTATIONS = [
              '            arm, q, gains, posture, posture_weights))',
              ('test/core/test_objectives.py::'
               'test_with_graded_a_pull_takes_about_ten_times_the_gain_it_takes_with_none',)),
+    Mutation("config/ur5.urdf's cylinders are fitted to ur_description's meshes", 'config/ur5.urdf',
+             '<cylinder radius="0.075" length="0.036027767"/>', '<cylinder radius="0.07" length="0.036027767"/>',
+             ('test/core/test_meshes.py::test_the_makers_ur5_and_xarm7_meshes_give_the_shipped_cylinders',)),
     Mutation("the study's moves are the paper's straight line of s = 80", 'krpm_ros/demo/study.py', 'STEPS = 80\n',
              'STEPS = 40\n', ('test/demo/test_study.py::test_the_study_commands_defaults_and_each_move_are_the_readmes',)),
     Mutation("the study's default is the README's 50 targets", 'krpm_ros/tools/study.py',

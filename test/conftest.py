@@ -52,11 +52,13 @@ def ament_prefix(root, package, share):
 
 @pytest.fixture
 def example_robot_data(tmp_path, monkeypatch):
-    """example-robot-data's Panda (test/data) installed as a ROS package would be: first on AMENT_PREFIX_PATH,
-    so the URDF's package://example-robot-data/robots/... meshes resolve.  Returns the environment."""
+    """example-robot-data's Panda, UR5 and xArm7 (test/data) installed as a ROS package would be: first on
+    AMENT_PREFIX_PATH, so the URDFs' package://example-robot-data/robots/... meshes resolve.  Returns the
+    environment."""
     share = tmp_path / 'example_robot_data_share'
     (share / 'robots').mkdir(parents=True)
-    (share / 'robots' / 'panda_description').symlink_to(DATA / 'panda_description')
+    for description in ('panda_description', 'ur_description', 'xarm_description'):
+        (share / 'robots' / description).symlink_to(DATA / description)
     prefix = ament_prefix(tmp_path / 'install', 'example-robot-data', share)
     monkeypatch.setenv('AMENT_PREFIX_PATH', f"{prefix}:{os.environ.get('AMENT_PREFIX_PATH', '')}")
     return dict(os.environ)

@@ -4,6 +4,7 @@ formats makers ship, each link's mesh held by its capsule.
 The judges are independent of the reader we use (trimesh): coal's mesh loader (assimp) reads the same files,
 and coal's distance to the mesh's convex hull is what the capsule's distance must never exceed."""
 
+import re
 import struct
 
 import coal
@@ -13,7 +14,7 @@ import pytest
 from krpm_ros.core.arm_file import ArmFileError, arm_from_dict, arm_from_urdf, load_arm
 from krpm_ros.core.meshes import MeshError, largest_excess, mesh_path
 import coal_reference
-from conftest import DATA, MAKER_PANDA, ament_prefix
+from conftest import CONFIG, DATA, MAKER_PANDA, ament_prefix
 TETRAHEDRON = np.array([[0.0, 0.0, 0.0], [300.0, 0.0, 0.0], [0.0, 100.0, 0.0], [0.0, 0.0, 50.0]])  # mm
 FACES = [(0, 2, 1), (0, 1, 3), (0, 3, 2), (1, 2, 3)]
 
@@ -99,6 +100,27 @@ def test_the_makers_panda_urdf_and_meshes_give_the_shipped_capsules(example_robo
         vertices = coal_vertices(DATA / 'panda_description' / 'meshes' / 'collision' / f'link{frame}.stl')
         (capsule,) = [c for c in arm.capsules if c.frame == frame]
         assert largest_excess(vertices, capsule.a, capsule.b, capsule.radius) <= 0
+
+
+@pytest.mark.parametrize('name, maker, base, tip', [
+    ('ur5', 'ur_description/urdf/ur5_joint_limited_robot.urdf', 'base_link', 'tool0'),
+    ('xarm7', 'xarm_description/urdf/xarm7.urdf', 'link_base', 'link7')])
+def test_the_makers_ur5_and_xarm7_meshes_give_the_shipped_cylinders(example_robot_data, name, maker, base, tip):
+    # README: config/ur5.urdf's and config/xarm7.urdf's capsules (cylinders of length |b - a|) are fitted to
+    # ur_description's and xarm_description's meshes the same way; each holds every vertex, as assimp reads them
+    path = DATA / maker
+    arm = arm_from_urdf(path.read_text(), base, tip, str(path))
+    shipped = arm_from_urdf((CONFIG / f'{name}.urdf').read_text(), base, tip, str(CONFIG / f'{name}.urdf'))
+    assert arm.unread_geometry == () and len(arm.capsules) == len(shipped.capsules) == arm.n + 1
+    for ours, theirs in zip(arm.capsules, shipped.capsules):
+        assert ours.frame == theirs.frame and ours.radius == theirs.radius
+        np.testing.assert_allclose([ours.a, ours.b], [theirs.a, theirs.b], atol=1e-8)
+    # every vertex inside, in its link's frame (the makers' collision elements have no origin), read by assimp
+    meshes = re.findall(r'<collision>\s*<geometry>\s*<mesh filename="package://example-robot-data/robots/([^"]+)"',
+                        path.read_text())
+    assert len(meshes) == arm.n + 1
+    for capsule, mesh in zip(shipped.capsules, meshes):
+        assert largest_excess(coal_vertices(DATA / mesh), capsule.a, capsule.b, capsule.radius) <= 0, mesh
 
 
 def test_a_mesh_capsule_is_never_farther_than_the_meshes_hull(example_robot_data):
