@@ -468,6 +468,21 @@ def test_collision_matrix_prints_the_disabled_list_of_an_arm_file(capsys, tmp_pa
     assert main([str(bare)]) == 1 and 'has no collision capsules' in capsys.readouterr().err
 
 
+def test_collision_matrix_samples_as_the_readme_says(monkeypatch):
+    # README: 10000 configurations, the pairs that never come within 2 cm (or always touch); for a URDF, the
+    # pairs that touch at every one of 1000 samples are left out
+    from krpm_ros.core import arm_file
+    from krpm_ros.tools.collision_matrix import parse_args
+    args = parse_args(['panda.yaml'])
+    assert (args.samples, args.near) == (10000, 0.02)
+    samples = []
+    sample = arm_file.sampled_collision_matrix
+    monkeypatch.setattr(arm_file, 'sampled_collision_matrix', lambda arm, count, **kw: samples.append(count) or
+                        sample(arm, count, **kw))
+    arm_file.arm_from_urdf((CONFIG / 'ur5.urdf').read_text(), 'base_link', 'tool0', str(CONFIG / 'ur5.urdf'))
+    assert samples == [1000]
+
+
 @pytest.mark.parametrize('interface', ['velocity', 'position'])
 def test_an_obstacle_put_on_an_executing_move_to_ends_it_in_collision_far_from_it(krpm4, interface):
     # README: collisions are checked on every path, a move_to's execution too: Figure 4's move runs, and once
