@@ -85,13 +85,15 @@ def steps(ros):
     its joint on the reach limit within a period.
 
     That one-period bound is the last line of ReachLimit: a joint that came nearer its limit than the
-    last command allowed for (a late tick: the drive held that command longer) stops on it at once, and the
-    reach limit comes before the acceleration limit (README, Reach limits are hard)."""
+    last command allowed for (a late tick: the drive held that command longer), or past it, stops on it at
+    once, and the reach limit comes before the acceleration limit (README, Reach limits are hard)."""
     q, rates, times = commanded(ros)
     change = np.abs(np.diff(rates, axis=0)) / (ARM.acceleration_limits / RATE)
     change[np.diff(times) > 1.5 / RATE] = 0.0
-    onto_limit = (np.isclose(rates, (ARM.upper - q) * RATE, rtol=0.0, atol=1e-9)
-                  | np.isclose(rates, (ARM.lower - q) * RATE, rtol=0.0, atol=1e-9))[1:] & (change > 1.0)
+    # (a joint at or past its limit, as the simulated arm's soft stops let it be, is held: rate 0)
+    onto_limit = (np.isclose(rates, np.maximum((ARM.upper - q) * RATE, 0.0), rtol=0.0, atol=1e-9)
+                  | np.isclose(rates, np.minimum((ARM.lower - q) * RATE, 0.0), rtol=0.0, atol=1e-9))[1:]
+    onto_limit &= change > 1.0
     change[onto_limit] = 0.0
     return change, int(onto_limit.sum())
 
