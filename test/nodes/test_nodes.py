@@ -353,6 +353,15 @@ def test_the_subscriptions_have_the_qos_the_readme_gives(ros, node, topic, relia
         assert JOINT_STATES_QOS.depth == 50  # deeper than sensor data's 5: a held-back loop reads each
 
 
+def test_robot_description_is_subscribed_only_with_robot_description_topic(ros):
+    # README: `robot_description` (sub) only with `robot_description_topic: true` (here false, the default).  A
+    # node announces its endpoints in the order it makes them, and that subscription would come before the arm's
+    # (it brings the arm): once the later twist_cmd subscription is seen, so would it be
+    wait_for(lambda: any(i.node_name == 'rrl_node' for i in ros.node.get_subscriptions_info_by_topic(
+        '/rrl_node/twist_cmd')), 10, 'rrl_node on /rrl_node/twist_cmd not discovered')
+    assert not [i for i in ros.node.get_subscriptions_info_by_topic('/robot_description') if i.node_name == 'rrl_node']
+
+
 def test_the_command_topic_is_published_reliable_and_volatile(ros):
     # README: velocity_controller/commands, reliable, volatile (as a forward_command_controller takes it)
     def publisher():

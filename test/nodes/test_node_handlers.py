@@ -1,6 +1,7 @@
-"""rrl_node publishes ~/joint_command and draws ~/markers only while someone subscribes (README: each publish
-costs the middleware a few thread wake-ups).  Outside the process this cannot be seen (a subscriber to look
-with is one), so here the node's own tick and matched-event handlers run on a stand-in node."""
+"""rrl_node's handlers on a stand-in node, for what cannot be seen from outside the process: ~/joint_command
+and ~/markers are published only while someone subscribes (README: each publish costs the middleware a few
+thread wake-ups; a subscriber to look with is one), and the move_to action's feedback is the controller's,
+field for field (over ROS its values depend on the run's timing)."""
 
 from types import SimpleNamespace
 
@@ -59,3 +60,18 @@ def test_markers_are_drawn_on_a_timer_only_while_someone_subscribes():
     assert node.timers == [0.1]  # at marker_rate
     RRLNode._on_markers_matched(node, SimpleNamespace(current_count=0))
     assert node.timers == [] and node.marker_timer is None  # no timer: the executor does not wake for them
+
+
+def test_the_move_to_actions_feedback_carries_the_loops_progress_errors_and_code():
+    # README: feedback (progress 0..1 of the plan's duration, the hand's distance and rotation from the target,
+    # the status code): what the controller says of the executing move_to, field for field
+    from krpm_ros.core.status import Code
+    from krpm_ros.nodes.move_to_action import MoveToActionServer
+    sent = []
+    handle = SimpleNamespace(is_active=True, publish_feedback=sent.append)
+    server = SimpleNamespace(node=SimpleNamespace(controller=SimpleNamespace(
+        progress=lambda: (0.25, 0.5, 0.125, Code.JOINT_BOUND))))
+    MoveToActionServer._publish_feedback(server, handle)
+    (feedback,) = sent
+    assert (feedback.progress, feedback.position_error, feedback.orientation_error, feedback.code) == (
+        0.25, 0.5, 0.125, Code.JOINT_BOUND)
