@@ -175,7 +175,8 @@ def test_a_moveit_servo_jog_client_drives_rrl_node_through_the_readmes_remap(cli
         stream(jog, JointJog(joint_names=['joint2'], velocities=[0.2]), 1.0)
         wait_for(lambda: not any(joint_states.last().velocity), 5, 'the arm did not stop after the jogs')
         moved = positions([joint_states.last()], ['joint1', 'joint2', 'joint3', 'joint4'])[0] - start
-        assert 0.1 < moved[1] < 0.25 and np.abs(np.delete(moved, 1)).max() < 1e-9, moved
+        # 0.2 rad/s for the 1 s of jogs and the command_timeout (0.25 s) after the last, ramped: about 0.25 rad
+        assert 0.1 < moved[1] < 0.2 * (1.0 + 0.25) + 0.02 and np.abs(np.delete(moved, 1)).max() < 1e-9, moved
     finally:
         assert (rrl.stop(), mock.stop()) == (0, 0), rrl.output()
 
