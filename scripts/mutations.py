@@ -560,9 +560,8 @@ MUTATIONS = [
              'STOP_AT_ONCE = (Code.NO_JOINT_STATE, Code.STALE_JOINT_STATE, Code.INVALID_REQUEST, Code.SINGULAR)',
              ('test/core/test_acceleration.py::test_a_singular_stop_ramps_down_within_the_limits_and_stays_stopped',)),
     Mutation("a singular stop keeps the joints' last directions (graded weights stay stopped)", 'krpm_ros/core/servo.py',
-             '            return ServoOutput(np.zeros(self.arm.n), weights, limit_margins(self.arm, q), solution.condition,',
-             '            self.direction[:] = 0.0\n'
-             '            return ServoOutput(np.zeros(self.arm.n), weights, limit_margins(self.arm, q), solution.condition,',
+             "                                              f'> {s.singular_condition:.3g}; stopped', forget=False)",
+             "                                              f'> {s.singular_condition:.3g}; stopped', forget=True)",
              ('test/core/test_acceleration.py::test_a_singular_stop_ramps_down_within_the_limits_and_stays_stopped',)),
     Mutation("a move_to names the controller's INVALID_GOAL (a topic command replaced its goal)",
              'krpm_ros/nodes/plan_goals.py', "('SUCCESSFUL', 'INVALID_GOAL', 'INVALID_JOINTS',",

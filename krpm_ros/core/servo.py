@@ -195,16 +195,19 @@ class Servo:
         self.settings = settings
         self.direction = np.zeros(arm.n)
 
-    def stop(self, q: np.ndarray, code: Code, message: str) -> ServoOutput:
+    def stop(self, q: np.ndarray, code: Code, message: str, forget: bool = True) -> ServoOutput:
         """Zero rates (e.g. stale input), reported with a code; the last motion directions are forgotten.
 
         Args:
             q: (n,) joint angles, rad (for the limit margins).
             code, message: why the arm stops.
+            forget: forget the directions (another controller may move the arm); False: the arm ramps down
+                along them, and a weighting that reads them (graded) must see the same A next period.
         Returns:
             The ServoOutput with zero rates and A = I.
         """
-        self.direction[:] = 0.0
+        if forget:
+            self.direction[:] = 0.0
         return ServoOutput(np.zeros(self.arm.n), np.ones(self.arm.n), limit_margins(self.arm, q),
                            code=code, message=message)
 
@@ -292,12 +295,10 @@ class Servo:
         solution, weights = rrl_step(self.arm, s.weighting, q, self.direction, v, s.damping, s.singular_condition,
                                      s.hard_limits, s.objectives)
         if solution.singular and s.damping == 0.0:
-            # Zero rates, but the last motion directions kept (stop() forgets them): the arm ramps down along
-            # them, and a weighting that reads them (graded) must not see another A next period and go on
-            return ServoOutput(np.zeros(self.arm.n), weights, limit_margins(self.arm, q), solution.condition,
-                               code=Code.SINGULAR, message=(f'singular: condition of J A^-1 J^T '
-                                                            f'{solution.condition:.3g} > {s.singular_condition:.3g}; '
-                                                            'stopped'))
+            # the directions kept: with graded's A of another direction the condition would pass next period
+            out = self.stop(q, Code.SINGULAR, f'singular: condition of J A^-1 J^T {solution.condition:.3g} '
+                                              f'> {s.singular_condition:.3g}; stopped', forget=False)
+            return replace(out, weights=weights, condition=solution.condition)
         out = self._limited(q, solution.rates, weights, solution.condition)
         if solution.singular:
             return replace(out, code=Code.SINGULAR, message='singular: damped least squares in use')
