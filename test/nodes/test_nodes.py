@@ -20,6 +20,7 @@ from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 from std_srvs.srv import Trigger
 
 from krpm_ros.core.arm_file import load_arm
+from krpm_ros.harness.processes import subscribed
 from krpm_ros.nodes.conversions import pose_to_msg
 from krpm_ros.nodes.rrl_node import JOINT_STATES_QOS
 from krpm_ros.core.kinematics import forward_kinematics, planar_pose, task_vector
@@ -357,9 +358,9 @@ def test_robot_description_is_subscribed_only_with_robot_description_topic(ros):
     # README: `robot_description` (sub) only with `robot_description_topic: true` (here false, the default).  A
     # node announces its endpoints in the order it makes them, and that subscription would come before the arm's
     # (it brings the arm): once the later twist_cmd subscription is seen, so would it be
-    wait_for(lambda: any(i.node_name == 'rrl_node' for i in ros.node.get_subscriptions_info_by_topic(
-        '/rrl_node/twist_cmd')), 10, 'rrl_node on /rrl_node/twist_cmd not discovered')
-    assert not [i for i in ros.node.get_subscriptions_info_by_topic('/robot_description') if i.node_name == 'rrl_node']
+    wait_for(lambda: subscribed(ros.node, '/rrl_node/twist_cmd', 'rrl_node'), 10,
+             'rrl_node on /rrl_node/twist_cmd not discovered')
+    assert not subscribed(ros.node, '/robot_description', 'rrl_node')
 
 
 def test_the_command_topic_is_published_reliable_and_volatile(ros):
