@@ -6,11 +6,13 @@ as separate processes, as a user would run them.
 
 import fcntl
 import os
+import queue
 import signal
 import subprocess
 import tempfile
 import threading
 import time
+from concurrent.futures import Future
 from pathlib import Path
 
 import rclpy
@@ -212,12 +214,19 @@ class RosClient:
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
         self._closing = threading.Event()
+        self._on_spin_thread = queue.SimpleQueue()  # (function, Future): run between two spin_once calls
         self._action_clients = []
         self.thread = threading.Thread(target=self._spin, daemon=True)
         self.thread.start()
 
     def _spin(self):
         while not self._closing.is_set():
+            while not self._on_spin_thread.empty():
+                function, done = self._on_spin_thread.get()
+                try:
+                    done.set_result(function())
+                except Exception as error:  # handed to the caller
+                    done.set_exception(error)
             self.executor.spin_once(timeout_sec=0.05)
 
     def record(self, msg_type, topic, qos=10):
@@ -236,8 +245,14 @@ class RosClient:
 
     def action_client(self, action_type, name):
         """An rclpy ActionClient of this node, destroyed by close() once the spin thread has ended (destroyed
-        while the executor iterates the node's waitables, it kills the spin thread)."""
-        client = ActionClient(self.node, action_type, name)
+        while the executor iterates the node's waitables, it kills the spin thread).
+
+        Made on the spin thread: ActionClient.__init__ adds itself to the node before it has its lock, and an
+        executor counting the node's entities meanwhile dies of AttributeError '_lock' (ros2/rclpy#1589).
+        """
+        done = Future()
+        self._on_spin_thread.put((lambda: ActionClient(self.node, action_type, name), done))
+        client = done.result(timeout=30.0)
         self._action_clients.append(client)
         return client
 
