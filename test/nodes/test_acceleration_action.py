@@ -189,7 +189,9 @@ def send(ros, target=TARGET, steps_=80, execute=True, times=None, **fields):
     goal = MoveToAction.Goal(target=pose_to_msg(*target), steps=steps_, algorithm='graded', execute=execute,
                              **fields)
     future = ros.action.send_goal_async(goal, feedback_callback=heard)
-    wait_for(future.done, 15, 'the goal was not answered')
+    wait_for(future.done, 15, lambda: f'the goal was not answered (action server ready: '
+             f'{ros.action.server_is_ready()}, this client spinning: {ros.thread.is_alive()}); rrl_node said:\n'
+             + '\n'.join(ros.rrl.output().splitlines()[-10:]))
     return future.result(), feedback
 
 
