@@ -123,6 +123,11 @@ class NodeProcess:
         return self.process.returncode
 
 
+def process_state(pid):
+    """The kernel's one-letter state of a process: R running, S sleeping, T stopped (SIGSTOP), Z zombie..."""
+    return Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[0]
+
+
 def cpu_seconds(pid):
     """user + sys CPU time of a process so far, s."""
     fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()

@@ -1,6 +1,7 @@
 """rrl_node and mock_arm_node as separate processes, driven through their ROS interface."""
 
 import math
+import signal
 import time
 
 import numpy as np
@@ -20,7 +21,7 @@ from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 from std_srvs.srv import Trigger
 
 from krpm_ros.core.arm_file import load_arm
-from krpm_ros.harness.processes import subscribed
+from krpm_ros.harness.processes import process_state, subscribed
 from krpm_ros.nodes.conversions import pose_to_msg
 from krpm_ros.nodes.rrl_node import JOINT_STATES_QOS
 from krpm_ros.core.kinematics import forward_kinematics, planar_pose, task_vector
@@ -312,13 +313,20 @@ def test_the_mock_refuses_to_start_or_reset_outside_the_reach_limits_naming_the_
 def test_stale_joint_states_stop_the_arm(fresh):
     stream(fresh.twist_pub, twist(x=0.05), 0.5)
     assert np.any(fresh.commands.last().data), 'the twist did not move the arm'
-    fresh.mock.process.send_signal(19)  # SIGSTOP: the arm goes silent
+    fresh.mock.process.send_signal(signal.SIGSTOP)  # the arm goes silent
     try:  # the twist still fresh: only the silent arm stops it
-        stream(fresh.twist_pub, twist(x=0.05), 3.0, until=lambda: fresh.status.last().code == Code.STALE_JOINT_STATE)
-        assert fresh.status.last().code == Code.STALE_JOINT_STATE, 'stale joint states not reported'
+        wait_for(lambda: process_state(fresh.mock.process.pid) == 'T', 5, 'the mock did not stop')
+        heard, statuses = len(fresh.joint_states.snapshot()), len(fresh.status.snapshot())
+        stream(fresh.twist_pub, twist(x=0.05), 5.0, until=lambda: fresh.status.last().code == Code.STALE_JOINT_STATE)
+
+        def why():  # the codes rrl_node reported meanwhile, and whether joint_states came all the same
+            codes = [Code(m.code).name for m in fresh.status.snapshot()[statuses:]]
+            return (f'stale joint states not reported; statuses since the stop: {codes[:3]}...{codes[-3:]} '
+                    f'({len(codes)}), joint_states heard since: {len(fresh.joint_states.snapshot()) - heard}')
+        assert fresh.status.last().code == Code.STALE_JOINT_STATE, why()
         wait_for(lambda: not np.any(fresh.commands.last().data), 1, 'no zero command for the silent arm')
     finally:
-        fresh.mock.process.send_signal(18)  # SIGCONT
+        fresh.mock.process.send_signal(signal.SIGCONT)
     wait_for(lambda: fresh.status.last().code != Code.STALE_JOINT_STATE, 3, 'did not resume')
 
 
