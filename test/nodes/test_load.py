@@ -165,8 +165,8 @@ KILL_WINDOW = 8.0  # s of twists before the kills and after them
 KEPT = 0.2  # the rates of the pairs left may fall by this share at most (on a saturated machine they rise: a pair
 # fewer leaves them more of it)
 # s after the kills before the window after them: Fast DDS's shared-memory health check may stall a
-# survivor's delivery for up to healthy_check_timeout_ms (1 s) per dead peer (README, SIGKILL)
-TRANSIENT = 2.0
+# survivor's delivery for up to healthy_check_timeout_ms (1 s) per dead peer (README, SIGKILL), and three die
+TRANSIENT = 3 * 1.0 + 1.0
 LONGEST_GAP = 3.0  # s: no survivor's commands stop for longer, the transient included
 
 
