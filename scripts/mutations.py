@@ -576,6 +576,11 @@ MUTATIONS = [
              '        if state.q is None or state.settings.jerk_limits is not None:\n            return Step(rates)\n'
              '        arm, limits = self.arm',
              ('test/core/test_hard_limits.py::test_no_other_parameter_turns_the_hard_limits_off',)),
+    Mutation("the core refuses a number outside its parameter's range", 'krpm_ros/core/parameters.py',
+             'spec.type in (int, float) and not spec.range[0] <= value <= spec.range[1]:',
+             'spec.type in (int, float) and False:',
+             ('test/core/test_controller.py::'
+              'test_a_core_user_setting_speed_override_over_one_is_refused_and_nothing_changes',)),
 ]
 
 

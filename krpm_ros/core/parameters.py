@@ -105,12 +105,12 @@ def converted(specs: Mapping[str, Spec], values: Mapping[str, object]) -> dict:
 
 
 def check(specs: Mapping[str, Spec], values: Mapping[str, object], arm: Arm) -> None:
-    """Refuse values the table's rules do not allow: per-joint lists (their length, finite, above the
-    range's low end, inside the reach limits), choices of strings.
+    """Refuse values the table's rules do not allow: numbers outside their range, per-joint lists (their
+    length, finite, above the range's low end, inside the reach limits), choices of strings.
 
-    The types are converted before (converted); the ranges of numbers are rclpy's to check, from
-    the descriptors.  rrl_node, mock_arm_node and sim_arm_node check with it at start-up and on set,
-    the arm nodes their ~/reset requests too.
+    The types are converted before (converted).  rrl_node, mock_arm_node and sim_arm_node check with it at
+    start-up and on set, the arm nodes their ~/reset requests too; rclpy refuses a number out of its
+    descriptor's range before (its own words), so the range words here are what a core user sees.
 
     Args:
         specs: a node's table.
@@ -136,6 +136,8 @@ def check(specs: Mapping[str, Spec], values: Mapping[str, object], arm: Arm) -> 
                 outside = [joint for joint, v, lo, hi in zip(arm.joint_names, value, arm.lower, arm.upper)
                            if not lo <= v <= hi]
                 raise ValueError(f'{name} {list(value)}: {", ".join(outside)} outside the reach limits')
+        elif spec.range is not None and spec.type in (int, float) and not spec.range[0] <= value <= spec.range[1]:
+            raise ValueError(f'{name} must be {spec.range[0]:g}..{spec.range[1]:g} (got {value!r})')
         if spec.choices and value not in spec.choices:
             raise ValueError(f"{name} must be one of {', '.join(spec.choices)} (got {value!r})")
 

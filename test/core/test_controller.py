@@ -1,5 +1,6 @@
 """The decisions of rrl_node, made by core.controller.Controller with a hand-driven clock: no processes, no ROS."""
 
+import re
 from dataclasses import replace
 
 import numpy as np
@@ -474,3 +475,10 @@ def test_angles_outside_the_reach_limits_or_nan_are_not_sent_and_said(krpm4, clo
         result = controller.next_command(clock())
         assert result.command is None and result.rates is not None
         assert len(result.problems) == 1 and 'outside the reach limits or NaN' in result.problems[0]
+
+
+def test_a_core_user_setting_speed_override_over_one_is_refused_and_nothing_changes(controller):
+    """The node's descriptor refuses 1.5 before the core sees it; a core user gets the table's range too."""
+    with pytest.raises(ValueError, match=re.escape('speed_override must be 0..1 (got 1.5)')):
+        controller.configure({**controller.parameters, 'speed_override': 1.5})
+    assert controller.parameters['speed_override'] == controller.servo.settings.speed_override == 1.0

@@ -1,5 +1,6 @@
 """The parameter tables: config/*.yaml and the README say what they say, and their rules hold."""
 
+import math
 import re
 from dataclasses import fields
 from pathlib import Path
@@ -129,6 +130,21 @@ def test_string_choices_are_the_cores():
 def test_check_refuses_a_bad_value_naming_the_parameter(krpm4, name, value, words):
     with pytest.raises(ValueError, match=re.escape(words)):
         check(RRL_NODE, {**defaults(RRL_NODE, krpm4), name: value}, krpm4)
+
+
+NUMBERS = [(name, spec) for name, spec in RRL_NODE.items() if spec.type in (int, float) and spec.range is not None]
+
+
+@pytest.mark.parametrize('name, spec', NUMBERS)
+def test_check_refuses_a_number_outside_its_range_as_rclpy_would(krpm4, name, spec):
+    """A core user (no rclpy descriptor in between) gets the range refused too; the ends are allowed."""
+    low, high = spec.range
+    for inside in (low, high):
+        check(RRL_NODE, {name: spec.type(inside)}, krpm4)
+    step = max(1, abs(high) * 1e-6)  # past the end, also where float spacing is over 1 (1e16)
+    for outside in (high + step, low - step, math.nan):
+        with pytest.raises(ValueError, match=re.escape(f'{name} must be {low:g}..{high:g} (got')):
+            check(RRL_NODE, {name: outside}, krpm4)
 
 
 def test_acceleration_limits_may_be_unlimited_per_joint(krpm4):
