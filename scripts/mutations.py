@@ -198,7 +198,8 @@ MUTATIONS = [
              'b: [0.077, 0.028, 0.004], radius: 0.097}', 'b: [0.077, 0.028, 0.004], radius: 0.107}',
              ('test/core/test_meshes.py::test_the_panda_capsules_are_2_2_to_3_4_times_their_meshes_hulls',)),
     Mutation("a scene change checks an executing move_to's path ahead", 'krpm_ros/core/controller.py',
-             '        self._check_execution_ahead()\n        return None', '        return None',
+             '        if operation == ADD:  # a removed object can only free the path\n'
+             '            self._check_execution_ahead()\n', '',
              ('test/core/test_collision.py::test_an_obstacle_put_on_an_executing_move_to_ends_it_in_collision_far_from_it',
               'test/nodes/test_trajectory_execution.py::'
               'test_an_obstacle_put_on_the_path_ahead_cancels_the_goal_and_the_arm_holds_far_from_it')),

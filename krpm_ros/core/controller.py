@@ -323,7 +323,8 @@ class Controller:
             return self.reject('collision_object', f"object '{object_id}' refused: operation {operation} is not "
                                                    f'ADD ({ADD}) or REMOVE ({REMOVE})')
         self.pipeline.collisions.scene([o for kept in self.scene.values() for o in kept])
-        self._check_execution_ahead()
+        if operation == ADD:  # a removed object can only free the path
+            self._check_execution_ahead()
         return None
 
     def _check_execution_ahead(self) -> None:
