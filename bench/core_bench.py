@@ -28,6 +28,9 @@
    placed at random 0.3-0.6 m from the frames of its ready pose): the check of every pair (CollisionCheck.near, each
    tick), and both stages with an obstacle near (steering and slowing); beside it coal's distance of every
    pair of the same geometry (coal.distance, as pinocchio's collision checking calls it), the same run.
+6. A move_to's path checked for collisions on the Panda, in the same scene: its 80-step plan of (2), rows and
+   a configuration every 0.01 rad between them (collision.path_contact).  A plan is checked so before it
+   runs, and the path ahead again at each collision_object that adds or moves an object while it executes.
 Timings: median with min and max over repeated runs (per call).
 """
 
@@ -44,12 +47,13 @@ import numba
 import numpy as np
 
 from krpm_ros.core.arm_file import arm_from_urdf, load_arm
-from krpm_ros.core.collision import obstacles_from
+from krpm_ros.core.collision import obstacles_from, path_contact
 from krpm_ros.core.collision_avoidance import AvoidCollisions, CollisionCheck, SlowForCollisions
 from krpm_ros.core.goal_move import goal_move
 from krpm_ros.core.jerk import JerkLimitedRates, JerkLimitedTracking
 from krpm_ros.core.kinematics import chain_frames, forward_kinematics, part_norms, planar_pose, task_error
 from krpm_ros.core.objectives import NullSpaceObjectives
+from krpm_ros.core.parameters import RRL_NODE
 from krpm_ros.core.rrl import HardLimits, rrl_step
 from krpm_ros.core.servo import ServoSettings
 from krpm_ros.core.stage import TickState
@@ -232,6 +236,18 @@ def collision_bench(arm, number, repeat, obstacles=10, seed=5):
             'coal_us': per_call(coal_distances, number // 10, repeat, 1e6), 'coal_version': coal.__version__}
 
 
+def path_check_bench(arm, start, target, repeat, obstacles=10, seed=5):
+    """The collision check of a goal move's plan from `start` to `target` among `obstacles` primitives, ms."""
+    path = goal_move(arm, start, target, 80, GRADED).positions
+    check = CollisionCheck(arm)
+    check.scene(obstacles_from(arm, 'bench', '', *scatter(arm, obstacles, seed))[0])
+    clearance = RRL_NODE['collision_halt_distance'].default
+    configurations = sum(max(1, int(np.ceil(np.abs(b - a).max() / 0.01))) for a, b in zip(path[:-1], path[1:]))
+    return {'arm': arm.name, 'rows': len(path), 'configurations': configurations,
+            'contact': path_contact(check.model, path, clearance),
+            'time_ms': per_call(lambda: path_contact(check.model, path, clearance), 3, repeat, 1e3)}
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--targets', type=int, default=1000, help='reach-quality targets per arm')
@@ -284,9 +300,16 @@ def main():
                   f"{spread(c['coal_us'])} (coal {c['coal_version']})",
                   f"{c['coal_us']['median'] / c['check_us']['median']:.1f}x"] for c in collisions])
 
+    print('6. a move_to\'s path checked for collisions (the plan, or the path ahead at a scene change), ms per '
+          'call: median [min, max]')
+    paths = [path_check_bench(panda, panda_start, panda_target, args.repeat)]
+    print_table(['arm', 'plan rows', 'configurations checked', 'contact', 'ms', 'us per configuration'],
+                [[c['arm'], c['rows'], c['configurations'], c['contact'] or 'none', spread(c['time_ms']),
+                  f"{1e3 * c['time_ms']['median'] / c['configurations']:.1f}"] for c in paths])
+
     write_json(args.json, {'benchmark': 'core', 'numpy': np.__version__, 'numba': numba.__version__,
                            'rrl_step': steps, 'goal_move': moves, 'reach': reach, 'jerk': jerks,
-                           'collisions': collisions})
+                           'collisions': collisions, 'path_checks': paths})
 
 
 if __name__ == '__main__':
