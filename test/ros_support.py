@@ -17,14 +17,15 @@ DOMAINS = range(10, 100)  # the ROS domains of the tests and benchmarks: none of
 isolate_ros(DOMAINS)
 os.environ.setdefault('RCUTILS_LOGGING_BUFFERED_STREAM', '0')
 
-from geometry_msgs.msg import TwistStamped  # noqa: E402
-from krpm_interfaces.msg import Status  # noqa: E402
+from geometry_msgs.msg import Pose, TwistStamped  # noqa: E402
+from krpm_interfaces.msg import CollisionObject, Status  # noqa: E402
 from krpm_interfaces.srv import MoveTo  # noqa: E402
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue  # noqa: E402
 from rcl_interfaces.srv import GetParameters, SetParameters  # noqa: E402
 from rclpy.parameter import parameter_value_to_python  # noqa: E402
 
 from sensor_msgs.msg import JointState  # noqa: E402
+from shape_msgs.msg import SolidPrimitive  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
 
 from krpm_ros.nodes.conversions import pose_to_msg  # noqa: E402
@@ -65,6 +66,18 @@ def arm_and_rrl_node(logs, arm_file, mock_params=(), rrl_params=(), arm_node='mo
     finally:
         client.close()
         assert (rrl.stop(), mock.stop()) == (0, 0), (rrl.output(), mock.output())
+
+
+def sphere_object(object_id, centre, radius, operation=CollisionObject.ADD, frame_id='base_link'):
+    """A collision_object message of one sphere of `radius` (m) at `centre` (x, y, z) in `frame_id`."""
+    msg = CollisionObject(id=object_id, operation=operation)
+    msg.header.frame_id = frame_id
+    msg.primitives = [SolidPrimitive(type=SolidPrimitive.SPHERE, dimensions=[float(radius)])]
+    pose = Pose()
+    pose.position.x, pose.position.y, pose.position.z = (float(c) for c in centre)
+    pose.orientation.w = 1.0
+    msg.primitive_poses = [pose]
+    return msg
 
 
 def positions(joint_states, names):

@@ -10,12 +10,11 @@ import pytest
 from conftest import CONFIG, deg
 from mujoco_reference import ContactJudge
 from ros_support import (arm_and_rrl_node, get_parameter, holds, in_mode, more_joint_states, move_to, parameters,
-                         positions, set_parameter, stream, twist, wait_for)
+                         positions, set_parameter, sphere_object, stream, twist, wait_for)
 
-from geometry_msgs.msg import Pose, TwistStamped  # noqa: E402 (ros_support sets the environment)
+from geometry_msgs.msg import TwistStamped  # noqa: E402 (ros_support sets the environment)
 from krpm_interfaces.msg import CollisionObject, Status
 from krpm_interfaces.srv import ResetJoints
-from shape_msgs.msg import SolidPrimitive
 from std_srvs.srv import Trigger
 
 from krpm_ros.core.arm_file import load_arm
@@ -31,14 +30,8 @@ BALL = (2.4, -2.0, 0.1)  # x, z, radius: 0.25 m ahead of the hand's capsule
 
 
 def ball(operation=CollisionObject.ADD, position=BALL[:2], object_id='ball'):
-    msg = CollisionObject(id=object_id, operation=operation)
-    msg.header.frame_id = 'base_link'
-    msg.primitives = [SolidPrimitive(type=SolidPrimitive.SPHERE, dimensions=[BALL[2]])]
-    pose = Pose()
-    pose.position.x, pose.position.z = position
-    pose.orientation.w = 1.0
-    msg.primitive_poses = [pose]
-    return msg
+    """The ball at (x, z) in the arm's plane."""
+    return sphere_object(object_id, (position[0], 0.0, position[1]), BALL[2], operation)
 
 
 @pytest.fixture(scope='module', params=['mock_arm_node', 'sim_arm_node'])

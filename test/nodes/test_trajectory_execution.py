@@ -11,13 +11,11 @@ import numpy as np
 import pytest
 
 from conftest import CONFIG, deg
-from ros_support import (NodeProcess, arm_and_rrl_node, in_mode, move_to, parameters, positions, start_move_to,
-                         wait_for)
+from ros_support import (NodeProcess, arm_and_rrl_node, in_mode, move_to, parameters, positions, sphere_object,
+                         start_move_to, wait_for)
 
-from geometry_msgs.msg import Pose  # noqa: E402 (ros_support sets the environment)
-from krpm_interfaces.msg import CollisionObject, Status
+from krpm_interfaces.msg import CollisionObject, Status  # noqa: E402 (ros_support sets the environment)
 from krpm_interfaces.srv import ResetJoints
-from shape_msgs.msg import SolidPrimitive
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
@@ -134,13 +132,7 @@ def test_an_obstacle_put_on_the_path_ahead_cancels_the_goal_and_the_arm_holds_fa
     # the whole plan, so its goal is canceled: the move_to answers IN_COLLISION and the arm holds where it is
     ahead = goal_move(ARM, START, TARGET, FIGURE4.steps, make_weighting(FIGURE4.algorithm)).hand_path
     at = ahead[int(0.7 * len(ahead))]  # on the hand's path, 70% of the way
-    obstacle = CollisionObject(id='ball', operation=CollisionObject.ADD)
-    obstacle.header.frame_id = 'base_link'
-    obstacle.primitives = [SolidPrimitive(type=SolidPrimitive.SPHERE, dimensions=[0.05])]
-    pose = Pose()
-    pose.position.x, pose.position.y, pose.position.z = (float(c) for c in at)
-    pose.orientation.w = 1.0
-    obstacle.primitive_poses = [pose]
+    obstacle = sphere_object('ball', at, 0.05)
     scene = pair.node.create_publisher(CollisionObject, '/collision_object', 10)
     reset(pair)
     client, future = start_move_to(pair, TARGET, steps=FIGURE4.steps, algorithm=FIGURE4.algorithm)
