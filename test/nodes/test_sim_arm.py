@@ -112,16 +112,25 @@ def test_joint_states_carry_efforts_at_500_hz_with_the_mock_arms_qos(session):
     assert period == pytest.approx(1 / 500, rel=1e-2)
 
 
-def test_maneuver_reaches_the_target_within_the_limits_near_the_line(session):
+def maneuver_settled(session):
+    """From the session's maneuver's start, move_to its target and wait until the simulated hand settles there;
+    returns the move_to's response and error(), the hand's |X, Z, P| error (m, m, rad) in the newest joint_states."""
     m, arm = session.maneuver, session.arm
     start_at(session, np.radians(m.start))
     X, Z, P = m.target
     response = move_to(session, planar_pose(X, Z, np.radians(P)), steps=m.steps, algorithm=m.algorithm)
     assert response.success, response.message
+
     def error():
         return np.abs(hand(arm, positions([session.joint_states.last()], arm.joint_names))[0] - [X, Z, np.radians(P)])
-
     wait_for(lambda: np.max(error()) < SETTLED, 5, 'the simulated hand did not settle at the target')
+    return response, error
+
+
+def test_maneuver_reaches_the_target_within_the_limits_near_the_line(session):
+    m, arm = session.maneuver, session.arm
+    X, Z, _ = m.target
+    response, error = maneuver_settled(session)
     time.sleep(0.3)
     assert np.max(error()) < SETTLED, f'the hand left the target: {error()}'
     q = positions(session.joint_states.snapshot(), arm.joint_names)
@@ -176,19 +185,12 @@ def test_trajectory_servoing_sends_one_point_a_period_ahead_with_its_rates_stamp
 
 
 
-def torque_peak(session, start, target, acceleration_limits=None):
-    """The largest change of a simulated drive's torque from holding the arm at rest (N m) over a move_to,
-    run with acceleration_limits (one per joint) set for it."""
-    arm = session.arm
-    start_at(session, start)
-    X, Z, P = target
+def torque_peak(session, acceleration_limits=None):
+    """The largest change of a simulated drive's torque from holding the arm at rest (N m) over the session's
+    maneuver, run with acceleration_limits (one per joint) set for it."""
     changed = {} if acceleration_limits is None else {'acceleration_limits': list(acceleration_limits)}
     with parameters(session, **changed):
-        response = move_to(session, planar_pose(X, Z, np.radians(P)), steps=session.maneuver.steps,
-                           algorithm=session.maneuver.algorithm)
-        assert response.success, response.message
-        wait_for(lambda: np.max(np.abs(hand(arm, positions([session.joint_states.last()], arm.joint_names))[0]
-                                       - [X, Z, np.radians(P)])) < SETTLED, 5, 'the hand did not settle')
+        maneuver_settled(session)
     effort = np.array([m.effort for m in session.joint_states.snapshot()])
     return np.abs(effort - effort[0]).max()
 
@@ -200,7 +202,7 @@ def test_a_plan_without_acceleration_limits_takes_the_drives_over_twice_the_torq
     if session.interface != 'velocity':
         pytest.skip('the velocity interface: the position and trajectory servos follow angles')
     m = session.maneuver
-    ramped = torque_peak(session, np.radians(m.start), m.target)
-    unramped = torque_peak(session, np.radians(m.start), m.target, [float('inf')] * session.arm.n)
+    ramped = torque_peak(session)
+    unramped = torque_peak(session, [float('inf')] * session.arm.n)
     print(f'{m.name}: drive torques peak at {ramped:.0f} N m ramped, {unramped:.0f} N m without acceleration limits')
     assert unramped > 2 * ramped
