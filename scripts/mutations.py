@@ -577,6 +577,12 @@ MUTATIONS = [
              '        if state.q is None or state.settings.jerk_limits is not None:\n            return Step(rates)\n'
              '        arm, limits = self.arm',
              ('test/core/test_hard_limits.py::test_no_other_parameter_turns_the_hard_limits_off',)),
+    Mutation("the tests' ROS client makes an action client on its spin thread (rclpy#1589)",
+             'krpm_ros/harness/processes.py',
+             '        done = Future()\n        self._on_spin_thread.put((lambda: ActionClient(self.node, action_type, name), '
+             'done))\n        client = done.result(timeout=30.0)',
+             '        client = ActionClient(self.node, action_type, name)',
+             ('test/nodes/test_ros_client.py::test_an_action_client_is_made_on_the_spin_thread',)),
     Mutation("the core refuses a number outside its parameter's range", 'krpm_ros/core/parameters.py',
              'spec.type in (int, float) and not spec.range[0] <= value <= spec.range[1]:',
              'spec.type in (int, float) and False:',
