@@ -583,6 +583,11 @@ MUTATIONS = [
              'done))\n        client = done.result(timeout=30.0)',
              '        client = ActionClient(self.node, action_type, name)',
              ('test/nodes/test_ros_client.py::test_an_action_client_is_made_on_the_spin_thread',)),
+    Mutation("an arm node's trajectory feedback is sent once per step of its loop", 'krpm_ros/nodes/trajectory_action.py',
+             'if feedback is None or not goal_handle.is_active or feedback.stamp == last_stamp:',
+             'if feedback is None or not goal_handle.is_active:',
+             ('test/nodes/test_node_handlers.py::'
+              'test_the_arm_nodes_trajectory_feedback_is_sent_once_for_each_step_of_the_loop',)),
     Mutation("the core refuses a number outside its parameter's range", 'krpm_ros/core/parameters.py',
              'spec.type in (int, float) and not spec.range[0] <= value <= spec.range[1]:',
              'spec.type in (int, float) and False:',

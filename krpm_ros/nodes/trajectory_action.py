@@ -69,8 +69,11 @@ class TrajectoryActionServer:
         done = Future()
         goal = node.follow(trajectory_from_msg(request.trajectory), tolerances, bytes(goal_handle.goal_id.uuid),
                            lambda: node.wake(done))
-        timer = node.create_timer(1.0 / node.parameters['action_monitor_rate'],
-                                  lambda: self._publish_feedback(goal_handle, goal))
+        published = [None]  # the stamp of the last feedback: a loop that has not stepped since gives none
+
+        def feed():
+            published[0] = self._publish_feedback(goal_handle, goal, published[0])
+        timer = node.create_timer(1.0 / node.parameters['action_monitor_rate'], feed)
         try:
             await done  # the loop thread, a cancel or a preemption ends it
         finally:
@@ -88,10 +91,13 @@ class TrajectoryActionServer:
         return FollowJointTrajectory.Result(error_code=getattr(FollowJointTrajectory.Result, outcome.code),
                                             error_string=outcome.words)
 
-    def _publish_feedback(self, goal_handle, goal):
+    def _publish_feedback(self, goal_handle, goal, last_stamp):
+        """Publish the loop's newest feedback unless it is the one of `last_stamp` (as ros2_controllers'
+        controller, which publishes from its update: a stalled loop sends nothing, not its old state again);
+        returns the stamp of the last feedback published."""
         feedback, start = goal.follower.feedback, goal.follower.start  # read once: the loop writes it
-        if feedback is None or not goal_handle.is_active:
-            return
+        if feedback is None or not goal_handle.is_active or feedback.stamp == last_stamp:
+            return last_stamp
         since = duration_msg(max(feedback.stamp - start, 0.0))
         msg = FollowJointTrajectory.Feedback(joint_names=list(self.node.arm.joint_names))
         msg.header.stamp = time_msg(feedback.stamp)
@@ -99,3 +105,4 @@ class TrajectoryActionServer:
             JointTrajectoryPoint(positions=q.tolist(), velocities=w.tolist(), time_from_start=since)
             for q, w in (feedback.desired, feedback.actual, feedback.error))
         goal_handle.publish_feedback(msg)
+        return feedback.stamp

@@ -118,8 +118,9 @@ def test_a_goal_is_followed_to_its_end_with_feedback_and_succeeds(arm):
              lambda: f'not at the end: {now_at(arm) - END}')
     # feedback at action_monitor_rate (20 Hz) over the 1 s goal, every joint's desired, actual and error
     assert len(run.feedback) >= 10, len(run.feedback)
-    period = np.median(np.diff([f.header.stamp.sec + 1e-9 * f.header.stamp.nanosec for f in run.feedback]))
-    assert period == pytest.approx(1 / 20, abs=0.004)  # stamped with the arm's step: 2 ms apart at 500 Hz
+    spacing = np.diff([f.header.stamp.sec + 1e-9 * f.header.stamp.nanosec for f in run.feedback])
+    assert np.all(spacing > 0), 'a feedback repeated the one before'  # one per step of the loop, at most
+    assert np.median(spacing) == pytest.approx(1 / 20, abs=0.004)  # stamped with the arm's step: 2 ms apart
     for feedback in run.feedback:
         assert list(feedback.joint_names) == NAMES
         np.testing.assert_allclose(np.subtract(feedback.desired.positions, feedback.actual.positions),

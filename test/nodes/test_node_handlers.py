@@ -75,3 +75,20 @@ def test_the_move_to_actions_feedback_carries_the_loops_progress_errors_and_code
     (feedback,) = sent
     assert (feedback.progress, feedback.position_error, feedback.orientation_error, feedback.code) == (
         0.25, 0.5, 0.125, Code.JOINT_BOUND)
+
+
+def test_the_arm_nodes_trajectory_feedback_is_sent_once_for_each_step_of_the_loop():
+    # As ros2_controllers' controller, which publishes its feedback from its update: a loop that has not
+    # stepped since the last feedback (a loaded machine) gives none, not its old state again
+    from krpm_ros.core.follow_trajectory import Feedback
+    from krpm_ros.nodes.trajectory_action import TrajectoryActionServer
+    sent, state = [], (np.zeros(2), np.zeros(2))
+    handle = SimpleNamespace(is_active=True, publish_feedback=sent.append)
+    server = SimpleNamespace(node=SimpleNamespace(arm=SimpleNamespace(joint_names=['a', 'b'])))
+    goal = SimpleNamespace(follower=SimpleNamespace(start=1.0, feedback=Feedback(1.5, state, state, state)))
+    last = None
+    for stamp in (1.5, 1.5, 1.52, 1.52, 1.52, 1.54):
+        goal.follower.feedback = goal.follower.feedback._replace(stamp=stamp)
+        last = TrajectoryActionServer._publish_feedback(server, handle, goal, last)
+    assert [f.header.stamp.nanosec for f in sent] == [500000000, 520000000, 540000000]
+    assert [f.desired.time_from_start.nanosec for f in sent] == [500000000, 520000000, 540000000]
