@@ -159,7 +159,7 @@ def test_a_twist_into_a_reach_limit_does_not_chatter(pair, algorithm):
     with parameters(pair, algorithm=algorithm):
         reset(pair, NEAR_LIMIT)
         stream(pair.twist_pub, twist(**INTO_LIMIT), 3.0)
-    q, rates, _ = commanded(pair)
+    q, rates, t = commanded(pair)
     near = np.minimum(q - ARM.lower, ARM.upper - q) < np.radians(10)
     flips = ((np.sign(rates[1:]) * np.sign(rates[:-1]) < 0) & near[1:]).sum(axis=0)
     seconds = near.sum(axis=0) / RATE
@@ -172,9 +172,15 @@ def test_a_twist_into_a_reach_limit_does_not_chatter(pair, algorithm):
     assert seconds.max() > 1.0, 'the twist did not press a joint against its limit'
     assert per_second.max() <= CHATTER_LIMIT and change.max() <= 1 + STEP_SLACK
     # The simulated arm's hard stops are MuJoCo's joint limits, soft constraints: its joint, still moving
-    # as its velocity servo lags, presses into them by hundredths of a degree (measured: 0.0025 to 0.014)
-    past, allowed = np.degrees(np.maximum(ARM.lower - arm, arm - ARM.upper).max()), HARD_STOP_GIVE[pair.arm_node]
-    assert past <= allowed, f'a joint passed its reach limit by {past:.6f} deg'
+    # as its velocity servo lags, presses into them by hundredths of a degree (measured: 0.0025 to 0.014).
+    # The drive holds each command until the next: a command onto the limit that the next one follows late
+    # (a loaded machine pauses rrl_node) carries its joint on past it by its rate toward it times the lateness.
+    toward = np.where(ARM.upper - q < np.radians(1), np.maximum(rates, 0.0), 0.0) \
+        + np.where(q - ARM.lower < np.radians(1), np.maximum(-rates, 0.0), 0.0)
+    carried = np.degrees((toward[:-1] * np.maximum(np.diff(t) - 1 / RATE, 0.0)[:, None]).max(initial=0.0))
+    past = np.degrees(np.maximum(ARM.lower - arm, arm - ARM.upper).max())
+    allowed = HARD_STOP_GIVE[pair.arm_node] + carried
+    assert past <= allowed, f'a joint passed its reach limit by {past:.6f} deg (late ticks carry {carried:.6f})'
 
 
 def send(ros, target=TARGET, steps_=80, execute=True, times=None, **fields):
