@@ -201,13 +201,15 @@ def test_a_plan_is_timed_to_start_and_stop_at_rest_within_the_acceleration_limit
 @pytest.mark.parametrize('algorithm', ALGORITHMS)
 def test_a_singular_stop_ramps_down_within_the_limits_and_stays_stopped(krpm4, algorithm):
     # README: a singular stop ramps down to zero within the limits, as ~/stop does (only a lost arm stops at once).
-    # At full speed, singular_condition set below the arm's condition (as `ros2 param set` would): SINGULAR, and
-    # every period after it too (the graded weights read the joints' directions: forgotten, they gave another
-    # A, a condition under the threshold, and the arm went on every other period)
+    # At full speed, singular_condition set to a tenth of the arm's condition (as `ros2 param set` would, 10 at
+    # the least): SINGULAR, and every period after it too (the graded weights read the joints' directions:
+    # forgotten, they gave another A, a condition under the threshold, and the arm went on every other period)
     sim = KinematicArm(krpm4, max_angular_speed=5.0, algorithm=algorithm).run(1.0, SPIN)
     w0 = sim.rates[-1]
     assert np.abs(w0).max() == pytest.approx(krpm4.velocity_limits.max())
-    sim.controller.configure({**sim.controller.parameters, 'singular_condition': sim.controller.last.condition / 10})
+    threshold = max(RRL_NODE['singular_condition'].range[0], sim.controller.last.condition / 10)
+    assert sim.controller.last.condition > 5 * threshold
+    sim.controller.configure({**sim.controller.parameters, 'singular_condition': threshold})
     last = len(sim.rates) - 1
     sim.run(1.0, SPIN)
     assert set(sim.codes[last:]) == {Code.SINGULAR}
