@@ -62,11 +62,13 @@ def test_figure4_through_the_action_reaches_its_target_with_the_controllers_succ
     assert 'follow_joint_trajectory: Goal successfully reached!' in pair.mock.output()
     q = positions(pair.joint_states.snapshot(), ARM.joint_names)
     assert np.degrees(q[:, 2]).min() >= JOINT3_LIMIT, np.degrees(q[:, 2]).min()  # Figure 4's claim
-    # each joint within trajectory_goal_tolerance (1e-4 rad) of the plan's end: the hand within a few of it
+    # each joint within trajectory_goal_tolerance (1e-4 rad) of the plan's end: the hand within a few of it, by
+    # rrl_node's joint_states at the result (this process's newest may be older: its recorder lags the arm)
     linear, _ = hand_errors(ARM, forward_kinematics(ARM, q[-1]), TARGET)
-    print(f'Figure 4 through follow_joint_trajectory: hand {linear:.3g} m from the target at the result '
-          f'(answered {response.position_error:.3g} m), joint 3 at least {np.degrees(q[:, 2]).min():.2f} deg')
-    assert linear <= 4 * 1e-4 and response.position_error <= 4 * 1e-4, (linear, response.position_error)
+    print(f'Figure 4 through follow_joint_trajectory: hand {response.position_error:.3g} m from the target at the '
+          f'result ({linear:.3g} m in the newest joint_states heard here), joint 3 at least '
+          f'{np.degrees(q[:, 2]).min():.2f} deg')
+    assert response.position_error <= 4 * 1e-4
     # the controller holds the plan's end: the hand settles there
     wait_for(lambda: hand_errors(ARM, forward_kinematics(ARM, now_at(pair)), TARGET)[0] < 1e-6, 5,
              lambda: f'the hand did not settle: {hand_errors(ARM, forward_kinematics(ARM, now_at(pair)), TARGET)}')
