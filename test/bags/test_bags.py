@@ -292,10 +292,11 @@ def test_play_start_offset_and_loop_until_sigint(recorded):
     finally:
         client.close()
     values = [m.bad_messages for m in status.snapshot()]
-    # Looped: the count starts over, each time 1 s into the 10 Hz topic (and the first pass starts there too:
-    # the player waited for this client).
+    # Looped: the count starts over, each time 1 s into the 10 Hz topic.  The first pass starts there too (the
+    # player waited for this client), not before; its first few may be lost, as the player's writer can match
+    # this reader before this reader has matched the writer (volatile: nothing is sent again).
     restarts = [after for before, after in zip(values, values[1:]) if after < before]
-    assert 9 <= values[0] <= 11 and restarts and all(9 <= value <= 11 for value in restarts), values
+    assert 9 <= values[0] and restarts and all(9 <= value <= 11 for value in restarts), values
 
 
 def test_service_types_and_status_decode_from_installed_definitions(tmp_path):
