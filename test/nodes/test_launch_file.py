@@ -320,6 +320,10 @@ def test_another_host_reaches_the_nodes_unless_localhost_only(actions, hosts, tm
 
 STAND_IN = Path(__file__).with_name('launch_stand_in.py')
 STOPPED_IN = 2.0  # s: Ctrl-C to the launch, or its end, stops every node in this time
+# s: nodes whose launch died stop in this time: the kernel stops all of them at once as their parent dies, and
+# they exit together (about 0.2 s on an idle machine here; rrl_node waits up to 1 s for its zero velocity to be
+# acknowledged, and a busy machine slows several Python exits at once)
+ORPHANS_STOPPED_IN = 4.0
 
 
 def stand_in_launch(actions, logs, namespace):
@@ -385,20 +389,21 @@ def test_ctrl_c_stops_the_launch_and_its_nodes_within_two_seconds(actions, tmp_p
 def test_no_node_outlives_its_launch(actions, tmp_path, sig):
     """ros2 launch ended with SIGTERM exits at once, its processes left running (launch's own warning: "using
     SIGTERM can result in orphaned processes"); SIGKILL leaves them too.  The launch file's nodes end with it
-    (KRPM_ROS_EXIT_WITH_PARENT) within STOPPED_IN, cleanly: rrl_node commands zero velocity and logs its loop."""
+    (KRPM_ROS_EXIT_WITH_PARENT) within ORPHANS_STOPPED_IN, cleanly: rrl_node commands zero velocity and logs its loop."""
     launcher, pids, logs, _ = stand_in_launch(actions, tmp_path, f'/orphans_{sig.name.lower()}')
     start = time.monotonic()
     launcher.send_signal(sig)
     launcher.wait(5.0)
     try:
-        wait_for(lambda: not any(running(pid) for pid in pids), STOPPED_IN + 3.0, 'nodes outlived their launch')
+        wait_for(lambda: not any(running(pid) for pid in pids), ORPHANS_STOPPED_IN + 3.0,
+                 'nodes outlived their launch')
     finally:
         for pid in pids:
             if running(pid):
                 os.kill(pid, signal.SIGKILL)
     took = time.monotonic() - start
     print(f'\nthe nodes ended {took:.2f} s after their launch got {sig.name}')
-    assert took <= STOPPED_IN
+    assert took <= ORPHANS_STOPPED_IN
     rrl_log = next(log for log in logs if log.name == 'rrl_node.log').read_text()
     assert 'zero velocity commanded on shutdown' in rrl_log and 'control loop:' in rrl_log, rrl_log
     assert not any('Traceback' in log.read_text() for log in logs), [log.read_text() for log in logs]

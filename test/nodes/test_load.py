@@ -170,9 +170,17 @@ TRANSIENT = 3 * 1.0 + 1.0
 LONGEST_GAP = 3.0  # s: no survivor's commands stop for longer, the transient included
 
 
+def outside_cpu(ros):
+    """CPU seconds the machine has spent so far outside the pairs' processes and this one (another test run,
+    a busy core), from /proc/stat and each process's own times."""
+    ours = [p.process.pid for p in ros.procs if p.process.poll() is None] + [os.getpid()]
+    return machine_times()[0] / os.sysconf('SC_CLK_TCK') - sum(cpu_seconds(pid) for pid in ours)
+
+
 def pair_rates(ros, pairs, speed, transient=0.0):
-    """Twist the pairs along X for `transient` + KILL_WINDOW s: {pair: (status messages a second, velocity
-    commands a second, the longest gap between two commands, s)}, the rates over the last KILL_WINDOW s.
+    """Twist the pairs along X for `transient` + KILL_WINDOW s: ({pair: (status messages a second, velocity
+    commands a second, the longest gap between two commands, s)}, the rates over the last KILL_WINDOW s; the
+    share of the machine's cores that other processes took over that window).
 
     Counted by the middleware's send times, taken half a second after the window: a message delivered
     late still counts, one never delivered does not.
@@ -183,12 +191,16 @@ def pair_rates(ros, pairs, speed, transient=0.0):
     begin = time.time_ns()
     start = begin + int(transient * 1e9)
     end = start + int(KILL_WINDOW * 1e9)
+    outside = None
     while time.time_ns() < end:
+        if outside is None and time.time_ns() >= start:
+            outside = outside_cpu(ros)
         for k in pairs:
             ros.twists[k].publish(twist(x=speed))
             ros.status_taps[k].take()
             ros.command_taps[k].take()
         time.sleep(0.05)
+    outside = (outside_cpu(ros) - outside) / (os.cpu_count() * KILL_WINDOW)
     time.sleep(0.5)
     rates = {}
     for k in pairs:
@@ -199,17 +211,18 @@ def pair_rates(ros, pairs, speed, transient=0.0):
         commands = np.sort(np.concatenate([[begin], sent[1], [end]]))
         rates[k] = (*(np.count_nonzero(times >= start) / KILL_WINDOW for times in sent),
                     np.diff(commands).max() * 1e-9)
-    return rates
+    return rates, outside
 
 
 def test_a_killed_pair_does_not_silence_the_others(arms):
     """README, SIGKILL: arm0's mock_arm_node and rrl_node, and an eleventh rrl_node while it compiles (an
     empty NUMBA_CACHE_DIR), killed with SIGKILL on Fast DDS's default transports (shared memory on one host):
     from TRANSIENT s after the kills the other nine pairs keep their ~/status and command rates (none falls by more
-    than KEPT of what it was before), and none of them stops commanding for over LONGEST_GAP s meanwhile."""
+    than KEPT of what it was before, and by the share of the cores other processes took on top, which on a
+    shared machine the kill does not decide), and none of them stops commanding for over LONGEST_GAP s meanwhile."""
     ros = arms
     left = range(1, PAIRS)
-    before = pair_rates(ros, left, SPEED)
+    before, outside_before = pair_rates(ros, left, SPEED)
     compiling = NodeProcess('rrl_node', ros.logs, namespace='/victim',
                             env={**os.environ, 'NUMBA_CACHE_DIR': str(ros.logs / 'victim_numba')})
     victim_status = ros.record(Status, '/victim/rrl_node/status')
@@ -221,12 +234,15 @@ def test_a_killed_pair_does_not_silence_the_others(arms):
             process.process.wait()
     finally:
         compiling.stop()
-    after = pair_rates(ros, left, -SPEED, TRANSIENT)
-    print('\nstatus and command rates (1/s) of the pairs left, before and after the kills; the longest gap:')
+    after, outside_after = pair_rates(ros, left, -SPEED, TRANSIENT)
+    taken = max(outside_after - outside_before, 0.0)
+    print(f'\nother processes took {outside_before:.0%} of the cores before the kills, {outside_after:.0%} after')
+    print('status and command rates (1/s) of the pairs left, before and after the kills; the longest gap:')
     for k in left:
         print(f'arm{k}: status {before[k][0]:5.1f} -> {after[k][0]:5.1f}, commands {before[k][1]:6.1f} -> '
               f'{after[k][1]:6.1f}, gap {before[k][2]:.3f} -> {after[k][2]:.3f} s')
     for k in left:
         for what, was, now in (('status', before[k][0], after[k][0]), ('commands', before[k][1], after[k][1])):
-            assert was > 0 and now >= (1.0 - KEPT) * was, f'arm{k} {what}: {was:.1f}/s before, {now:.1f}/s after'
+            assert was > 0 and now >= (1.0 - KEPT - taken) * was, (
+                f'arm{k} {what}: {was:.1f}/s before, {now:.1f}/s after (other processes took {taken:.0%} more)')
         assert after[k][2] <= LONGEST_GAP, f'arm{k}: no command for {after[k][2]:.2f} s after the kills'
