@@ -123,14 +123,19 @@ class NodeProcess:
         return self.process.returncode
 
 
+def _stat_fields(pid):
+    """The fields of /proc/PID/stat after the command name (state first), as text."""
+    return Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+
+
 def process_state(pid):
     """The kernel's one-letter state of a process: R running, S sleeping, T stopped (SIGSTOP), Z zombie..."""
-    return Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[0]
+    return _stat_fields(pid)[0]
 
 
 def cpu_seconds(pid):
     """user + sys CPU time of a process so far, s."""
-    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    fields = _stat_fields(pid)
     return (int(fields[11]) + int(fields[12])) / CLOCK_TICKS
 
 

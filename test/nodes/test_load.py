@@ -25,6 +25,7 @@ from krpm_ros.core.arm_file import load_arm
 from krpm_ros.nodes.conversions import pose_to_msg
 from krpm_ros.core.kinematics import forward_kinematics, planar_pose, task_vector
 from krpm_ros.core.status import Code
+from krpm_ros.harness.processes import CLOCK_TICKS, cpu_seconds
 
 ARM_FILE = str(CONFIG / 'krpm4.yaml')
 ARM = load_arm(ARM_FILE)
@@ -41,13 +42,6 @@ SPEED = 0.04  # m/s along +X
 # pairs miss depends on what the machine has spare; the README promises no rate for them (a pair's CPU is a
 # benchmark's figure), so the test prints the share missed and the CPU, and asserts none of it.
 STARVED = 0.05  # no pair's loop may run below 5% of its rate
-
-
-def cpu_seconds(pid):
-    """CPU time (user + system) a process has used, s."""
-    with open(f'/proc/{pid}/stat') as f:
-        fields = f.read().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
 def machine_times():
@@ -174,7 +168,7 @@ def outside_cpu(ros):
     """CPU seconds the machine has spent so far outside the pairs' processes and this one (another test run,
     a busy core), from /proc/stat and each process's own times."""
     ours = [p.process.pid for p in ros.procs if p.process.poll() is None] + [os.getpid()]
-    return machine_times()[0] / os.sysconf('SC_CLK_TCK') - sum(cpu_seconds(pid) for pid in ours)
+    return machine_times()[0] / CLOCK_TICKS - sum(cpu_seconds(pid) for pid in ours)
 
 
 def pair_rates(ros, pairs, speed, transient=0.0):
