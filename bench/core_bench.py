@@ -47,7 +47,7 @@ import numba
 import numpy as np
 
 from krpm_ros.core.arm_file import arm_from_urdf, load_arm
-from krpm_ros.core.collision import obstacles_from, path_contact
+from krpm_ros.core.collision import obstacles_from, path_contact, segment_configurations
 from krpm_ros.core.collision_avoidance import AvoidCollisions, CollisionCheck, SlowForCollisions
 from krpm_ros.core.goal_move import goal_move
 from krpm_ros.core.jerk import JerkLimitedRates, JerkLimitedTracking
@@ -242,7 +242,7 @@ def path_check_bench(arm, start, target, repeat, obstacles=10, seed=5):
     check = CollisionCheck(arm)
     check.scene(obstacles_from(arm, 'bench', '', *scatter(arm, obstacles, seed))[0])
     clearance = RRL_NODE['collision_halt_distance'].default
-    configurations = sum(max(1, int(np.ceil(np.abs(b - a).max() / 0.01))) for a, b in zip(path[:-1], path[1:]))
+    configurations = sum(segment_configurations(a, b, 0.01) for a, b in zip(path[:-1], path[1:]))
     return {'arm': arm.name, 'rows': len(path), 'configurations': configurations,
             'contact': path_contact(check.model, path, clearance),
             'time_ms': per_call(lambda: path_contact(check.model, path, clearance), 3, repeat, 1e3)}

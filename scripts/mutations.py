@@ -113,7 +113,7 @@ MUTATIONS = [
              '        for reason in self.arm.unread_geometry:', '        for reason in ():',
              ('test/nodes/test_node_config.py::test_arm_from_the_robot_description_topic',)),
     Mutation('a move_to plan is checked for collisions between its rows', 'krpm_ros/core/collision.py',
-             '        count = max(1, int(np.ceil(np.abs(b - a).max(initial=0.0) / resolution)))', '        count = 1',
+             '        count = segment_configurations(a, b, resolution)', '        count = 1',
              ('test/core/test_collision.py::test_a_move_to_plan_through_an_obstacle_is_refused_in_collision',)),
     Mutation('the joint-space fallback checks its own path for collisions', 'krpm_ros/core/goal_move.py',
              '    if contact is not None and contact(path[0]) is not None:', '    if False:',

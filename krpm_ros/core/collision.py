@@ -601,6 +601,12 @@ def sampled_collision_matrix(arm: Arm, samples: int = 10000, seed: int = 0, near
     return disabled
 
 
+def segment_configurations(a: np.ndarray, b: np.ndarray, resolution: float) -> int:
+    """How many configurations path_contact checks from joint angles a to b (b included): one every
+    `resolution` rad of the largest joint change, at least one."""
+    return max(1, int(np.ceil(np.abs(b - a).max(initial=0.0) / resolution)))
+
+
 def path_contact(model: CollisionModel, positions: np.ndarray, clearance: float,
                  resolution: float = 0.01) -> tuple[int, str, float] | None:
     """The first configuration of a joint path, its rows and between them, where a pair comes nearer than
@@ -618,7 +624,7 @@ def path_contact(model: CollisionModel, positions: np.ndarray, clearance: float,
     start = model.proximity(positions[0], clearance).distances
     for row in range(1, len(positions)):
         a, b = positions[row - 1], positions[row]
-        count = max(1, int(np.ceil(np.abs(b - a).max(initial=0.0) / resolution)))
+        count = segment_configurations(a, b, resolution)
         for j in range(1, count + 1):
             proximity = model.proximity(a + (b - a) * (j / count), clearance)
             closer = (proximity.distances < clearance) & (proximity.distances < start)
