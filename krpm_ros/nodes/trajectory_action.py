@@ -69,10 +69,11 @@ class TrajectoryActionServer:
         done = Future()
         goal = node.follow(trajectory_from_msg(request.trajectory), tolerances, bytes(goal_handle.goal_id.uuid),
                            lambda: node.wake(done))
-        published = [None]  # the stamp of the last feedback: a loop that has not stepped since gives none
+        published = None  # the stamp of the last feedback: a loop that has not stepped since gives none
 
         def feed():
-            published[0] = self._publish_feedback(goal_handle, goal, published[0])
+            nonlocal published
+            published = self._publish_feedback(goal_handle, goal, published)
         timer = node.create_timer(1.0 / node.parameters['action_monitor_rate'], feed)
         try:
             await done  # the loop thread, a cancel or a preemption ends it
