@@ -45,3 +45,6 @@ def test_the_scripts_and_benchmarks_are_what_the_readme_says():
     sections = set(re.findall(r'<!-- bench:(\w+) -->', (ROOT / 'docs' / 'performance.md').read_text()))
     assert {'core', 'message_cost', 'mock_floor', 'node_latency', 'node_latency_busy', 'node_latency_panda',
             'node_latency_udp', 'node_memory', 'service_round_trip', 'concurrent_start'} <= sections, sections
+    # ...and the tables the README names in them: section core's collision table and its path table
+    core = (ROOT / 'docs' / 'performance.md').read_text().split('<!-- bench:core -->')[1].split('<!-- /bench:core')[0]
+    assert '| check every pair us |' in core and '| plan rows | configurations checked |' in core
